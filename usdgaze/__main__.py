@@ -1,0 +1,3 @@
+from usdgaze.cli import main
+
+raise SystemExit(main())

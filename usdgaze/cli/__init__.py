@@ -1,0 +1,58 @@
+"""``usdgaze <command>``: one module per subcommand, each a thin shell over the library.
+
+Exit codes: 0 success; 1 an unexpected error (a bug); 2 bad usage or bad input; 3 a check
+found problems; 4 an input could not be read or an output could not be written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from usdgaze import __version__
+from usdgaze.errors import UsageError, UsdgazeError
+
+COMMANDS = ("generate", "models")
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that reports a usage mistake as one line (raised, so tests can catch it)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's name
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
+        prog="usdgaze",
+        description="Emotion-driven eye movement written as reproducible USD gaze layers.",
+        epilog="exit codes: 0 ok, 2 bad usage or input, 3 check failed, 4 unreadable input "
+        "or unwritable output, 1 unexpected error (a bug)",
+    )
+    parser.add_argument("--version", action="version", version=f"usdgaze {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
+    sub.required = True
+    from usdgaze.cli import generate, models
+
+    for module in (generate, models):
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (never raises for a user mistake)."""
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(args_in)
+        return int(args.run(args) or 0)
+    except UsdgazeError as exc:
+        prog = "usdgaze"
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("usdgaze: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0

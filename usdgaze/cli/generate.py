@@ -1,0 +1,98 @@
+"""usdgaze generate: one shot's gaze and blinks as a USD layer.
+
+example:
+  usdgaze generate --emotion sad --seed 7 --frames 1001-1240 --fps 24 -o sh010_gaze.usda
+
+The layer holds a default character (head and two eyes) whose eye prims carry time-sampled
+usdgaze:yaw, usdgaze:pitch and usdgaze:blink on every frame, plus sub-frame samples at
+saccade and blink events, and everything needed to regenerate it byte for byte.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+STATE_CHOICES = ("saccade", "fixation", "blink")
+
+
+def _seed(text: str) -> int:
+    from usdgaze.errors import UsageError
+
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise UsageError(f"--seed: '{text}' is not a whole number") from None
+    return value
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "generate", help="one shot's gaze animation as a USD layer",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--emotion", help="built-in model name (neutral, happy, angry, sad, talking, "
+                   "listening); with --model, the emotion label to record (default: the model's)")
+    p.add_argument("--model", metavar="FILE.json", help="a model file instead of a built-in")
+    p.add_argument("--seed", required=True, type=_seed, help="non-negative integer seed")
+    p.add_argument("--frames", required=True, metavar="START-END",
+                   help="inclusive frame range, e.g. 1001-1240")
+    p.add_argument("--fps", required=True, help="frame rate: 24, 25, 30, 29.97, 24000/1001, ...")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="output layer, .usda (text) or .usdc (binary)")
+    p.add_argument("--shot", help="shot name (default: the output file's stem)")
+    p.add_argument("--character", default="Character",
+                   help="character name, the root prim of the layer (default: Character)")
+    p.add_argument("--initial-state", choices=STATE_CHOICES,
+                   help="fix the first state (the paper's animator option)")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=run)
+
+
+def build_spec(args):
+    """Turn parsed arguments into a checked ShotSpec (all checks before any work)."""
+    from dataclasses import replace
+
+    from usdgaze.errors import UsageError
+    from usdgaze.shot import (
+        FrameRate, ShotSpec, SynthOptions, check_prim_name, check_seed, parse_frames,
+    )
+
+    seed = check_seed(args.seed)
+    start, end = parse_frames(args.frames)
+    fps = FrameRate.parse(args.fps)
+    character = check_prim_name(args.character, "character")
+    shot = args.shot if args.shot is not None else Path(args.output).stem
+    if not shot:
+        raise UsageError("--shot: the shot name is empty")
+    if args.model:
+        from usdgaze.io.model_file import read_model
+
+        model = read_model(args.model)
+        emotion = args.emotion or model.emotion
+    else:
+        if not args.emotion:
+            raise UsageError("--emotion: give an emotion (or a model file with --model)")
+        from usdgaze.model.builtin import load_builtin
+
+        model = load_builtin(args.emotion)
+        emotion = args.emotion
+    options = replace(SynthOptions(), initial_state=args.initial_state)
+    return ShotSpec(shot=shot, character=character, seed=seed, emotion=emotion, model=model,
+                    frame_start=start, frame_end=end, fps=fps, options=options)
+
+
+def run(args) -> int:
+    from usdgaze.generate import generate_to_file
+    from usdgaze.usd.writer import check_output_path
+
+    check_output_path(args.output)
+    spec = build_spec(args)
+    result = generate_to_file(spec, args.output)
+    if not args.quiet:
+        n = len(result.time_codes)
+        print(f"wrote {args.output}: shot {spec.shot}, {spec.emotion}, seed {spec.seed}, "
+              f"frames {spec.frame_start}-{spec.frame_end} at {spec.fps.text} fps, "
+              f"{n} samples per channel", file=sys.stdout)
+    return 0

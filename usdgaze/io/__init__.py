@@ -1,0 +1,1 @@
+"""File formats: model files here; tracker recordings and manifests as they arrive."""

@@ -1,0 +1,35 @@
+"""The built-in models shipped as package data (``usdgaze/model/builtin/*.json``)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from usdgaze.errors import UsageError
+from usdgaze.io.model_file import read_model
+from usdgaze.model.markov import MarkovModel
+from usdgaze.resources import builtin_models_dir
+
+#: Names in the order ``usdgaze models`` lists them.
+BUILTIN_NAMES = ("neutral", "happy", "angry", "sad", "talking", "listening")
+
+
+class UnknownModel(UsageError):
+    def __init__(self, name: str) -> None:
+        super().__init__(
+            f"unknown emotion '{name}'; built-in models are: {', '.join(BUILTIN_NAMES)} "
+            "(or give a model file with --model)"
+        )
+        self.name = name
+
+
+@lru_cache(maxsize=None)
+def load_builtin(name: str) -> MarkovModel:
+    """A built-in model by name."""
+    if name not in BUILTIN_NAMES:
+        raise UnknownModel(name)
+    return read_model(builtin_models_dir() / f"{name}.json")
+
+
+def builtin_by_sha256() -> dict[str, MarkovModel]:
+    """Built-in models keyed by their canonical sha256 (for audits)."""
+    return {model.sha256: model for model in map(load_builtin, BUILTIN_NAMES)}

@@ -1,0 +1,132 @@
+"""A shot to generate: names, seed, frame range and rate; sampling it in time (no USD here)."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from usdgaze.errors import UsageError
+from usdgaze.model.markov import MarkovModel
+from usdgaze.synth.curves import EyeCurves, Motion, SynthOptions, synthesize
+from usdgaze.synth.rng import Streams
+
+MAX_FRAMES = 1_000_000  # about 11.5 h at 24 fps: more is a typo, not a shot
+MAX_SEED = 2**31 - 1  # stored as a USD ``int``
+SUBFRAME_DIGITS = 3  # sub-frame time codes are rounded to 1/1000 of a frame
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_FRAMES = re.compile(r"^\s*(-?\d+)\s*-\s*(-?\d+)\s*$")
+
+
+@dataclass(frozen=True)
+class FrameRate:
+    """A frame rate as the user gave it (``"24"``, ``"24000/1001"``, ``"29.97"``)."""
+
+    text: str
+    value: Fraction
+
+    @classmethod
+    def parse(cls, text: str) -> "FrameRate":
+        raw = str(text).strip()
+        try:
+            value = Fraction(raw)
+        except (ValueError, ZeroDivisionError):
+            raise UsageError(
+                f"--fps: '{text}' is not a frame rate; give a positive number such as 24, "
+                "29.97 or 24000/1001"
+            ) from None
+        if value <= 0 or not math.isfinite(float(value)):
+            raise UsageError(f"--fps: '{text}' must be a positive finite frame rate")
+        if value > 1000:
+            raise UsageError(f"--fps: {text} frames per second is beyond any shot's rate (max 1000)")
+        return cls(raw, value)
+
+    def __float__(self) -> float:
+        return float(self.value)
+
+
+def parse_frames(text: str) -> tuple[int, int]:
+    """``"1001-1240"`` -> (1001, 1240), inclusive; checks order and size."""
+    match = _FRAMES.match(str(text))
+    if not match:
+        raise UsageError(f"--frames: '{text}' is not a range; expected START-END such as 1001-1240")
+    start, end = int(match.group(1)), int(match.group(2))
+    if end < start:
+        raise UsageError(f"--frames: end {end} is before start {start}")
+    if end - start + 1 > MAX_FRAMES:
+        raise UsageError(
+            f"--frames: {end - start + 1} frames is more than the {MAX_FRAMES} a shot may have"
+        )
+    return start, end
+
+
+def check_seed(seed: int) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise UsageError(f"--seed: '{seed}' must be a whole number from 0 to {MAX_SEED}")
+    return seed
+
+
+def check_prim_name(value: str, what: str) -> str:
+    if not _NAME.match(value or ""):
+        raise UsageError(
+            f"--{what}: '{value}' must be a USD prim name (letters, digits, _; not starting "
+            "with a digit)"
+        )
+    return value
+
+
+@dataclass(frozen=True)
+class ShotSpec:
+    """Everything a shot's output is a pure function of (with the tool version)."""
+
+    shot: str
+    character: str
+    seed: int
+    emotion: str
+    model: MarkovModel
+    frame_start: int
+    frame_end: int
+    fps: FrameRate
+    options: SynthOptions = field(default_factory=SynthOptions)
+
+    @property
+    def duration_s(self) -> float:
+        return float((self.frame_end - self.frame_start) / self.fps.value)
+
+
+@dataclass(frozen=True)
+class ShotCurves:
+    """A shot's curves at its time codes (frames, with sub-frame samples at events)."""
+
+    spec: ShotSpec
+    time_codes: np.ndarray
+    curves: EyeCurves
+    motion: Motion
+
+
+def sample_time_codes(motion: Motion, spec: ShotSpec) -> np.ndarray:
+    """Every frame of the range, plus sub-frame time codes at saccade and blink events."""
+    frames = np.arange(spec.frame_start, spec.frame_end + 1, dtype=float)
+    fps = float(spec.fps.value)
+    events = spec.frame_start + motion.event_times() * fps
+    events = np.round(events, SUBFRAME_DIGITS)
+    inside = (events > spec.frame_start) & (events < spec.frame_end)
+    events = events[inside]
+    # Drop events that land on a whole frame (already sampled).
+    events = events[np.abs(events - np.round(events)) > 10.0 ** -SUBFRAME_DIGITS / 2]
+    return np.unique(np.concatenate([frames, events]))
+
+
+def synthesize_shot(spec: ShotSpec) -> ShotCurves:
+    """Sample the shot's motion and evaluate it at its time codes."""
+    streams = Streams(spec.seed, spec.shot, spec.character)
+    # Sample a little past the last frame so the final sequence does not end on it.
+    motion = synthesize(spec.model, spec.duration_s + 1.0, streams, spec.options)
+    time_codes = sample_time_codes(motion, spec)
+    t = (time_codes - spec.frame_start) * float(spec.fps.value.denominator) / float(
+        spec.fps.value.numerator
+    )
+    return ShotCurves(spec, time_codes, motion.evaluate(t), motion)

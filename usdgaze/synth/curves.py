@@ -1,0 +1,290 @@
+"""Turn a timeline into continuous per-eye curves (METHOD.md sec. 3).
+
+* Moves between sequence targets are saccades on the main sequence (25 ms + 2.4 ms/deg) with
+  a skewed velocity profile (peak at 1/3 of the duration) and peak velocity kept below
+  700 deg/s.
+* Fixational micro-movement: a band-limited 1/f-like drift (a sum of sinusoids at
+  log-spaced frequencies, so it can be evaluated at any time) plus microsaccades (< 1 deg,
+  about 1.5 Hz) around each sequence's resting point.
+* Blinks: lid closure 0 (open) ... 1 (closed), closing in a quarter of the blink and opening
+  in the rest; the eye turns a little nasal-down while the lid is closed.
+* Both eyes: the same gaze offset from the reference, plus vergence on the point the
+  cyclopean gaze hits at the reference distance; final angles clamped to the oculomotor
+  range, zero torsion.
+
+All of it is a pure function of the timeline and the named random streams, evaluated at any
+times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES, MarkovModel
+from usdgaze.synth.rng import Streams
+from usdgaze.synth.timeline import Timeline, sample_timeline
+
+# Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
+MAIN_SEQUENCE_INTERCEPT_S = 0.025
+MAIN_SEQUENCE_SLOPE_S_PER_DEG = 0.0024
+PEAK_VELOCITY_LIMIT = 650.0  # deg/s, margin below the ~700 deg/s ceiling (S Itti et al. 2003)
+# Position profile s(u) = 6u^2 - 8u^3 + 3u^4: velocity 12 u (1 - u)^2 peaks at u = 1/3 with
+# 16/9 of the mean velocity (acceleration about a third of the saccade).
+PROFILE_PEAK_RATIO = 16.0 / 9.0
+BLINK_CLOSING_FRACTION = 0.25  # closing about 1/3 of the opening time (V Trutoiu et al. 2011)
+
+_DRIFT_COMPONENTS = 16
+_DRIFT_BAND_HZ = (0.1, 10.0)
+_CHUNK = 1 << 16
+
+
+@dataclass(frozen=True)
+class SynthOptions:
+    """Every option that changes the motion; all are recorded in the gaze layer."""
+
+    initial_state: str | None = None
+    interocular_mm: float = 63.0
+    reference_distance_m: float = 1.5
+    yaw_limit_deg: float = 35.0
+    pitch_up_limit_deg: float = 20.0
+    pitch_down_limit_deg: float = 25.0
+    drift_rms_deg: float = 0.1
+    microsaccade_rate_hz: float = 1.5
+    microsaccade_radius_deg: float = 0.25
+    blink_nasal_deg: float = 0.75
+    blink_down_deg: float = 1.5
+
+    def to_metadata(self) -> dict:
+        """camelCase dictionary for the layer's ``options`` (None becomes an empty string)."""
+        out = {}
+        for key, value in asdict(self).items():
+            head, *rest = key.split("_")
+            name = head + "".join(part.capitalize() for part in rest)
+            out[name] = "" if value is None else value
+        return out
+
+
+def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
+    """Main-sequence duration, lengthened where needed to keep the peak velocity in range."""
+    a = np.asarray(amplitude_deg, dtype=float)
+    main = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * a
+    return np.maximum(main, PROFILE_PEAK_RATIO * a / PEAK_VELOCITY_LIMIT)
+
+
+def saccade_profile(u: np.ndarray) -> np.ndarray:
+    """Fraction of the move done at normalised time u in [0, 1]."""
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (6.0 - 8.0 * u + 3.0 * u * u)
+
+
+def blink_waveform(u: np.ndarray) -> np.ndarray:
+    """Lid closure at normalised time u in [0, 1] of a blink; 0 outside."""
+    c = BLINK_CLOSING_FRACTION
+    closing = 0.5 - 0.5 * np.cos(np.pi * np.clip(u / c, 0.0, 1.0))
+    opening = 0.5 + 0.5 * np.cos(np.pi * np.clip((u - c) / (1.0 - c), 0.0, 1.0))
+    out = np.where(u < c, closing, opening)
+    return np.where((u >= 0.0) & (u <= 1.0), out, 0.0)
+
+
+@dataclass(frozen=True)
+class EyeCurves:
+    """Curves sampled at ``time_s``; index 0 of the eye axis is the left eye."""
+
+    time_s: np.ndarray
+    yaw_deg: np.ndarray  # (2, N)
+    pitch_deg: np.ndarray  # (2, N)
+    blink: np.ndarray  # (N,)
+    state: np.ndarray  # (N,) indices into STATES
+    offset_deg: np.ndarray  # (2, N) cyclopean gaze offset (yaw, pitch) from the reference
+
+
+class Motion:
+    """A sampled timeline with its moves, ready to evaluate at any times."""
+
+    def __init__(self, timeline: Timeline, streams: Streams, options: SynthOptions,
+                 threshold_deg: float) -> None:
+        self.timeline = timeline
+        self.options = options
+        self._build_moves(streams, threshold_deg)
+        self._build_drift(streams)
+        self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
+        self._blink_durations = np.array([b.duration_s for b in timeline.blinks], dtype=float)
+        self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
+        self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
+
+    # -- construction ---------------------------------------------------------------------
+
+    def _resting_point(self, seq, threshold_deg: float) -> tuple[float, float]:
+        if seq.state == SACCADE:
+            return seq.offset_deg
+        # A fixation's sampled magnitude is its RMS distance from the reference: the resting
+        # point sits where drift and microsaccades on top make up that RMS, and far enough
+        # inside the threshold that the micro-movement never crosses it.
+        o = self.options
+        spread2 = o.drift_rms_deg**2 + 0.5 * o.microsaccade_radius_deg**2
+        r = math.sqrt(max(seq.magnitude_deg**2 - spread2, 0.0))
+        r = min(r, max(threshold_deg - o.microsaccade_radius_deg - 2 * o.drift_rms_deg, 0.0))
+        a = math.radians(seq.direction_deg)
+        return (r * math.cos(a), r * math.sin(a))
+
+    def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
+        o = self.options
+        micro_times = streams["microsaccade.time"]
+        micro_points = streams["microsaccade.point"]
+        onsets, durations, sources, targets, is_gaze = [], [], [], [], []
+        position = None
+        for seq in self.timeline.sequences:
+            rest = self._resting_point(seq, threshold_deg)
+            start = seq.t_start
+            if position is None:
+                position = rest  # the shot opens with the gaze already there
+                move_end = start
+            else:
+                amplitude = math.hypot(rest[0] - position[0], rest[1] - position[1])
+                d = float(saccade_duration_s(amplitude))
+                d = min(d, 0.8 * (seq.t_end - seq.t_start))
+                onsets.append(start)
+                durations.append(d)
+                sources.append(position)
+                targets.append(rest)
+                is_gaze.append(True)
+                position = rest
+                move_end = start + d
+            if o.microsaccade_rate_hz > 0:
+                t = move_end + 0.15
+                while True:
+                    t += -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+                    if t > seq.t_end - 0.1:
+                        break
+                    # A new point inside a disc around the resting point (sqrt: uniform area).
+                    radius = o.microsaccade_radius_deg * math.sqrt(micro_points.uniform())
+                    angle = 2.0 * math.pi * micro_points.uniform()
+                    point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
+                    amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
+                    onsets.append(t)
+                    durations.append(float(saccade_duration_s(amplitude)))
+                    sources.append(position)
+                    targets.append(point)
+                    is_gaze.append(False)
+                    position = point
+        first = self._resting_point(self.timeline.sequences[0], threshold_deg)
+        self._start = np.asarray(first, dtype=float)
+        self._move_onsets = np.asarray(onsets, dtype=float)
+        self._move_durations = np.asarray(durations, dtype=float)
+        self._move_sources = np.asarray(sources, dtype=float).reshape(-1, 2)
+        self._move_targets = np.asarray(targets, dtype=float).reshape(-1, 2)
+        self._move_is_gaze = np.asarray(is_gaze, dtype=bool)
+
+    def _build_drift(self, streams: Streams) -> None:
+        s = streams["drift"]
+        k = _DRIFT_COMPONENTS
+        lo, hi = _DRIFT_BAND_HZ
+        # Log-spaced frequencies (jittered inside their band) with equal amplitudes: equal
+        # power per octave, i.e. a 1/f spectrum across the band.
+        edges = np.geomspace(lo, hi, k + 1)
+        u = s.uniforms(2 * k + 2 * k).reshape(4, k)
+        self._drift_freq = np.stack([edges[:-1] * (edges[1:] / edges[:-1]) ** u[0],
+                                     edges[:-1] * (edges[1:] / edges[:-1]) ** u[1]])
+        self._drift_phase = 2.0 * np.pi * u[2:4]
+        self._drift_amp = self.options.drift_rms_deg / math.sqrt(k)
+
+    # -- queries ---------------------------------------------------------------------------
+
+    def saccades(self) -> list[tuple[float, float, float]]:
+        """(onset s, duration s, amplitude deg) of each gaze-shifting saccade."""
+        sel = self._move_is_gaze
+        amp = np.hypot(*(self._move_targets[sel] - self._move_sources[sel]).T)
+        return list(zip(self._move_onsets[sel].tolist(), self._move_durations[sel].tolist(),
+                        amp.tolist()))
+
+    def event_times(self) -> np.ndarray:
+        """Times a sampler must not miss: saccade onsets and ends, blink onset, peak, end."""
+        sel = self._move_is_gaze
+        on = self._move_onsets[sel]
+        parts = [on, on + self._move_durations[sel], self._blink_onsets,
+                 self._blink_onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
+                 self._blink_onsets + self._blink_durations]
+        return np.unique(np.concatenate(parts)) if parts else np.empty(0)
+
+    def offset(self, t: np.ndarray) -> np.ndarray:
+        """Cyclopean gaze offset (yaw, pitch) from the reference, shape (2, N)."""
+        t = np.asarray(t, dtype=float)
+        out = np.empty((2, t.size))
+        for a in range(0, t.size, _CHUNK):
+            out[:, a : a + _CHUNK] = self._offset_chunk(t[a : a + _CHUNK])
+        return out
+
+    def _offset_chunk(self, t: np.ndarray) -> np.ndarray:
+        pos = np.repeat(self._start[:, None], t.size, axis=1)
+        if self._move_onsets.size:
+            idx = np.searchsorted(self._move_onsets, t, side="right") - 1
+            moving = idx >= 0
+            i = idx[moving]
+            dur = self._move_durations[i]
+            u = np.where(dur > 0, (t[moving] - self._move_onsets[i]) / np.where(dur > 0, dur, 1), 1)
+            frac = saccade_profile(u)
+            src, dst = self._move_sources[i], self._move_targets[i]
+            pos[:, moving] = (src + (dst - src) * frac[:, None]).T
+        phase = 2.0 * np.pi * self._drift_freq[:, :, None] * t[None, None, :]
+        drift = np.cos(phase + self._drift_phase[:, :, None]).sum(axis=1) * self._drift_amp
+        return pos + drift
+
+    def blink(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if not self._blink_onsets.size:
+            return np.zeros(t.size)
+        idx = np.searchsorted(self._blink_onsets, t, side="right") - 1
+        valid = idx >= 0
+        i = np.where(valid, idx, 0)
+        u = (t - self._blink_onsets[i]) / self._blink_durations[i]
+        return np.where(valid, blink_waveform(u), 0.0)
+
+    def state(self, t: np.ndarray, blink: np.ndarray) -> np.ndarray:
+        idx = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
+        return np.where(blink > 0.0, BLINK, self._seq_states[idx]).astype(np.int8)
+
+    def evaluate(self, t: np.ndarray) -> EyeCurves:
+        """Both eyes' final head-space angles, the lids and the state at times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        o = self.options
+        offset = self.offset(t)
+        blink = self.blink(t)
+        yaw, pitch = vergence_angles(offset[0], offset[1], o.interocular_mm * 1e-3,
+                                     o.reference_distance_m)
+        # Nasal-down turn while the lid closes: the nose is toward -yaw for the left eye
+        # (which sits at +X, the character's left) and toward +yaw for the right eye.
+        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * blink
+        pitch = pitch - o.blink_down_deg * blink
+        yaw = np.clip(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
+        pitch = np.clip(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
+        return EyeCurves(t, yaw, pitch, blink, self.state(t, blink), offset)
+
+
+def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
+                    interocular_m: float, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each eye's yaw and pitch (degrees, shape (2, N)) looking at the point the cyclopean
+    gaze, turned by the offset, meets at ``distance_m``; the left eye sits at +X."""
+    y = np.radians(offset_yaw_deg)
+    p = np.radians(offset_pitch_deg)
+    target = distance_m * np.stack([np.sin(y) * np.cos(p), np.sin(p), np.cos(y) * np.cos(p)])
+    eyes_x = np.array([0.5 * interocular_m, -0.5 * interocular_m])
+    vx = target[0][None, :] - eyes_x[:, None]
+    vy = np.broadcast_to(target[1], vx.shape)
+    vz = np.broadcast_to(target[2], vx.shape)
+    yaw = np.degrees(np.arctan2(vx, vz))
+    pitch = np.degrees(np.arctan2(vy, np.hypot(vx, vz)))
+    return yaw, pitch
+
+
+def synthesize(model: MarkovModel, duration_s: float, streams: Streams,
+               options: SynthOptions = SynthOptions()) -> Motion:
+    """Sample a timeline from ``model`` and prepare its motion."""
+    timeline = sample_timeline(model, duration_s, streams, options.initial_state)
+    return Motion(timeline, streams, options, model.threshold_deg)
+
+
+__all__ = ["EyeCurves", "Motion", "SynthOptions", "STATES", "FIXATION", "synthesize",
+           "saccade_duration_s", "vergence_angles"]

@@ -1,0 +1,83 @@
+"""The gaze-layer contract shared by the writer and every reader (DESIGN.md, no pxr here).
+
+``samplesSha256`` is the sha256 of the written samples in this order: for each eye prim
+(left, then right), for each channel in :data:`HASHED_CHANNELS`: the attribute name in
+UTF-8, a NUL byte, the sample count as a little-endian uint64, the time codes as
+little-endian float64, then the values (float channels as little-endian float32, the state
+tokens as UTF-8 joined by newlines).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Iterable, Sequence
+
+import numpy as np
+
+FORMAT_VERSION = 1
+NAMESPACE = "usdgaze"
+YAW, PITCH, BLINK, SIDE, STATE = (f"{NAMESPACE}:{n}" for n in ("yaw", "pitch", "blink", "side", "state"))
+FLOAT_CHANNELS = (YAW, PITCH, BLINK)
+HASHED_CHANNELS = (YAW, PITCH, BLINK, STATE)
+SIDES = ("left", "right")
+
+#: The fixed keys of ``customLayerData["usdgaze"]`` and their Python types.
+PROVENANCE_KEYS: dict[str, type | tuple[type, ...]] = {
+    "formatVersion": int,
+    "version": str,
+    "shot": str,
+    "character": str,
+    "seed": int,
+    "emotion": str,
+    "intensity": float,
+    "frameStart": int,
+    "frameEnd": int,
+    "fps": str,
+    "options": dict,
+    "models": dict,
+    "numpyVersion": str,
+    "usdVersion": str,
+    "samplesSha256": str,
+}
+
+
+def samples_sha256(eyes: Sequence[dict[str, tuple[np.ndarray, Sequence]]]) -> str:
+    """Digest of both eyes' channels; ``eyes[i][channel] = (time_codes, values)``."""
+    digest = hashlib.sha256()
+    for eye in eyes:
+        for channel in HASHED_CHANNELS:
+            times, values = eye[channel]
+            times = np.asarray(times, dtype="<f8")
+            digest.update(channel.encode("utf-8") + b"\0")
+            digest.update(np.uint64(times.size).astype("<u8").tobytes())
+            digest.update(times.tobytes())
+            if channel == STATE:
+                digest.update("\n".join(_tokens(values)).encode("utf-8"))
+            else:
+                digest.update(np.asarray(values, dtype="<f4").tobytes())
+    return digest.hexdigest()
+
+
+def _tokens(values: Iterable) -> list[str]:
+    return [str(v) for v in values]
+
+
+def channel_samples(time_codes: np.ndarray, yaw_deg: np.ndarray, pitch_deg: np.ndarray,
+                    blink: np.ndarray, state_names: Sequence[str], state: np.ndarray
+                    ) -> list[dict[str, tuple[np.ndarray, list]]]:
+    """Per eye (left, right) the samples to write: float channels at every time code as
+    float32, the state token only where it changes (tokens hold their value)."""
+    tc = np.asarray(time_codes, dtype=np.float64)
+    state = np.asarray(state)
+    changes = np.flatnonzero(np.concatenate([[True], state[1:] != state[:-1]]))
+    state_times = tc[changes]
+    tokens = [state_names[int(s)] for s in state[changes]]
+    eyes = []
+    for i in range(2):
+        eyes.append({
+            YAW: (tc, np.asarray(yaw_deg[i], dtype=np.float32)),
+            PITCH: (tc, np.asarray(pitch_deg[i], dtype=np.float32)),
+            BLINK: (tc, np.asarray(blink, dtype=np.float32)),
+            STATE: (state_times, tokens),
+        })
+    return eyes

@@ -1,0 +1,94 @@
+"""Read a gaze layer back in bulk through Sdf (what validation, renders and audits see)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Sdf, Tf
+
+from usdgaze.errors import InputError, ReadError
+from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE
+
+
+@dataclass(frozen=True)
+class GazeLayer:
+    path: str
+    provenance: dict[str, Any]
+    eye_paths: dict[str, str]  # side -> prim path
+    channels: dict[str, dict[str, tuple[np.ndarray, np.ndarray | list]]]  # side -> channel
+    time_codes_per_second: float
+    start_time_code: float
+    end_time_code: float
+
+    def eyes(self) -> list[dict]:
+        """Channels per eye in the contract's order (left, right)."""
+        return [self.channels[side] for side in SIDES]
+
+
+def open_layer(path: str | os.PathLike) -> Sdf.Layer:
+    path = Path(path)
+    if not path.exists():
+        raise ReadError(f"{path}: file not found")
+    try:
+        layer = Sdf.Layer.FindOrOpen(str(path))
+    except Tf.ErrorException as exc:
+        detail = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
+        raise ReadError(f"{path}: not a readable USD layer ({detail})") from None
+    if layer is None:
+        raise ReadError(f"{path}: not a readable USD layer")
+    return layer
+
+
+def time_samples(layer: Sdf.Layer, attr_path: Sdf.Path) -> tuple[np.ndarray, list]:
+    """All samples of one attribute in one call (no per-time queries)."""
+    spec = layer.GetAttributeAtPath(attr_path)
+    samples = spec.GetInfo("timeSamples") if spec is not None else {}
+    times = sorted(samples)
+    return np.asarray(times, dtype=np.float64), [samples[t] for t in times]
+
+
+def find_eye_prims(layer: Sdf.Layer) -> dict[str, str]:
+    """Prims carrying ``usdgaze:side``, keyed by side."""
+    found: dict[str, str] = {}
+
+    def visit(path: Sdf.Path) -> None:
+        if path.IsPropertyPath() and path.name == SIDE:
+            spec = layer.GetAttributeAtPath(path)
+            side = spec.default if spec is not None else None
+            if side in SIDES:
+                found.setdefault(str(side), str(path.GetPrimPath()))
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return found
+
+
+def read_gaze_layer(path: str | os.PathLike) -> GazeLayer:
+    layer = open_layer(path)
+    eyes = find_eye_prims(layer)
+    missing = [side for side in SIDES if side not in eyes]
+    if missing:
+        raise InputError(f"{path}: no {' or '.join(missing)} eye prim (an attribute {SIDE})")
+    channels: dict[str, dict] = {}
+    for side, prim_path in eyes.items():
+        prim = Sdf.Path(prim_path)
+        per = {}
+        for name in FLOAT_CHANNELS:
+            times, values = time_samples(layer, prim.AppendProperty(name))
+            per[name] = (times, np.asarray(values, dtype=np.float32))
+        times, tokens = time_samples(layer, prim.AppendProperty(STATE))
+        per[STATE] = (times, [str(t) for t in tokens])
+        channels[side] = per
+    data = layer.customLayerData.get("usdgaze", {})
+    return GazeLayer(
+        path=str(path),
+        provenance=dict(data) if isinstance(data, dict) else {},
+        eye_paths=eyes,
+        channels=channels,
+        time_codes_per_second=layer.timeCodesPerSecond,
+        start_time_code=layer.startTimeCode,
+        end_time_code=layer.endTimeCode,
+    )

@@ -1,0 +1,181 @@
+"""Write gaze layers through the Sdf API, atomically (DESIGN.md, "The USD contract")."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from pxr import Sdf, Tf, Usd
+
+from usdgaze.errors import UsageError, WriteError
+from usdgaze.usd.contract import BLINK, PITCH, SIDE, SIDES, STATE, YAW
+
+EXTENSIONS = (".usda", ".usdc")
+ROTATE_OP = "xformOp:rotateXYZ"
+TRANSLATE_OP = "xformOp:translate"
+
+# The default character, in centimetres (metersPerUnit 0.01), Y up, facing +Z; its left is
+# +X, so the left eye sits at +X. Eyes 63 mm apart (the synthesis default).
+HEAD_RADIUS_CM = 9.0
+EYE_RADIUS_CM = 1.2
+EYE_CENTRES_CM = {"left": (3.15, 2.5, 7.6), "right": (-3.15, 2.5, 7.6)}
+EYE_PRIM_NAMES = {"left": "Eye_L", "right": "Eye_R"}
+SKIN, SCLERA, IRIS, PUPIL = (0.80, 0.62, 0.52), (0.95, 0.95, 0.92), (0.22, 0.42, 0.58), (0.02, 0.02, 0.02)
+
+
+def usd_version() -> str:
+    return ".".join(str(v) for v in Usd.GetVersion())
+
+
+def check_output_path(path: str | os.PathLike) -> Path:
+    """The output must be ``.usda`` or ``.usdc``; its folder must exist."""
+    path = Path(path)
+    if path.suffix.lower() not in EXTENSIONS:
+        raise UsageError(
+            f"-o: '{path}' has an unknown extension; give a .usda (text) or .usdc (binary) file"
+        )
+    if path.suffix not in EXTENSIONS:
+        raise UsageError(f"-o: '{path}': write the extension in lower case ({path.suffix.lower()})")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise WriteError(f"{path}: cannot write: folder '{folder}' does not exist")
+    if path.is_dir():
+        raise WriteError(f"{path}: cannot write: it is a folder")
+    return path
+
+
+@dataclass(frozen=True)
+class LayerTiming:
+    frame_start: int
+    frame_end: int
+    fps: float
+
+
+def _attr(prim: Sdf.PrimSpec, name: str, type_name, value=None, uniform: bool = False):
+    variability = Sdf.VariabilityUniform if uniform else Sdf.VariabilityVarying
+    spec = Sdf.AttributeSpec(prim, name, type_name, variability)
+    if value is not None:
+        spec.default = value
+    return spec
+
+
+def _prim(parent, name: str, type_name: str) -> Sdf.PrimSpec:
+    return Sdf.PrimSpec(parent, name, Sdf.SpecifierDef, type_name)
+
+
+def _translate(prim: Sdf.PrimSpec, xyz) -> None:
+    _attr(prim, TRANSLATE_OP, Sdf.ValueTypeNames.Double3, tuple(float(v) for v in xyz))
+    _attr(prim, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, [TRANSLATE_OP], uniform=True)
+
+
+def _gprim(parent, name: str, type_name: str, color, extent_half) -> Sdf.PrimSpec:
+    prim = _prim(parent, name, type_name)
+    _attr(prim, "primvars:displayColor", Sdf.ValueTypeNames.Color3fArray, [color])
+    lo = tuple(-v for v in extent_half)
+    _attr(prim, "extent", Sdf.ValueTypeNames.Float3Array, [lo, tuple(extent_half)])
+    return prim
+
+
+def _sphere(parent, name: str, radius: float, color) -> Sdf.PrimSpec:
+    prim = _gprim(parent, name, "Sphere", color, (radius,) * 3)
+    _attr(prim, "radius", Sdf.ValueTypeNames.Double, float(radius))
+    return prim
+
+
+def _disc(parent, name: str, radius: float, height: float, z: float, color) -> None:
+    """A thin cylinder along Z (iris, pupil) sitting on the front of the eyeball."""
+    prim = _gprim(parent, name, "Cylinder", color, (radius, radius, height / 2))
+    _attr(prim, "radius", Sdf.ValueTypeNames.Double, float(radius))
+    _attr(prim, "height", Sdf.ValueTypeNames.Double, float(height))
+    _attr(prim, "axis", Sdf.ValueTypeNames.Token, "Z", uniform=True)
+    _translate(prim, (0.0, 0.0, z))
+
+
+def build_default_layer(character: str, eyes: Sequence[dict], provenance: dict[str, Any],
+                        timing: LayerTiming) -> Sdf.Layer:
+    """An anonymous layer holding a self-contained default character with animated eyes.
+
+    ``eyes`` are the per-eye channel samples of :func:`usdgaze.usd.contract.channel_samples`.
+    """
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    with Sdf.ChangeBlock():
+        layer.defaultPrim = character
+        layer.timeCodesPerSecond = timing.fps
+        layer.framesPerSecond = timing.fps
+        layer.startTimeCode = timing.frame_start
+        layer.endTimeCode = timing.frame_end
+        layer.pseudoRoot.SetInfo("upAxis", "Y")
+        layer.pseudoRoot.SetInfo("metersPerUnit", 0.01)
+        layer.customLayerData = {"usdgaze": provenance}
+        root = _prim(layer.pseudoRoot, character, "Xform")
+        root.kind = "component"
+        head = _prim(root, "Head", "Xform")
+        _sphere(head, "Skull", HEAD_RADIUS_CM, SKIN)
+        for side, samples in zip(SIDES, eyes):
+            eye = _prim(head, EYE_PRIM_NAMES[side], "Xform")
+            eye.customData = {"usdgaze": provenance}
+            _attr(eye, TRANSLATE_OP, Sdf.ValueTypeNames.Double3, EYE_CENTRES_CM[side])
+            _attr(eye, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, [TRANSLATE_OP, ROTATE_OP],
+                  uniform=True)
+            _sphere(eye, "Eyeball", EYE_RADIUS_CM, SCLERA)
+            _disc(eye, "Iris", 0.55, 0.06, EYE_RADIUS_CM - 0.05, IRIS)
+            _disc(eye, "Pupil", 0.24, 0.08, EYE_RADIUS_CM - 0.03, PUPIL)
+            _write_eye_samples(layer, eye, side, samples)
+    return layer
+
+
+def _write_eye_samples(layer: Sdf.Layer, eye: Sdf.PrimSpec, side: str, samples: dict) -> None:
+    _attr(eye, SIDE, Sdf.ValueTypeNames.Token, side, uniform=True)
+    specs = {name: _attr(eye, name, Sdf.ValueTypeNames.Float) for name in (YAW, PITCH, BLINK)}
+    rotate = _attr(eye, ROTATE_OP, Sdf.ValueTypeNames.Float3)
+    state = _attr(eye, STATE, Sdf.ValueTypeNames.Token)
+    times = samples[YAW][0].tolist()
+    set_sample = layer.SetTimeSample
+    for name, spec in specs.items():
+        path = spec.path
+        for t, v in zip(times, samples[name][1].tolist()):
+            set_sample(path, t, v)
+    # The rig applies exactly yaw and pitch with zero torsion: rotate X by -pitch (up), then
+    # Y by yaw (toward +X, the character's left); rotateXYZ applies X first.
+    path = rotate.path
+    for t, y, p in zip(times, samples[YAW][1].tolist(), samples[PITCH][1].tolist()):
+        set_sample(path, t, (-p, y, 0.0))
+    path = state.path
+    state_times, tokens = samples[STATE]
+    for t, token in zip(state_times.tolist(), tokens):
+        set_sample(path, t, token)
+
+
+def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
+    """Export atomically: a temporary file in the same folder, then a rename over ``path``."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.stem}.", suffix=path.suffix)
+        os.close(fd)
+    except OSError as exc:
+        raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
+    try:
+        try:
+            ok = layer.Export(tmp)
+        except Tf.ErrorException as exc:
+            raise WriteError(f"{path}: cannot write ({str(exc).strip().splitlines()[-1]})") from None
+        if not ok:
+            raise WriteError(f"{path}: cannot write (USD could not export the layer)")
+        try:
+            os.chmod(tmp, 0o644 & ~_umask())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
