@@ -45,7 +45,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     try:
         parser = build_parser()
-        args = parser.parse_args(args_in)
+        try:
+            args = parser.parse_args(args_in)
+        except SystemExit as exc:  # --help and --version end here
+            return int(exc.code or 0)
         return int(args.run(args) or 0)
     except UsdgazeError as exc:
         prog = "usdgaze"

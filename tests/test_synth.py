@@ -1,0 +1,194 @@
+"""Synthesis: the timeline follows the chains; the curves are physically plausible."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from usdgaze.model import ELEMENTS, FIXATION, SACCADE, model_from_dict, model_to_dict
+from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
+from usdgaze.synth.curves import SynthOptions, saccade_duration_s, synthesize, vergence_angles
+from usdgaze.synth.rng import Streams
+from usdgaze.synth.timeline import gaze_transition_rows, sample_timeline
+
+CONVERSATIONAL = BUILTIN_NAMES  # every built-in model is a conversational one
+
+
+def a_sparse_model():
+    """A built-in model with zeros punched into its rows (renormalised)."""
+    data = copy.deepcopy(model_to_dict(load_builtin("neutral")))
+    for state, names in ELEMENTS.items():
+        for name in names:
+            el = data["elements"][state][name]
+            n = len(el["initial"])
+            for row_i, row in enumerate(el["transitions"]):
+                row = [0.0 if (j + row_i) % 3 == 0 and j != row_i else v for j, v in enumerate(row)]
+                total = sum(row)
+                el["transitions"][row_i] = [v / total for v in row]
+            init = [0.0 if j % 2 else v for j, v in enumerate(el["initial"])]
+            el["initial"] = [v / sum(init) for v in init]
+            assert n == len(el["initial"])
+    return model_from_dict(data)
+
+
+def test_sampling_never_takes_a_zero_probability_transition():
+    model = a_sparse_model()
+    timeline = sample_timeline(model, 1800.0, Streams(5, "sh", "c"))
+    gaze_rows = gaze_transition_rows(model)
+    seqs = timeline.sequences
+    for a, b in zip(seqs, seqs[1:]):
+        assert gaze_rows[a.state][[SACCADE, FIXATION].index(b.state)] > 0
+    checked = 0
+    for state, names in ELEMENTS.items():
+        occurrences = ([s for s in seqs if s.state == ("saccade", "fixation").index(state)]
+                       if state != "blink" else timeline.blinks)
+        for name in names:
+            chain = model.element(state, name)
+            if state == "fixation" and name == "direction_deg":
+                continue
+            classes = [o.classes[name] for o in occurrences if name in o.classes]
+            assert chain.initial[classes[0]] > 0
+            for l, m in zip(classes, classes[1:]):
+                assert chain.transitions[l, m] > 0, (state, name, l, m)
+                checked += 1
+    assert checked > 1000
+
+
+def test_the_timeline_covers_the_shot_without_gaps():
+    timeline = sample_timeline(load_builtin("happy"), 120.0, Streams(1, "sh", "c"))
+    seqs = timeline.sequences
+    assert seqs[0].t_start == 0.0 and seqs[-1].t_end >= 120.0
+    for a, b in zip(seqs, seqs[1:]):
+        assert b.t_start == a.t_end
+    onsets = [b.t_onset for b in timeline.blinks]
+    assert onsets == sorted(onsets)
+    for a, b in zip(timeline.blinks, timeline.blinks[1:]):
+        assert b.t_onset >= a.t_onset + a.duration_s
+
+
+@pytest.mark.parametrize("state", ["saccade", "fixation", "blink"])
+def test_the_initial_state_option_fixes_the_first_state(state):
+    for seed in range(5):
+        motion = synthesize(load_builtin("happy"), 10.0, Streams(seed, "sh", "c"),
+                            SynthOptions(initial_state=state))
+        tl = motion.timeline
+        if state == "blink":
+            assert tl.blinks[0].t_onset == 0.0
+            assert motion.evaluate(np.array([0.01])).state[0] == 2
+        else:
+            assert tl.sequences[0].state == ("saccade", "fixation").index(state)
+
+
+def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
+    motion = synthesize(load_builtin("sad"), 300.0, Streams(2, "sh", "c"))
+    saccades = motion.saccades()
+    assert len(saccades) > 100
+    for _, duration, amplitude in saccades:
+        expected = 0.025 + 0.0024 * amplitude
+        assert expected - 1e-9 <= duration <= max(expected, 16 / 9 * amplitude / 650) + 1e-9
+    t = np.arange(0.0, 300.0, 0.0005)
+    c = motion.evaluate(t)
+    speed = np.hypot(np.diff(c.offset_deg[0]), np.diff(c.offset_deg[1])) / 0.0005
+    assert speed.max() <= 700.0
+    assert speed.max() > 300.0  # the big shifts are real saccades, not slow drifts
+
+
+def test_the_velocity_profile_is_skewed_toward_the_start():
+    d = float(saccade_duration_s(10.0))
+    assert d == pytest.approx(0.049)
+    from usdgaze.synth.curves import saccade_profile
+
+    u = np.linspace(0, 1, 3001)
+    v = np.gradient(saccade_profile(u), u)
+    assert u[np.argmax(v)] == pytest.approx(1 / 3, abs=0.01)
+
+
+def test_blinks_close_fully_within_0_to_1_and_close_faster_than_they_open():
+    motion = synthesize(load_builtin("happy"), 120.0, Streams(3, "sh", "c"))
+    t = np.arange(0.0, 120.0, 0.001)
+    b = motion.blink(t)
+    assert b.min() >= 0.0 and b.max() <= 1.0
+    blink = motion.timeline.blinks[3]
+    tt = np.linspace(blink.t_onset, blink.t_onset + blink.duration_s, 1001)
+    bb = motion.blink(tt)
+    assert bb.max() == pytest.approx(1.0, abs=1e-3)
+    peak = tt[np.argmax(bb)] - blink.t_onset
+    assert peak < (blink.duration_s - peak) / 2.5
+
+
+def test_angles_stay_inside_the_oculomotor_range():
+    options = SynthOptions(yaw_limit_deg=10.0, pitch_up_limit_deg=5.0, pitch_down_limit_deg=8.0)
+    motion = synthesize(load_builtin("sad"), 300.0, Streams(4, "sh", "c"), options)
+    c = motion.evaluate(np.arange(0.0, 300.0, 1 / 24))
+    assert c.yaw_deg.min() >= -10.0 and c.yaw_deg.max() <= 10.0
+    assert c.pitch_deg.min() >= -8.0 and c.pitch_deg.max() <= 5.0
+    assert c.yaw_deg.max() == 10.0  # the clamp is reached, so it was tested
+
+
+def test_both_eyes_converge_on_the_reference_at_1_5_m():
+    yaw, pitch = vergence_angles(np.array([0.0]), np.array([0.0]), 0.063, 1.5)
+    vergence = np.degrees(2 * np.arctan(0.0315 / 1.5))
+    assert yaw[0, 0] == pytest.approx(-vergence / 2)  # left eye (at +X) turns toward -X
+    assert yaw[1, 0] == pytest.approx(vergence / 2)
+    assert pitch[:, 0] == pytest.approx([0.0, 0.0])
+
+
+def test_fixations_stay_within_the_threshold_that_defines_them():
+    model = load_builtin("listening")
+    motion = synthesize(model, 600.0, Streams(6, "sh", "c"))
+    t = np.arange(0.0, 600.0, 0.005)
+    c = motion.evaluate(t)
+    in_fixation = (c.state == FIXATION)
+    # after the saccade into it has landed
+    starts = np.array([s.t_start for s in motion.timeline.sequences])
+    since = t - starts[np.searchsorted(starts, t, side="right") - 1]
+    steady = in_fixation & (since > 0.15)
+    displacement = np.hypot(c.offset_deg[0], c.offset_deg[1])
+    assert displacement[steady].max() < model.threshold_deg
+
+
+def test_fixational_micro_movement_is_present_and_small():
+    motion = synthesize(load_builtin("listening"), 60.0, Streams(6, "sh", "c"),
+                        SynthOptions(microsaccade_rate_hz=0.0))
+    seq = max((s for s in motion.timeline.sequences if s.state == FIXATION),
+              key=lambda s: s.t_end - s.t_start)
+    t = np.linspace(seq.t_start + 0.2, seq.t_end - 0.01, 500)
+    off = motion.offset(t)
+    wander = np.hypot(off[0] - off[0].mean(), off[1] - off[1].mean())
+    assert 0.01 < wander.std() and wander.max() < 0.5
+
+
+def test_a_long_sad_shot_looks_down_more_than_a_happy_one():
+    pitches = {}
+    for name in ("sad", "happy"):
+        motion = synthesize(load_builtin(name), 1200.0, Streams(11, "long", "c"))
+        pitches[name] = motion.evaluate(np.arange(0.0, 1200.0, 1 / 24)).pitch_deg.mean()
+    assert pitches["sad"] < pitches["happy"] - 1.0
+
+
+@pytest.mark.parametrize("name", CONVERSATIONAL)
+def test_each_conversational_model_blinks_10_5_to_32_5_times_a_minute(name):
+    minutes = 20.0
+    motion = synthesize(load_builtin(name), minutes * 60, Streams(12, "sh", "c"))
+    rate = len(motion.timeline.blinks) / minutes
+    assert 10.5 <= rate <= 32.5, rate
+
+
+def test_the_same_motion_is_evaluated_at_any_frame_rate():
+    motion = synthesize(load_builtin("angry"), 10.0, Streams(1, "sh", "c"))
+    t24 = np.arange(0, 241) / 24
+    t48 = np.arange(0, 481) / 48
+    a, b = motion.evaluate(t24), motion.evaluate(t48)
+    np.testing.assert_array_equal(a.yaw_deg, b.yaw_deg[:, ::2])
+
+
+def test_speaking_and_listening_shares_of_mutual_gaze_follow_the_literature():
+    shares = {}
+    for name in ("talking", "listening"):
+        motion = synthesize(load_builtin(name), 1800.0, Streams(9, "sh", "c"))
+        c = motion.evaluate(np.arange(0.0, 1800.0, 0.05))
+        shares[name] = np.mean(np.hypot(*c.offset_deg) < 2.0)
+    assert shares["talking"] == pytest.approx(0.41, abs=0.06)
+    assert shares["listening"] == pytest.approx(0.75, abs=0.06)
