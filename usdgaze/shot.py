@@ -11,7 +11,7 @@ import numpy as np
 
 from usdgaze.errors import UsageError
 from usdgaze.model.markov import MarkovModel
-from usdgaze.synth.curves import EyeCurves, Motion, SynthOptions, synthesize
+from usdgaze.synth.curves import EyeCurves, Motion, SynthOptions, sorted_unique, synthesize
 from usdgaze.synth.rng import Streams
 
 MAX_FRAMES = 1_000_000  # about 11.5 h at 24 fps: more is a typo, not a shot
@@ -117,7 +117,7 @@ def sample_time_codes(motion: Motion, spec: ShotSpec) -> np.ndarray:
     events = events[inside]
     # Drop events that land on a whole frame (already sampled).
     events = events[np.abs(events - np.round(events)) > 10.0 ** -SUBFRAME_DIGITS / 2]
-    return np.unique(np.concatenate([frames, events]))
+    return sorted_unique(np.concatenate([frames, events]))
 
 
 def synthesize_shot(spec: ShotSpec) -> ShotCurves:

@@ -7,6 +7,7 @@ found problems; 4 an input could not be read or an output could not be written.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Sequence
 
@@ -59,3 +60,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+
+
+def console_main() -> None:
+    """Entry point of the ``usdgaze`` script: run, flush, and leave at once.
+
+    Every output is written and closed before ``main`` returns; skipping the interpreter's
+    teardown of the USD libraries saves a one-shot farm task tens of milliseconds.
+    """
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)

@@ -67,6 +67,14 @@ class SynthOptions:
         return out
 
 
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """Sorted distinct values (np.unique would pull in numpy.ma at start-up)."""
+    values = np.sort(np.asarray(values, dtype=float))
+    if values.size < 2:
+        return values
+    return values[np.concatenate([[True], values[1:] != values[:-1]])]
+
+
 def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
     """Main-sequence duration, lengthened where needed to keep the peak velocity in range."""
     a = np.asarray(amplitude_deg, dtype=float)
@@ -207,7 +215,7 @@ class Motion:
         parts = [on, on + self._move_durations[sel], self._blink_onsets,
                  self._blink_onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
                  self._blink_onsets + self._blink_durations]
-        return np.unique(np.concatenate(parts)) if parts else np.empty(0)
+        return sorted_unique(np.concatenate(parts))
 
     def offset(self, t: np.ndarray) -> np.ndarray:
         """Cyclopean gaze offset (yaw, pitch) from the reference, shape (2, N)."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -153,11 +152,7 @@ def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
     """Export atomically: a temporary file in the same folder, then a rename over ``path``."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.stem}.", suffix=path.suffix)
-        os.close(fd)
-    except OSError as exc:
-        raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
+    tmp = _reserve_temporary(folder, path)
     try:
         try:
             ok = layer.Export(tmp)
@@ -166,7 +161,6 @@ def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
         if not ok:
             raise WriteError(f"{path}: cannot write (USD could not export the layer)")
         try:
-            os.chmod(tmp, 0o644 & ~_umask())
             os.replace(tmp, path)
         except OSError as exc:
             raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
@@ -175,7 +169,19 @@ def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
             os.unlink(tmp)
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def _reserve_temporary(folder: Path, path: Path) -> str:
+    """Create an empty, uniquely named file beside ``path`` with the target's extension.
+
+    (``tempfile`` would cost a few milliseconds of imports on every farm task.)
+    """
+    for attempt in range(100):
+        tmp = str(folder / f".{path.stem}.{os.getpid()}-{attempt}.tmp{path.suffix}")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
+        os.close(fd)
+        return tmp
+    raise WriteError(f"{path}: cannot write (no free temporary name in {folder})")
