@@ -1,0 +1,1 @@
+"""Check renders and plots of gaze layers (the adapter to OpenImageIO)."""
