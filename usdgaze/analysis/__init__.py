@@ -1,0 +1,1 @@
+"""Analysis: recordings -> nodes -> states -> sequences -> element values; evaluation."""

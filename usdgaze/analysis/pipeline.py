@@ -1,0 +1,246 @@
+"""Recording -> nodes -> states -> sequences -> element values (the paper's analysis).
+
+* The recording is resampled to the node rate (default 60 Hz) and cut into nodes of 6
+  samples (100 ms); a node's gaze is the mean of its valid samples, and it is a blink node
+  when at least half of them are invalid.
+* θ, eq. (1) of the paper, is the angle between the reference gaze vector and the node's
+  gaze vector; the reference is a fixed point (the partner's eyes), the recording's median
+  gaze, or the previous node (free viewing).
+* θ ≥ threshold (2°) is a saccade node, below it a fixation node; runs of one state merge
+  into a sequence, which carries its element values (METHOD.md sec. 2).
+* Where the tracker rate allows (≥ 200 Hz), edges are refined at sample level
+  (``usdgaze.analysis.events``), so events are timed better than one node.
+
+Angles: recordings hold ``x`` + toward the subject's right; here gaze becomes yaw (+ toward
+the subject's left) and pitch (+ up), the convention of the models and the USD layers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from usdgaze.errors import InputError
+from usdgaze.io.recording import Recording
+from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
+
+REFERENCES = ("fixed", "median", "node")
+REFINE_MIN_RATE_HZ = 200.0
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    node_rate_hz: float = 60.0
+    node_ms: float = 100.0
+    reference: str = "median"
+    reference_point: tuple[float, float] = (0.0, 0.0)  # (x, y) degrees, recording convention
+    threshold_deg: float = 2.0
+    blink_invalid_share: float = 0.5
+    refine: bool = True
+
+    def __post_init__(self) -> None:
+        if self.reference not in REFERENCES:
+            raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
+        for name in ("node_rate_hz", "node_ms", "threshold_deg"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"--{name.replace('_', '-')}: must be a positive number")
+        if not 0 < self.blink_invalid_share <= 1:
+            raise InputError("--blink-share: must be in (0, 1]")
+        if self.samples_per_node < 1:
+            raise InputError("--node-ms: a node must hold at least one resampled sample")
+
+    @property
+    def samples_per_node(self) -> int:
+        return int(round(self.node_ms / 1000.0 * self.node_rate_hz))
+
+    @property
+    def node_s(self) -> float:
+        return self.samples_per_node / self.node_rate_hz
+
+
+@dataclass(frozen=True)
+class Nodes:
+    t_start: np.ndarray
+    t_end: np.ndarray
+    yaw: np.ndarray  # node gaze, degrees (NaN for blink nodes)
+    pitch: np.ndarray
+    theta_deg: np.ndarray  # displacement from the reference (NaN for blink nodes)
+    state: np.ndarray  # int8 indices into STATES
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """One merged run of one state with its element values."""
+
+    state: int
+    t_start: float
+    t_end: float
+    magnitude_deg: float = math.nan
+    direction_deg: float = math.nan
+    interval_s: float = math.nan  # blinks: onset since the previous blink's onset
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end - self.t_start
+
+    @property
+    def state_name(self) -> str:
+        return STATES[self.state]
+
+
+@dataclass(frozen=True)
+class Analysis:
+    recording: Recording
+    options: AnalysisOptions
+    nodes: Nodes
+    sequences: list[Sequence]
+    reference_yaw_pitch: tuple[float, float] | None = None
+    refined: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+# --- angles -------------------------------------------------------------------------------------
+
+
+def to_yaw_pitch(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Recording angles (x + right) -> yaw (+ subject's left), pitch (+ up)."""
+    return -np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+
+
+def unit_vectors(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    y, p = np.radians(yaw), np.radians(pitch)
+    return np.stack([np.sin(y) * np.cos(p), np.sin(p), np.cos(y) * np.cos(p)], axis=-1)
+
+
+def theta_deg(yaw, pitch, ref_yaw, ref_pitch) -> np.ndarray:
+    """Eq. (1): the angle between gaze and reference vectors, in degrees."""
+    a = unit_vectors(yaw, pitch)
+    b = unit_vectors(ref_yaw, ref_pitch)
+    cos = np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)
+    # arctan2 of cross and dot keeps precision for the small angles that matter here
+    sin = np.linalg.norm(np.cross(a, b), axis=-1)
+    return np.degrees(np.arctan2(sin, cos))
+
+
+def direction_deg(d_yaw: float, d_pitch: float) -> float:
+    """0 deg = toward the subject's left, 90 deg = up (METHOD.md sec. 2)."""
+    return math.degrees(math.atan2(d_pitch, d_yaw)) % 360.0
+
+
+# --- resampling and nodes -----------------------------------------------------------------------
+
+
+def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, yaw, pitch, valid) at ``rate_hz``: bin means of faster trackers, nearest-sample
+    interpolation of slower ones."""
+    t0 = rec.t[0]
+    n = int(math.floor(rec.duration_s * rate_hz + 1e-9)) + 1
+    yaw, pitch = to_yaw_pitch(rec.x, rec.y)
+    centres = t0 + (np.arange(n) + 0.5) / rate_hz
+    if rec.rate_hz >= rate_hz * 0.999:
+        k = np.minimum(((rec.t - t0) * rate_hz + 1e-9).astype(np.int64), n - 1)
+        total = np.bincount(k, minlength=n).astype(float)
+        v = rec.valid
+        good = np.bincount(k[v], minlength=n).astype(float)
+        sy = np.bincount(k[v], weights=yaw[v], minlength=n)
+        sp = np.bincount(k[v], weights=pitch[v], minlength=n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out_y, out_p = sy / good, sp / good
+        valid = (total > 0) & (good >= 0.5 * total) & (good > 0)
+    else:
+        idx = np.clip(np.searchsorted(rec.t, centres), 1, rec.t.size - 1)
+        nearest = np.where(centres - rec.t[idx - 1] < rec.t[idx] - centres, idx - 1, idx)
+        valid = rec.valid[nearest].copy()
+        both = rec.valid[idx - 1] & rec.valid[idx]
+        w = np.clip((centres - rec.t[idx - 1]) / (rec.t[idx] - rec.t[idx - 1]), 0, 1)
+        out_y = np.where(both, yaw[idx - 1] * (1 - w) + yaw[idx] * w, yaw[nearest])
+        out_p = np.where(both, pitch[idx - 1] * (1 - w) + pitch[idx] * w, pitch[nearest])
+    return centres - 0.5 / rate_hz, np.where(valid, out_y, np.nan), np.where(valid, out_p, np.nan), valid
+
+
+def make_nodes(rec: Recording, opts: AnalysisOptions) -> tuple[Nodes, tuple[float, float] | None]:
+    t, yaw, pitch, valid = resample(rec, opts.node_rate_hz)
+    m = opts.samples_per_node
+    n = t.size // m
+    if n < 1:
+        raise InputError(f"{rec.name}: shorter than one node ({opts.node_ms:g} ms)")
+    t, yaw, pitch, valid = t[: n * m], yaw[: n * m], pitch[: n * m], valid[: n * m]
+    good = valid.reshape(n, m)
+    count = good.sum(axis=1)
+    with np.errstate(invalid="ignore"):
+        ny = np.nansum(yaw.reshape(n, m), axis=1) / np.where(count > 0, count, 1)
+        np_ = np.nansum(pitch.reshape(n, m), axis=1) / np.where(count > 0, count, 1)
+    blink = count < m * (1.0 - opts.blink_invalid_share) + 1e-9
+    blink |= count == 0
+    ny[blink], np_[blink] = np.nan, np.nan
+    ref = None
+    if opts.reference == "node":
+        theta = np.full(n, np.nan)
+        last = None
+        for i in range(n):
+            if blink[i]:
+                continue
+            theta[i] = 0.0 if last is None else float(theta_deg(ny[i], np_[i], ny[last], np_[last]))
+            last = i
+    else:
+        if opts.reference == "fixed":
+            ref = to_yaw_pitch(np.array(opts.reference_point[0]), np.array(opts.reference_point[1]))
+            ref = (float(ref[0]), float(ref[1]))
+        else:
+            ref = (float(np.nanmedian(ny)), float(np.nanmedian(np_)))
+        theta = theta_deg(ny, np_, ref[0], ref[1])
+        theta[blink] = np.nan
+    state = np.where(blink, BLINK, np.where(theta >= opts.threshold_deg, SACCADE, FIXATION))
+    starts = t[::m][:n]
+    return Nodes(starts, starts + opts.node_s, ny, np_, theta, state.astype(np.int8)), ref
+
+
+def merge_runs(state: np.ndarray) -> list[tuple[int, int, int]]:
+    """(state, first node, last node + 1) of each run."""
+    if state.size == 0:
+        return []
+    cuts = np.flatnonzero(state[1:] != state[:-1]) + 1
+    bounds = np.concatenate([[0], cuts, [state.size]])
+    return [(int(state[a]), int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def node_sequences(nodes: Nodes, ref: tuple[float, float] | None) -> list[Sequence]:
+    out = []
+    last_blink_onset = math.nan
+    prev_gaze = None
+    for state, a, b in merge_runs(nodes.state):
+        t0, t1 = float(nodes.t_start[a]), float(nodes.t_end[b - 1])
+        if state == BLINK:
+            out.append(Sequence(state, t0, t1, interval_s=t0 - last_blink_onset))
+            last_blink_onset = t0
+            continue
+        yaw, pitch = nodes.yaw[a:b], nodes.pitch[a:b]
+        magnitude = float(np.median(nodes.theta_deg[a:b]))
+        direction = math.nan
+        if state == SACCADE:
+            if ref is not None:
+                d = (float(np.mean(yaw)) - ref[0], float(np.mean(pitch)) - ref[1])
+            elif prev_gaze is not None:
+                d = (float(yaw[0]) - prev_gaze[0], float(pitch[0]) - prev_gaze[1])
+            else:
+                d = (0.0, 0.0)
+            direction = direction_deg(*d)
+        out.append(Sequence(state, t0, t1, magnitude, direction))
+        prev_gaze = (float(yaw[-1]), float(pitch[-1]))
+    return out
+
+
+def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions()) -> Analysis:
+    """The whole pipeline on one recording."""
+    nodes, ref = make_nodes(rec, opts)
+    sequences = node_sequences(nodes, ref)
+    refined = False
+    if opts.refine and rec.rate_hz >= REFINE_MIN_RATE_HZ:
+        from usdgaze.analysis.events import refine_sequences
+
+        sequences = refine_sequences(rec, opts, nodes, sequences, ref)
+        refined = True
+    return Analysis(rec, opts, nodes, sequences, ref, refined)
