@@ -16,6 +16,8 @@ from usdgaze.model.builtin import BUILTIN_NAMES, builtin_by_sha256, load_builtin
 from usdgaze.model.literature import build_all
 from usdgaze.resources import builtin_models_dir, schemas_dir
 
+from tests.conftest import SHARED_DATA
+
 
 def the_schema():
     return json.loads((schemas_dir() / "model.schema.json").read_text())
@@ -44,19 +46,35 @@ def test_the_schema_is_itself_valid_draft_2020_12():
     jsonschema.Draft202012Validator.check_schema(the_schema())
 
 
-def test_shipped_builtins_are_exactly_what_the_committed_script_builds():
-    for model in build_all():
+@pytest.mark.skipif(not SHARED_DATA.is_dir(), reason=f"real recordings not found at {SHARED_DATA}")
+def test_shipped_builtins_are_exactly_what_the_committed_fitting_script_builds():
+    from usdgaze.analysis.builtin_models import build_all as fit_all
+
+    models = fit_all(SHARED_DATA)
+    for model in models:
         shipped = (builtin_models_dir() / f"{model.name}.json").read_text()
         assert shipped == model_json_text(model), f"{model.name}.json is stale: rerun the script"
-    assert {m.name for m in build_all()} == set(BUILTIN_NAMES)
+    assert {m.name for m in models} == set(BUILTIN_NAMES)
 
 
 def test_builtin_models_say_where_their_numbers_come_from():
     for name in BUILTIN_NAMES:
         prov = load_builtin(name).provenance
-        assert prov["source"] == "literature"
-        assert prov["references"] and prov["notes"]
+        assert prov["source"] == "fitted"
+        assert "Dembinsky" in prov["fitted_on"]
+        assert prov["notes"] and any("Dembinsky" in c for c in prov["data_credits"])
         assert prov["emotion_labelled_data"] is False
+        assert prov["recordings"][0]["file"] == "fixations_all.csv"
+        assert len(prov["recordings"][0]["sha256"]) == 64
+    for name in ("sad", "angry"):
+        assert "derived from happy" in load_builtin(name).provenance["notes"][0]
+
+
+def test_the_literature_recipes_still_build_valid_models():
+    models = build_all()
+    assert [m.name for m in models] == ["neutral", "happy", "angry", "sad", "talking", "listening"]
+    for m in models:
+        assert model_from_dict(model_to_dict(m)).sha256 == m.sha256
 
 
 def test_a_model_round_trips_through_json_with_the_same_sha256(tmp_path, the_sad_model):

@@ -66,8 +66,11 @@ def test_no_clock_host_or_user_leaks_into_the_file(a_layer):
     text = path.read_text()
     for leak in (socket.gethostname(), getpass.getuser(), str(path.parent)):
         assert leak not in text
-    assert "2026" not in text and "time" not in Sdf.Layer.FindOrOpen(str(path)).customLayerData[
-        "usdgaze"]
+    import re
+
+    assert not re.search(r"\b(19|20)\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", text)  # no date or clock
+    assert not any("time" in key.lower() or "date" in key.lower()
+                   for key in Sdf.Layer.FindOrOpen(str(path)).customLayerData["usdgaze"])
 
 
 def test_each_eye_prim_carries_the_same_provenance_in_custom_data(a_layer):

@@ -161,7 +161,9 @@ def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     return centres - 0.5 / rate_hz, np.where(valid, out_y, np.nan), np.where(valid, out_p, np.nan), valid
 
 
-def make_nodes(rec: Recording, opts: AnalysisOptions) -> tuple[Nodes, tuple[float, float] | None]:
+def make_nodes(rec: Recording, opts: AnalysisOptions,
+               median_reference: tuple[float, float] | None = None
+               ) -> tuple[Nodes, tuple[float, float] | None]:
     t, yaw, pitch, valid = resample(rec, opts.node_rate_hz)
     m = opts.samples_per_node
     n = t.size // m
@@ -189,6 +191,8 @@ def make_nodes(rec: Recording, opts: AnalysisOptions) -> tuple[Nodes, tuple[floa
         if opts.reference == "fixed":
             ref = to_yaw_pitch(np.array(opts.reference_point[0]), np.array(opts.reference_point[1]))
             ref = (float(ref[0]), float(ref[1]))
+        elif median_reference is not None:
+            ref = median_reference
         else:
             ref = (float(np.nanmedian(ny)), float(np.nanmedian(np_)))
         theta = theta_deg(ny, np_, ref[0], ref[1])
@@ -233,9 +237,14 @@ def node_sequences(nodes: Nodes, ref: tuple[float, float] | None) -> list[Sequen
     return out
 
 
-def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions()) -> Analysis:
-    """The whole pipeline on one recording."""
-    nodes, ref = make_nodes(rec, opts)
+def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions(),
+            median_reference: tuple[float, float] | None = None) -> Analysis:
+    """The whole pipeline on one recording.
+
+    ``median_reference`` (yaw, pitch) replaces the recording's own median gaze as the
+    reference, for segments of one participant sharing theirs.
+    """
+    nodes, ref = make_nodes(rec, opts, median_reference)
     sequences = node_sequences(nodes, ref)
     refined = False
     if opts.refine and rec.rate_hz >= REFINE_MIN_RATE_HZ:
@@ -244,3 +253,23 @@ def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions()) -> Analys
         sequences = refine_sequences(rec, opts, nodes, sequences, ref)
         refined = True
     return Analysis(rec, opts, nodes, sequences, ref, refined)
+
+
+def participant_medians(recordings: list[Recording]) -> dict[str, tuple[float, float]]:
+    """Each participant's median gaze (yaw, pitch) over all their valid samples."""
+    pooled: dict[str, list[np.ndarray]] = {}
+    for rec in recordings:
+        if rec.participant is None:
+            continue
+        yaw, pitch = to_yaw_pitch(rec.x[rec.valid], rec.y[rec.valid])
+        pooled.setdefault(rec.participant, []).append(np.stack([yaw, pitch]))
+    return {p: tuple(float(v) for v in np.median(np.concatenate(parts, axis=1), axis=1))
+            for p, parts in pooled.items()}
+
+
+def analyze_all(recordings: list[Recording], opts: AnalysisOptions = AnalysisOptions()
+                ) -> list[Analysis]:
+    """Analyse several recordings; with ``--reference median``, segments of one participant
+    (fixation lists) share that participant's own median gaze."""
+    medians = participant_medians(recordings) if opts.reference == "median" else {}
+    return [analyze(rec, opts, medians.get(rec.participant)) for rec in recordings]

@@ -404,11 +404,13 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
                        rate_hz: float = 60.0, max_gap_s: float = 1.0) -> list[Recording]:
     """A fixation list (one row per fixation; the Dembinsky 2024 layout) as recordings.
 
-    Each (participant, label, segment) becomes a recording sampled at ``rate_hz``: during a
-    fixation the gaze rests at its centre; a gap to the next fixation (saccades, blinks or
-    loss, which the list does not tell apart) up to ``max_gap_s`` is filled half by each
-    neighbour; a longer gap splits the segment (segment ``"7.0"``, ``"7.1"``, ...), so no
-    blink is invented. Times are rebuilt from durations and pauses.
+    The rows of one participant and label, in segment order, are one stretch of time: each
+    row's ``pause_after_ms`` is the gap *before* its fixation (the first row of every segment
+    carries the long pause that separated it from the previous one; decision 005). A gap
+    up to ``max_gap_s`` is eye movement the list does not resolve (saccades, short
+    fixations, blinks): its first half keeps the earlier centre, its second half the next
+    one. A longer gap is a loss and starts a new recording, so no blink is invented. The
+    result is sampled at ``rate_hz``; times are rebuilt from durations and pauses.
     """
     path = Path(path)
     if geometry is None:
@@ -444,31 +446,30 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
             raise InputError(f"{path}: line {k}: a duration, pause or centre is not a number") from None
         if not all(map(math.isfinite, values)) or values[0] <= 0 or values[1] < 0:
             raise InputError(f"{path}: line {k}: durations must be positive finite numbers")
-        key = (pid, row[idx["label"]], row[idx["segment"]])
-        groups.setdefault(key, []).append(values)
+        groups.setdefault((pid, row[idx["label"]]), []).append(
+            (_segkey(row[idx["segment"]]), k, values))
     if not groups:
         raise InputError(f"{path}: no fixations match the --label / --participants filters")
     out = []
-    for (pid, lab, seg), rows in sorted(groups.items(),
-                                        key=lambda kv: (kv[0][0], kv[0][1], _segkey(kv[0][2]))):
-        arr = np.asarray(rows)
-        # A pause longer than max_gap_s is a loss, not eye movement: split the segment there.
-        cuts = np.flatnonzero(arr[:-1, 1] / 1000.0 > max_gap_s) + 1
-        pieces = np.split(arr, cuts)
-        for i, piece in enumerate(pieces):
-            name = str(seg) if len(pieces) == 1 else f"{seg}.{i}"
-            rec = _fixations_to_samples(path, piece, geometry, rate_hz, lab, str(pid), name)
+    for (pid, lab), rows in sorted(groups.items()):
+        rows.sort(key=lambda r: (r[0], r[1]))
+        arr = np.asarray([v for _, _, v in rows])
+        # A gap longer than max_gap_s is a loss, not eye movement: a new recording starts.
+        cuts = np.flatnonzero(arr[1:, 1] / 1000.0 > max_gap_s) + 1
+        for i, piece in enumerate(np.split(arr, cuts)):
+            rec = _fixations_to_samples(path, piece, geometry, rate_hz, lab, str(pid), str(i))
             if rec is not None:
                 out.append(rec)
     if not out:
-        raise InputError(f"{path}: no segment long enough to analyse (at least two nodes)")
+        raise InputError(f"{path}: no stretch long enough to analyse (at least two nodes)")
     return out
 
 
 def _fixations_to_samples(path, arr, geometry, rate_hz, label, participant, segment):
-    dur, pause = arr[:, 0] / 1000.0, arr[:, 1] / 1000.0
+    dur = arr[:, 0] / 1000.0
+    gap_before = np.concatenate([[0.0], arr[1:, 1] / 1000.0])
     cx, cy = geometry.degrees(arr[:, 2], arr[:, 3])
-    starts = np.concatenate([[0.0], np.cumsum(dur + pause)[:-1]])
+    starts = np.cumsum(gap_before + np.concatenate([[0.0], dur[:-1]]))
     ends = starts + dur
     total = ends[-1]
     if total * rate_hz < 12:  # shorter than two nodes: nothing to analyse
@@ -476,8 +477,6 @@ def _fixations_to_samples(path, arr, geometry, rate_hz, label, participant, segm
     t = np.arange(0.0, total, 1.0 / rate_hz)
     k = np.searchsorted(starts, t, side="right") - 1
     nxt = np.minimum(k + 1, len(starts) - 1)
-    # In a gap the gaze is moving between two fixations: the first half keeps the earlier
-    # centre, the second half takes the next one.
     second_half = (t >= ends[k]) & (t >= (ends[k] + starts[nxt]) / 2) & (k + 1 < len(starts))
     x = np.where(second_half, cx[nxt], cx[k])
     y = np.where(second_half, cy[nxt], cy[k])

@@ -82,6 +82,27 @@ def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
     return np.maximum(main, PROFILE_PEAK_RATIO * a / PEAK_VELOCITY_LIMIT)
 
 
+def max_amplitude_deg(duration_s: float) -> float:
+    """The largest saccade that fits in ``duration_s`` on the main sequence and below the
+    velocity limit."""
+    by_main = (duration_s - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
+    by_peak = duration_s * PEAK_VELOCITY_LIMIT / PROFILE_PEAK_RATIO
+    return max(0.0, min(by_main, by_peak))
+
+
+def _reachable(position, target, available_s: float):
+    """The target, pulled toward ``position`` if a saccade to it would outlast the sequence
+    (a brief glance does not travel far); returns (target, saccade duration)."""
+    dx, dy = target[0] - position[0], target[1] - position[1]
+    amplitude = math.hypot(dx, dy)
+    limit = max_amplitude_deg(available_s)
+    if amplitude > limit > 0:
+        k = limit / amplitude
+        target = (position[0] + dx * k, position[1] + dy * k)
+        amplitude = limit
+    return target, float(saccade_duration_s(amplitude))
+
+
 def saccade_profile(u: np.ndarray) -> np.ndarray:
     """Fraction of the move done at normalised time u in [0, 1]."""
     u = np.clip(u, 0.0, 1.0)
@@ -151,9 +172,7 @@ class Motion:
                 position = rest  # the shot opens with the gaze already there
                 move_end = start
             else:
-                amplitude = math.hypot(rest[0] - position[0], rest[1] - position[1])
-                d = float(saccade_duration_s(amplitude))
-                d = min(d, 0.8 * (seq.t_end - seq.t_start))
+                rest, d = _reachable(position, rest, seq.t_end - seq.t_start)
                 onsets.append(start)
                 durations.append(d)
                 sources.append(position)

@@ -1,0 +1,219 @@
+"""Fit the built-in models on the real recordings in ``../shared/data`` (committed script).
+
+    python -m usdgaze.analysis.builtin_models ../shared/data usdgaze/model/builtin
+
+* ``talking`` and ``listening``: the Dembinsky et al. 2024 conversation fixation lists,
+  labels SPEAK and LISTEN, all 19 participants, each participant's own median gaze as the
+  reference (the partner's face on the screen). The lists hold no blinks.
+* Blink chains: the real blinks of the IRF (Zemblys et al. 2018) and GazeBase recordings
+  (free viewing, sample-level blink edges), their interval classes scaled so the long-run
+  rate is the conversational one of the literature (26 / min speaking, Bentivoglio 1997;
+  listening between rest and conversation, an assumption).
+* ``happy`` = ``talking``: the paper defines its happy condition as ordinary conversation.
+* ``neutral``: SPEAK and LISTEN pooled, the mean blink rate; the base for intensity.
+* ``sad`` and ``angry``: documented adjustments of ``happy`` (below), because no
+  emotion-labelled recordings are available.
+
+A test refits everything and compares it with the shipped files.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from usdgaze.analysis.fitting import fit_recordings
+from usdgaze.analysis.pipeline import AnalysisOptions
+from usdgaze.io.recording import ScreenGeometry
+from usdgaze.io.trackers import read_recordings
+from usdgaze.model.literature import (
+    BLINKS_PER_MIN_CONVERSATION,
+    BLINKS_PER_MIN_REST,
+    DIRECTION_EDGES,
+    mean_value,
+)
+from usdgaze.model.markov import ElementChain, MarkovModel
+
+# Dembinsky et al. 2024 (data README): screen 2250 x 1500 px, 637 x 439 mm, about 675 mm.
+CONVERSATION_GEOMETRY = ScreenGeometry(2250, 1500, 637, 439, 675)
+CONVERSATION = "conversation_dembinsky2024/fixations_all.csv"
+BLINK_RECORDINGS = [f"irf_lookAtPoint_EL/lookAtPoint_EL_S{k}.npy" for k in range(1, 7)] + [
+    "gazebase_vd1/S_1001_S1_VD1.csv"]
+
+DATA_CREDITS = [
+    "Dembinsky, Watanabe, Dengel & Ishimaru 2024, Eye Movement in a Controlled Dialogue "
+    "Setting, ETRA '24, doi 10.1145/3649902.3653337 (Apache-2.0)",
+    "Zemblys, Niehorster, Komogortsev & Holmqvist 2018, Using machine learning to detect "
+    "events in eye-tracking data, Behavior Research Methods 50(1) (MIT)",
+    "Griffith, Lohr, Abdulin & Komogortsev 2021, GazeBase, Scientific Data 8 (CC BY 4.0)",
+]
+
+TALKING_BLINKS_PER_MIN = BLINKS_PER_MIN_CONVERSATION  # (V) Bentivoglio 1997
+LISTENING_BLINKS_PER_MIN = 0.5 * (BLINKS_PER_MIN_REST + BLINKS_PER_MIN_CONVERSATION)  # assumption
+
+# Sad: saccades downward more often (the paper's finding), gaze averted more and longer
+# (Adams & Kleck: averted gaze reads as sadness). Weights per 45-degree direction sector
+# centred on 0 (the subject's left), 45, 90 (up), ... 270 (down), 315.
+SAD_DIRECTION_WEIGHTS = (1.0, 0.5, 0.5, 0.5, 1.0, 1.8, 2.5, 1.8)
+SAD_AVERSION_DURATION = 1.5  # assumption
+SAD_FIXATION_DURATION = 0.75  # assumption
+SAD_AVERSION_MAGNITUDE = 1.15  # assumption
+# Angry: direct gaze (Adams & Kleck: direct gaze reads as anger).
+ANGRY_AVERSION_DURATION = 0.7  # assumption
+ANGRY_FIXATION_DURATION = 1.3  # assumption
+ANGRY_AVERSION_MAGNITUDE = 0.85  # assumption
+ANGRY_FIXATION_MAGNITUDE = 0.8  # assumption: rests closer to the partner's eyes
+
+
+def _scaled(chain: ElementChain, factor: float, floor: float | None = None) -> ElementChain:
+    edges = chain.edges * factor
+    if floor is not None:
+        edges[0] = max(edges[0], floor)
+        for k in range(1, edges.size):
+            edges[k] = max(edges[k], edges[k - 1] * (1 + 1e-6) + 1e-9)
+    return replace(chain, edges=edges)
+
+
+def _reweighted(chain: ElementChain, weights) -> ElementChain:
+    w = np.asarray(weights, dtype=float)
+    initial = chain.initial * w
+    rows = chain.transitions * w[None, :]
+    return replace(chain, initial=initial / initial.sum(),
+                   transitions=rows / rows.sum(axis=1, keepdims=True))
+
+
+def _with(model: MarkovModel, **changes) -> MarkovModel:
+    return MarkovModel(**{**{f: getattr(model, f) for f in (
+        "name", "emotion", "initial", "transitions", "elements", "node_s", "threshold_deg",
+        "description", "provenance")}, **changes})
+
+
+def _blink_chains(blinks_per_min: float, blink_model: MarkovModel):
+    """Blink chains of the free-viewing fit, intervals scaled to ``blinks_per_min``."""
+    interval = blink_model.element("blink", "interval_s")
+    factor = (60.0 / blinks_per_min) / mean_value(interval)
+    return {"duration_s": blink_model.element("blink", "duration_s"),
+            "interval_s": _scaled(interval, factor)}, factor
+
+
+def _elements_with(model, state, **chains):
+    elements = {s: dict(v) for s, v in model.elements.items()}
+    elements[state].update(chains)
+    return elements
+
+
+def build_all(data: Path) -> list[MarkovModel]:
+    data = Path(data)
+    conv = data / CONVERSATION
+    free = AnalysisOptions(reference="node")
+    blink_source = []
+    for rel in BLINK_RECORDINGS:
+        blink_source += read_recordings(data / rel)
+    # Free viewing supplies the blinks only; its gaze chains are not used.
+    blink_model = fit_recordings(blink_source, "blinks", "free-viewing", free)
+    speak = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="SPEAK")
+    listen = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="LISTEN")
+
+    def conversational(name, emotion, recordings, labels, rate, description, notes):
+        chains, factor = _blink_chains(rate, blink_model)
+        model = fit_recordings(recordings, name, emotion, AnalysisOptions(reference="median"),
+                               description=description, blinks_from=_with(
+                                   blink_model, elements=_elements_with(blink_model, "blink",
+                                                                        **chains)))
+        prov = dict(model.provenance)
+        prov.update({
+            "fitted_on": f"Dembinsky et al. 2024 conversation fixation lists ({labels})",
+            "emotion_labelled_data": False,
+            "blinks": {"recordings": [Path(r).name for r in BLINK_RECORDINGS],
+                       "blinks_per_min": rate, "interval_scale": round(factor, 6)},
+            "data_credits": DATA_CREDITS,
+            "notes": notes,
+            "built_by": "python -m usdgaze.analysis.builtin_models ../shared/data "
+                        "usdgaze/model/builtin",
+        })
+        return _with(model, provenance=prov)
+
+    talking = conversational(
+        "talking", "talking", speak, "SPEAK", TALKING_BLINKS_PER_MIN,
+        "Speaker in conversation, fitted on real recordings (talking).",
+        ["gaze chains fitted on the SPEAK fixation lists of 19 participants",
+         "blink chains from real IRF and GazeBase blinks, 26 blinks/min (Bentivoglio 1997)"])
+    listening = conversational(
+        "listening", "listening", listen, "LISTEN", LISTENING_BLINKS_PER_MIN,
+        "Listener in conversation, fitted on real recordings.",
+        ["gaze chains fitted on the LISTEN fixation lists of 19 participants",
+         "blink chains from real IRF and GazeBase blinks, 21.5 blinks/min (between rest and "
+         "conversation, an assumption)"])
+    happy = _with(talking, name="happy", emotion="happy",
+                  description="Happy = ordinary conversation while speaking (the paper's own "
+                              "definition), fitted on real recordings (talking).",
+                  provenance={**talking.provenance, "notes": talking.provenance["notes"] + [
+                      "happy is the paper's ordinary-conversation condition: the talking model"]})
+    neutral = conversational(
+        "neutral", "neutral", speak + listen, "SPEAK and LISTEN",
+        0.5 * (TALKING_BLINKS_PER_MIN + LISTENING_BLINKS_PER_MIN),
+        "Talking and listening pooled; the base for emotion intensity.",
+        ["gaze chains fitted on SPEAK and LISTEN pooled",
+         "blink rate the mean of talking and listening"])
+
+    sad_elements = _elements_with(happy, "saccade",
+                                  direction_deg=_reweighted(happy.element("saccade", "direction_deg"),
+                                                            SAD_DIRECTION_WEIGHTS),
+                                  duration_s=_scaled(happy.element("saccade", "duration_s"),
+                                                     SAD_AVERSION_DURATION),
+                                  magnitude_deg=_scaled(happy.element("saccade", "magnitude_deg"),
+                                                        SAD_AVERSION_MAGNITUDE, floor=2.0))
+    sad_elements["fixation"]["duration_s"] = _scaled(happy.element("fixation", "duration_s"),
+                                                     SAD_FIXATION_DURATION)
+    derived_note = "derived from happy: no emotion-labelled recordings are available"
+    sad = _with(happy, name="sad", emotion="sad", elements=sad_elements,
+                description="Sad: happy adjusted to more downward, longer and larger aversions.",
+                provenance={**happy.provenance, "notes": [
+                    derived_note,
+                    "saccade directions reweighted toward down (Iwao et al.: sad saccades go "
+                    "downward more often; Adams & Kleck: averted gaze reads as sadness)",
+                    f"aversion durations x{SAD_AVERSION_DURATION}, fixation durations "
+                    f"x{SAD_FIXATION_DURATION}, aversion magnitudes x{SAD_AVERSION_MAGNITUDE}: "
+                    "assumptions"]})
+    angry_elements = _elements_with(happy, "saccade",
+                                    duration_s=_scaled(happy.element("saccade", "duration_s"),
+                                                       ANGRY_AVERSION_DURATION),
+                                    magnitude_deg=_scaled(happy.element("saccade", "magnitude_deg"),
+                                                          ANGRY_AVERSION_MAGNITUDE, floor=2.0))
+    angry_elements["fixation"]["duration_s"] = _scaled(happy.element("fixation", "duration_s"),
+                                                       ANGRY_FIXATION_DURATION)
+    angry_elements["fixation"]["magnitude_deg"] = _scaled(
+        happy.element("fixation", "magnitude_deg"), ANGRY_FIXATION_MAGNITUDE)
+    angry = _with(happy, name="angry", emotion="angry", elements=angry_elements,
+                  description="Angry: happy adjusted to more direct gaze, shorter and smaller "
+                              "aversions.",
+                  provenance={**happy.provenance, "notes": [
+                      derived_note, "direct gaze reads as anger (Adams & Kleck)",
+                      f"aversion durations x{ANGRY_AVERSION_DURATION}, fixation durations "
+                      f"x{ANGRY_FIXATION_DURATION}, aversion magnitudes "
+                      f"x{ANGRY_AVERSION_MAGNITUDE}, fixation magnitudes "
+                      f"x{ANGRY_FIXATION_MAGNITUDE}: assumptions"]})
+    assert len(DIRECTION_EDGES) == len(SAD_DIRECTION_WEIGHTS) + 1
+    return [neutral, happy, angry, sad, talking, listening]
+
+
+def main(argv=None) -> int:
+    from usdgaze.io.model_file import write_model
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m usdgaze.analysis.builtin_models DATA_DIR OUT_DIR", file=sys.stderr)
+        return 2
+    out = Path(args[1])
+    out.mkdir(parents=True, exist_ok=True)
+    for model in build_all(Path(args[0])):
+        write_model(model, out / f"{model.name}.json")
+        print(f"{model.name}: {model.sha256}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,100 @@
+"""Recordings -> analysed sequences -> a fitted model, with provenance."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from usdgaze.analysis.pipeline import Analysis, AnalysisOptions, analyze_all
+from usdgaze.errors import InputError
+from usdgaze.io.recording import Recording
+from usdgaze.model.fit import DEFAULT_ALPHA, DEFAULT_CLASSES, ClassSpec, fit_model
+from usdgaze.model.markov import ELEMENTS, STATES, MarkovModel
+
+
+def sequence_values(seq) -> tuple[int, dict[str, float]]:
+    """(state, element values) of an analysed sequence, in the model's element names."""
+    values = {"duration_s": seq.duration_s}
+    if STATES[seq.state] == "saccade":
+        values.update(magnitude_deg=seq.magnitude_deg, direction_deg=seq.direction_deg)
+    elif STATES[seq.state] == "fixation":
+        values.update(magnitude_deg=seq.magnitude_deg)
+    else:
+        values.update(interval_s=seq.interval_s)
+    return seq.state, values
+
+
+def segments_of(analyses: Sequence[Analysis]):
+    return [[sequence_values(s) for s in a.sequences] for a in analyses]
+
+
+def file_digest(path: str) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
+                   opts: AnalysisOptions = AnalysisOptions(), alpha: float = DEFAULT_ALPHA,
+                   classes: Mapping = DEFAULT_CLASSES, description: str = "",
+                   blinks_from: MarkovModel | None = None) -> MarkovModel:
+    """Analyse every recording and fit one model, pooling them.
+
+    ``blinks_from`` supplies the blink chains (duration, interval) when the recordings hold
+    no blinks, or should not define them (fixation lists, for instance).
+    """
+    analyses = analyze_all(recordings, opts)
+    sources = sorted({rec.source for rec in recordings})
+    provenance = {
+        "source": "fitted",
+        "recordings": [{"file": Path(s).name, "sha256": file_digest(s)} for s in sources],
+        "filters": sorted({f"label={r.label}" for r in recordings if r.label}),
+        "analysis": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()},
+        "smoothing_alpha": alpha,
+        "segments": len(analyses),
+        "seconds": round(sum(r.duration_s for r in recordings), 3),
+    }
+    if blinks_from is not None:
+        provenance["blink_chains_from"] = {"model": blinks_from.name, "sha256": blinks_from.sha256}
+    model, counts = fit_model(segments_of(analyses), name, emotion, classes=classes,
+                              alpha=alpha, node_s=opts.node_s,
+                              threshold_deg=opts.threshold_deg, description=description,
+                              provenance=provenance,
+                              blink_chains=None if blinks_from is None
+                              else blinks_from.elements["blink"])
+    return model
+
+
+def read_classes(path: str) -> dict[tuple[str, str], ClassSpec]:
+    """Class edges from JSON: {"saccade.magnitude_deg": {"edges": [...], "scale": "linear"}}."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: classes file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a readable JSON classes file ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: must hold an object of element -> classes")
+    classes = dict(DEFAULT_CLASSES)
+    for key, spec in data.items():
+        state, _, element = key.partition(".")
+        if element not in ELEMENTS.get(state, ()):
+            raise InputError(f"{path}: '{key}' is not an element (such as saccade.magnitude_deg)")
+        if not isinstance(spec, dict) or not isinstance(spec.get("edges"), list):
+            raise InputError(f"{path}: '{key}' needs an 'edges' list")
+        try:
+            edges = tuple(float(e) for e in spec["edges"])
+        except (TypeError, ValueError):
+            raise InputError(f"{path}: '{key}.edges' must be numbers") from None
+        if len(edges) < 2 or any(b <= a for a, b in zip(edges, edges[1:])):
+            raise InputError(f"{path}: '{key}.edges' must be at least two increasing numbers")
+        scale = spec.get("scale", DEFAULT_CLASSES[(state, element)].scale)
+        if scale not in ("linear", "log", "circular"):
+            raise InputError(f"{path}: '{key}.scale' must be linear, log or circular")
+        classes[(state, element)] = ClassSpec(edges, scale)
+    return classes

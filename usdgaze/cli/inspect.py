@@ -1,0 +1,73 @@
+"""usdgaze inspect: print a model's tables; with --plots, draw them to PNG files.
+
+example:
+  usdgaze inspect talking.json
+  usdgaze inspect sad --plots figures/        # a built-in model by name
+  (--plots needs the [plots] extra: pip install 'usdgaze[plots]')
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("inspect", help="print (and plot) a model's tables", description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("model", metavar="MODEL", help="a model JSON file or a built-in name")
+    p.add_argument("--plots", metavar="DIR", help="write transition matrices, direction rose and "
+                   "duration histograms as PNG files here")
+    p.set_defaults(run=run)
+
+
+def load(name_or_path: str):
+    from usdgaze.io.model_file import read_model
+    from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
+
+    if name_or_path in BUILTIN_NAMES and not Path(name_or_path).exists():
+        return load_builtin(name_or_path)
+    return read_model(name_or_path)
+
+
+def _row(values) -> str:
+    return " ".join(f"{v:6.3f}" for v in values)
+
+
+def format_tables(model) -> str:
+    from usdgaze.model.markov import ELEMENTS, STATES
+    from usdgaze.model.literature import mean_value
+
+    out = [f"model {model.name} (emotion {model.emotion})  sha256 {model.sha256}",
+           model.description, "",
+           "states             " + " ".join(f"{s[:6]:>6}" for s in STATES),
+           "initial            " + _row(model.initial)]
+    for i, s in enumerate(STATES):
+        out.append(f"from {s:<14}" + _row(model.transitions[i]))
+    for state, names in ELEMENTS.items():
+        for name in names:
+            c = model.element(state, name)
+            out += ["", f"{state}.{name}  ({c.scale}, long-run mean {mean_value(c):.3g})",
+                    "classes            " + " ".join(
+                        f"{f'{a:.3g}-{b:.3g}':>13}" for a, b in zip(c.edges[:-1], c.edges[1:])),
+                    "initial            " + " ".join(f"{v:13.3f}" for v in c.initial)]
+            for k, row in enumerate(c.transitions):
+                out.append(f"from class {k:<8}" + " ".join(f"{v:13.3f}" for v in row))
+    prov = model.provenance
+    if prov:
+        out += ["", "provenance: " + ", ".join(f"{k}={v}" for k, v in sorted(prov.items())
+                                               if k in ("source", "fitted_on", "segments",
+                                                        "seconds", "sequences"))]
+    return "\n".join(out)
+
+
+def run(args) -> int:
+    model = load(args.model)
+    print(format_tables(model), file=sys.stdout)
+    if args.plots:
+        from usdgaze.render.model_plots import write_model_plots
+
+        for path in write_model_plots(model, Path(args.plots)):
+            print(f"wrote {path}", file=sys.stdout)
+    return 0
