@@ -12,7 +12,7 @@ from usdgaze.analysis.pipeline import Analysis, AnalysisOptions, analyze_all
 from usdgaze.errors import InputError
 from usdgaze.io.recording import Recording
 from usdgaze.model.fit import DEFAULT_ALPHA, DEFAULT_CLASSES, ClassSpec, fit_model
-from usdgaze.model.markov import ELEMENTS, STATES, MarkovModel
+from usdgaze.model.markov import BLINK, ELEMENTS, STATES, MarkovModel
 
 
 def sequence_values(seq) -> tuple[int, dict[str, float]]:
@@ -27,8 +27,58 @@ def sequence_values(seq) -> tuple[int, dict[str, float]]:
     return seq.state, values
 
 
+def bridge_blinks(sequences) -> list[tuple[int, dict[str, float]]]:
+    """The fitting view of one recording's sequences (decision 006).
+
+    In synthesis a blink interrupts the running gaze sequence, which resumes after it
+    (METHOD.md sec. 2). So a blink between two sequences of the same state does not end
+    that sequence: the two merge into one spanning the blink, and the blink is kept for the
+    blink chains only (``chain: 0``). A blink between different states stays in the state
+    chain, and each neighbour extends to the blink's midpoint.
+    """
+    from usdgaze.analysis.pipeline import Sequence
+
+    seqs = list(sequences)
+    entries: list[list] = []  # [sequence, in_state_chain]
+    last_gaze = None  # index in entries of the last gaze sequence in the chain
+    k = 0
+    while k < len(seqs):
+        s = seqs[k]
+        nxt = seqs[k + 1] if k + 1 < len(seqs) else None
+        if (s.state == BLINK and last_gaze is not None and last_gaze == len(entries) - 1
+                and nxt is not None and nxt.state == entries[last_gaze][0].state):
+            a = entries[last_gaze][0]
+            wa, wb = a.duration_s, nxt.duration_s
+            mag = (a.magnitude_deg * wa + nxt.magnitude_deg * wb) / (wa + wb)
+            entries[last_gaze][0] = Sequence(a.state, a.t_start, nxt.t_end, mag,
+                                             a.direction_deg if wa >= wb else nxt.direction_deg)
+            entries.append([s, False])
+            # the merged sequence stays the chain's last gaze entry
+            entries[last_gaze], entries[-1] = entries[-1], entries[last_gaze]
+            last_gaze = len(entries) - 1
+            k += 2
+            continue
+        entries.append([s, True])
+        if s.state != BLINK:
+            last_gaze = len(entries) - 1
+        k += 1
+    out = []
+    for s, in_chain in entries:
+        state, values = sequence_values(s)
+        if state == BLINK:
+            values["chain"] = 1.0 if in_chain else 0.0
+        out.append((state, values))
+    # Neighbours of a blink that stays in the chain extend to the blink's midpoint.
+    for i, (state, values) in enumerate(out):
+        if state == BLINK and values["chain"]:
+            for j in (i - 1, i + 1):
+                if 0 <= j < len(out) and out[j][0] != BLINK:
+                    out[j][1]["duration_s"] += entries[i][0].duration_s / 2
+    return out
+
+
 def segments_of(analyses: Sequence[Analysis]):
-    return [[sequence_values(s) for s in a.sequences] for a in analyses]
+    return [bridge_blinks(a.sequences) for a in analyses]
 
 
 def file_digest(path: str) -> str:

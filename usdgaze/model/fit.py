@@ -139,7 +139,10 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
     for seg in segments:
         if not seg:
             continue
-        states = [s for s, _ in seg]
+        # Blinks bridged inside one gaze sequence count for the blink chains only.
+        states = [s for s, v in seg if v.get("chain", 1.0)]
+        if not states:
+            continue
         first[states[0]] += 1
         for s in states:
             marginal[s] += 1
