@@ -111,11 +111,11 @@ def test_blinks_close_fully_within_0_to_1_and_close_faster_than_they_open():
     b = motion.blink(t)
     assert b.min() >= 0.0 and b.max() <= 1.0
     blink = motion.timeline.blinks[3]
-    tt = np.linspace(blink.t_onset, blink.t_onset + blink.duration_s, 1001)
+    tt = np.linspace(blink.t_onset, blink.t_onset + blink.lid_duration_s, 1001)
     bb = motion.blink(tt)
     assert bb.max() == pytest.approx(1.0, abs=1e-3)
     peak = tt[np.argmax(bb)] - blink.t_onset
-    assert peak < (blink.duration_s - peak) / 2.5
+    assert peak < (blink.lid_duration_s - peak) / 2.5
 
 
 def test_angles_stay_inside_the_oculomotor_range():

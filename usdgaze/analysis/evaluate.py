@@ -94,3 +94,199 @@ def match(detected: list[Interval], human: list[Interval], kind: int) -> Score:
 def detected_events(analysis) -> list[Interval]:
     return [Interval(s.state, s.t_start, s.t_end, s.magnitude_deg)
             for s in analysis.sequences if s.state in (SACCADE, BLINK)]
+
+
+# --- detection against human labels ----------------------------------------------------------
+
+IRF_FILES = [f"irf_lookAtPoint_EL/lookAtPoint_EL_S{k}.npy" for k in range(1, 7)]
+
+
+def evaluate_detection(data_dir, refine: bool = True) -> dict:
+    """Event F1 of the analysis (free viewing, previous-node reference) on the IRF files."""
+    from pathlib import Path
+
+    from usdgaze.analysis.pipeline import AnalysisOptions, analyze
+    from usdgaze.io.trackers import read_irf_npy
+
+    per_file = []
+    sacc, blink = Score(), Score()
+    for rel in IRF_FILES:
+        rec = read_irf_npy(Path(data_dir) / rel)
+        a = analyze(rec, AnalysisOptions(reference="node", refine=refine))
+        det, hum = detected_events(a), human_events(rec)
+        s, b = match(det, hum, SACCADE), match(det, hum, BLINK)
+        sacc += s
+        blink += b
+        per_file.append({"file": Path(rel).name, "saccade": vars(s) | {"f1": s.f1},
+                         "blink": vars(b) | {"f1": b.f1}})
+    return {"refined": refine, "saccade_f1": sacc.f1, "blink_f1": blink.f1,
+            "saccade": vars(sacc), "blink": vars(blink), "files": per_file}
+
+
+# --- likelihood: first-order against order-0 ----------------------------------------------------
+
+
+def _floor(p: float) -> float:
+    return max(p, 1e-9)
+
+
+def event_log_likelihoods(model, segments) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per recording: the log-probability of each event under the first-order chains and
+    under an order-0 model with the same classes (each class at its marginal rate)."""
+    from usdgaze.model.literature import stationary
+    from usdgaze.model.markov import ELEMENTS, STATES, normalized_rows
+
+    state_rows = normalized_rows(model.transitions)
+    state_marginal = stationary(state_rows)
+    chains = {(s, e): model.element(s, e) for s, names in ELEMENTS.items() for e in names}
+    marginals = {k: stationary(normalized_rows(c.transitions)) for k, c in chains.items()}
+    first_all, zero_all = [], []
+    for seg in segments:
+        first, zero = [], []
+        states = [s for s, v in seg if v.get("chain", 1.0)]
+        prev = None
+        for s in states:
+            p1 = model.initial[s] if prev is None else state_rows[prev, s]
+            first.append(math.log(_floor(p1)))
+            zero.append(math.log(_floor(state_marginal[s])))
+            prev = s
+        for (state, el), chain in chains.items():
+            si = STATES.index(state)
+            values = [v[el] for s, v in seg if s == si and el in v and math.isfinite(v[el])]
+            classes = [chain.class_of(x) for x in values]
+            rows = normalized_rows(chain.transitions)
+            for k, c in enumerate(classes):
+                p1 = chain.initial[c] if k == 0 else rows[classes[k - 1], c]
+                first.append(math.log(_floor(p1)))
+                zero.append(math.log(_floor(marginals[(state, el)][c])))
+        first_all.append(np.asarray(first))
+        zero_all.append(np.asarray(zero))
+    return first_all, zero_all
+
+
+def bootstrap_mean_difference(first: list[np.ndarray], zero: list[np.ndarray],
+                              reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """Mean per-event log-likelihood gain and its 95 % interval, recordings resampled."""
+    from usdgaze.synth.rng import Stream, stream_key
+
+    sums = np.array([float((f - z).sum()) for f, z in zip(first, zero)])
+    counts = np.array([f.size for f in first], dtype=float)
+    keep = counts > 0
+    sums, counts = sums[keep], counts[keep]
+    estimate = sums.sum() / counts.sum()
+    stream = Stream(stream_key(seed, "bootstrap", "evaluate", "coherency"))
+    n = sums.size
+    stats = np.empty(reps)
+    for r in range(reps):
+        idx = np.minimum((stream.uniforms(n) * n).astype(int), n - 1)
+        stats[r] = sums[idx].sum() / counts[idx].sum()
+    lo, hi = np.percentile(stats, [2.5, 97.5])
+    return float(estimate), float(lo), float(hi)
+
+
+CONVERSATION = "conversation_dembinsky2024/fixations_all.csv"
+TRAIN_PARTICIPANTS = (0, 12)
+TEST_PARTICIPANTS = (13, 18)
+
+
+def _conversation(data_dir, label, participants):
+    from pathlib import Path
+
+    from usdgaze.analysis.builtin_models import CONVERSATION_GEOMETRY
+    from usdgaze.io.trackers import read_recordings
+
+    return read_recordings(Path(data_dir) / CONVERSATION, "fixations", CONVERSATION_GEOMETRY,
+                           label=label, participants=participants)
+
+
+def evaluate_coherency(data_dir) -> dict:
+    """Held-out log-likelihood per event: first-order chains against order-0, per label."""
+    from usdgaze.analysis.fitting import fit_recordings, segments_of
+    from usdgaze.analysis.pipeline import analyze_all
+    from usdgaze.model.builtin import load_builtin
+
+    out = {"train_participants": list(TRAIN_PARTICIPANTS),
+           "test_participants": list(TEST_PARTICIPANTS), "labels": {}}
+    for label in ("SPEAK", "LISTEN"):
+        train = _conversation(data_dir, label, TRAIN_PARTICIPANTS)
+        test = _conversation(data_dir, label, TEST_PARTICIPANTS)
+        model = fit_recordings(train, label.lower(), label.lower(),
+                               blinks_from=load_builtin("talking"))
+        first, zero = event_log_likelihoods(model, segments_of(analyze_all(test)))
+        gain, lo, hi = bootstrap_mean_difference(first, zero)
+        out["labels"][label] = {
+            "events": int(sum(f.size for f in first)),
+            "first_order_per_event": float(np.concatenate(first).mean()),
+            "order0_per_event": float(np.concatenate(zero).mean()),
+            "gain_per_event": gain, "gain_95ci": [lo, hi]}
+    return out
+
+
+# --- parameter recovery ---------------------------------------------------------------------------
+
+
+def total_variation(p: np.ndarray, q: np.ndarray) -> float:
+    return 0.5 * float(np.abs(np.asarray(p) - np.asarray(q)).sum())
+
+
+def motion_recording(model, hours: float, seed: int = 1, rate_hz: float = 200.0):
+    """Synthesized motion as a recording: the gaze offset from the reference, invalid while
+    the lid covers the pupil (closure >= 0.5), as a tracker loses the eye."""
+    from usdgaze.io.recording import Recording
+    from usdgaze.synth.curves import synthesize
+    from usdgaze.synth.rng import Streams
+
+    duration = hours * 3600.0
+    motion = synthesize(model, duration, Streams(seed, "recovery", "subject"))
+    t = np.arange(0.0, duration, 1.0 / rate_hz)
+    offset = motion.offset(t)
+    valid = motion.blink(t) < 0.5
+    return Recording(source=f"synthetic:{model.name}", format="synthetic", t=t,
+                     x=np.where(valid, -offset[0], np.nan), y=np.where(valid, offset[1], np.nan),
+                     valid=valid)
+
+
+def model_classes(model):
+    from usdgaze.model.fit import ClassSpec
+    from usdgaze.model.markov import ELEMENTS
+
+    return {(s, e): ClassSpec(tuple(model.element(s, e).edges), model.element(s, e).scale)
+            for s, names in ELEMENTS.items() for e in names}
+
+
+def evaluate_recovery(model, hours: float = 10.0, seed: int = 1) -> dict:
+    """Fit -> generate ``hours`` at 60 Hz -> analyse -> refit; distances row by row."""
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.model.markov import ELEMENTS, normalized_rows
+    from usdgaze.synth.timeline import gaze_transition_rows
+
+    rec = motion_recording(model, hours, seed)
+    opts = AnalysisOptions(reference="fixed", reference_point=(0.0, 0.0),
+                           threshold_deg=model.threshold_deg, refine=True)
+    refit = fit_recordings([rec], model.name, model.emotion, opts, classes=model_classes(model))
+    orig_rows, new_rows = gaze_transition_rows(model), gaze_transition_rows(refit)
+    state_tv = {f"{name}": total_variation(orig_rows[i], new_rows[i])
+                for i, name in enumerate(("saccade", "fixation"))}
+    elements = {}
+    weighted, weight = 0.0, 0.0
+    for state, names in ELEMENTS.items():
+        for el in names:
+            a = normalized_rows(model.element(state, el).transitions)
+            b = normalized_rows(refit.element(state, el).transitions)
+            pa = _stationary_weights(model.element(state, el))
+            tvs = [total_variation(a[k], b[k]) for k in range(a.shape[0])]
+            elements[f"{state}.{el}"] = {"rows": tvs,
+                                         "mean": float(np.dot(pa, tvs))}
+            weighted += float(np.dot(pa, tvs))
+            weight += 1.0
+    return {"model": model.name, "hours": hours,
+            "state_rows_tv": state_tv, "max_state_row_tv": max(state_tv.values()),
+            "elements": elements, "element_rows_weighted_mean_tv": weighted / weight}
+
+
+def _stationary_weights(chain) -> np.ndarray:
+    from usdgaze.model.literature import stationary
+    from usdgaze.model.markov import normalized_rows
+
+    return stationary(normalized_rows(chain.transitions))

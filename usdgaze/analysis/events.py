@@ -138,42 +138,108 @@ def sample_events(rec, opts) -> list[Event]:
 
 
 def refine_sequences(rec, opts, nodes, sequences, ref):
-    """Sequences with sample-level edges (see the module docstring)."""
+    """Sequences with sample-level edges (see the module docstring).
+
+    With a fixed or median reference: the node-level gaze sequences (blinks taken out, a
+    blink's nodes split between its neighbours) get their boundaries moved to where the
+    sample-level θ crosses the threshold; then every sample-level blink (a run of invalid
+    samples) is cut into the gaze timeline with its exact edges, short ones included.
+    """
     from usdgaze.analysis.pipeline import Sequence, theta_deg, to_yaw_pitch
 
     if opts.reference == "node":
         return _sequences_from_events(rec, sample_events(rec, opts))
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     t = rec.t
-    theta = theta_deg(yaw, pitch, ref[0], ref[1])
-    blinks = blink_runs(t, rec.valid)
     dt = float(np.median(np.diff(t)))
-    blink_t = [(float(t[a]), float(t[b - 1] + dt)) for a, b in blinks]
+    theta = theta_deg(yaw, pitch, ref[0], ref[1])
+    gaze = _gaze_only(sequences)
+    if not gaze:
+        return sequences
     node = opts.node_s
-    out = []
-    edges = [s.t_start for s in sequences] + [sequences[-1].t_end]
-    new_edges = list(edges)
-    for k in range(1, len(sequences)):
-        a, b = sequences[k - 1], sequences[k]
+    edges = [g.t_start for g in gaze] + [gaze[-1].t_end]
+    for k in range(1, len(gaze)):
         tb = edges[k]
-        if BLINK in (a.state, b.state):
-            near = [(lo, hi) for lo, hi in blink_t if lo <= tb + node and hi >= tb - node]
-            if near:
-                new_edges[k] = near[0][0] if b.state == BLINK else near[-1][1]
-            continue
         lo, hi = np.searchsorted(t, [tb - node, tb + node])
         seg = theta[lo:hi] - opts.threshold_deg
         good = np.isfinite(seg)
         cross = np.flatnonzero(good[:-1] & good[1:] & (np.sign(seg[:-1]) != np.sign(seg[1:])))
         if cross.size:
             ct = t[lo + cross + 1]
-            new_edges[k] = float(ct[np.argmin(np.abs(ct - tb))])
-    for k, s in enumerate(sequences):
-        t0, t1 = new_edges[k], new_edges[k + 1]
-        if t1 - t0 <= 0:
+            edges[k] = float(ct[np.argmin(np.abs(ct - tb))])
+    timeline = []
+    for k, g in enumerate(gaze):
+        t0, t1 = edges[k], edges[k + 1]
+        if t1 <= t0:
             continue
-        out.append(Sequence(s.state, t0, t1, s.magnitude_deg, s.direction_deg, s.interval_s))
-    return _fix_intervals(out)
+        if timeline and timeline[-1].state == g.state:
+            timeline[-1] = _joined(timeline[-1], Sequence(g.state, t0, t1, g.magnitude_deg,
+                                                          g.direction_deg))
+            continue
+        timeline.append(Sequence(g.state, t0, t1, g.magnitude_deg, g.direction_deg))
+    blinks = [(float(t[a]), float(t[b - 1] + dt)) for a, b in blink_runs(t, rec.valid)]
+    return _fix_intervals(_cut_blinks(timeline, blinks))
+
+
+def _joined(a, b):
+    from usdgaze.analysis.pipeline import Sequence
+
+    wa, wb = a.duration_s, b.duration_s
+    return Sequence(a.state, a.t_start, b.t_end,
+                    (a.magnitude_deg * wa + b.magnitude_deg * wb) / (wa + wb),
+                    a.direction_deg if wa >= wb else b.direction_deg)
+
+
+def _gaze_only(sequences):
+    """Node-level sequences without blinks; a blink's time goes half to each neighbour,
+    and neighbours of one state join."""
+    from usdgaze.analysis.pipeline import Sequence
+
+    out = []
+    seqs = list(sequences)
+    for k, s in enumerate(seqs):
+        if s.state == BLINK:
+            continue
+        t0, t1 = s.t_start, s.t_end
+        if k > 0 and seqs[k - 1].state == BLINK:
+            t0 = seqs[k - 1].t_start + seqs[k - 1].duration_s / 2 if k > 1 else seqs[0].t_start
+        if k + 1 < len(seqs) and seqs[k + 1].state == BLINK:
+            nb = seqs[k + 1]
+            t1 = nb.t_start + nb.duration_s / 2 if k + 2 < len(seqs) else nb.t_end
+        cur = Sequence(s.state, t0, t1, s.magnitude_deg, s.direction_deg)
+        if out and out[-1].state == s.state:
+            out[-1] = _joined(out[-1], cur)
+        else:
+            out.append(cur)
+    return out
+
+
+def _cut_blinks(timeline, blinks):
+    """Insert blink intervals into a gap-free gaze timeline, cutting what they overlap."""
+    from usdgaze.analysis.pipeline import Sequence
+
+    if not blinks:
+        return timeline
+    out = []
+    bi = 0
+    for g in timeline:
+        start = g.t_start
+        while bi < len(blinks) and blinks[bi][0] < g.t_end:
+            b0, b1 = blinks[bi]
+            if b1 <= start:
+                bi += 1
+                continue
+            if b0 > start:
+                out.append(Sequence(g.state, start, b0, g.magnitude_deg, g.direction_deg))
+            if not out or out[-1].state != BLINK or out[-1].t_end < b0:
+                out.append(Sequence(BLINK, max(b0, g.t_start if not out else b0), b1))
+            start = max(start, b1)
+            if b1 > g.t_end:
+                break
+            bi += 1
+        if start < g.t_end:
+            out.append(Sequence(g.state, start, g.t_end, g.magnitude_deg, g.direction_deg))
+    return out
 
 
 def _fix_intervals(seqs):

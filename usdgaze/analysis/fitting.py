@@ -77,8 +77,30 @@ def bridge_blinks(sequences) -> list[tuple[int, dict[str, float]]]:
     return out
 
 
+MAX_BLINK_S = 0.5  # longer tracker loss is not a blink (the eye was lost, or the head turned)
+
+
+def split_at_losses(sequences) -> list[list]:
+    """Runs of sequences between tracker losses longer than any blink."""
+    runs, current = [], []
+    for s in sequences:
+        if s.state == BLINK and s.duration_s > MAX_BLINK_S:
+            if current:
+                runs.append(current)
+            current = []
+            continue
+        current.append(s)
+    if current:
+        runs.append(current)
+    return runs
+
+
 def segments_of(analyses: Sequence[Analysis]):
-    return [bridge_blinks(a.sequences) for a in analyses]
+    """Fitting segments: each recording split at long losses, blinks bridged."""
+    from usdgaze.analysis.events import _fix_intervals
+
+    return [bridge_blinks(_fix_intervals(run)) for a in analyses
+            for run in split_at_losses(a.sequences)]
 
 
 def file_digest(path: str) -> str:
@@ -102,7 +124,8 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
     sources = sorted({rec.source for rec in recordings})
     provenance = {
         "source": "fitted",
-        "recordings": [{"file": Path(s).name, "sha256": file_digest(s)} for s in sources],
+        "recordings": [{"file": Path(s).name, "sha256": file_digest(s)} if Path(s).is_file()
+                       else {"file": s} for s in sources],
         "filters": sorted({f"label={r.label}" for r in recordings if r.label}),
         "analysis": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()},
         "smoothing_alpha": alpha,

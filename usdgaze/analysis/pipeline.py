@@ -247,7 +247,7 @@ def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions(),
     nodes, ref = make_nodes(rec, opts, median_reference)
     sequences = node_sequences(nodes, ref)
     refined = False
-    if opts.refine and rec.rate_hz >= REFINE_MIN_RATE_HZ:
+    if opts.refine and rec.rate_hz >= REFINE_MIN_RATE_HZ * 0.999:
         from usdgaze.analysis.events import refine_sequences
 
         sequences = refine_sequences(rec, opts, nodes, sequences, ref)

@@ -44,7 +44,8 @@ DEFAULT_CLASSES: dict[tuple[str, str], ClassSpec] = {
     ("saccade", "duration_s"): ClassSpec(log_edges(0.1, 7), "log"),
     ("fixation", "magnitude_deg"): ClassSpec((0.0, 0.5, 1.0, 1.5, 2.0), "linear"),
     ("fixation", "duration_s"): ClassSpec(log_edges(0.1, 7), "log"),
-    ("blink", "duration_s"): ClassSpec(log_edges(0.1, 4, math.sqrt(2.0)), "log"),
+    # pupil covered (what a tracker loses): about half of a 100-400 ms lid movement
+    ("blink", "duration_s"): ClassSpec(log_edges(0.05, 4, math.sqrt(2.0)), "log"),
     ("blink", "interval_s"): ClassSpec(log_edges(0.3, 7), "log"),
 }
 

@@ -49,7 +49,8 @@ MUTUAL_GAZE_LISTENING = 0.75
 BLINKS_PER_MIN_CONVERSATION = 26.0
 BLINKS_PER_MIN_REST = 17.0
 # Blink durations 100-400 ms in all (V/S kinematics studies; V trutoiu).
-BLINK_DURATION_MEDIAN_S = 0.2  # assumption, the middle of 100-400 ms on a log scale
+# The model's blink duration is the time the lid covers the pupil, half the lid movement.
+BLINK_DURATION_MEDIAN_S = 0.1  # assumption: half of 200 ms, the middle of 100-400 ms
 BLINK_DURATION_SIGMA = 0.35  # assumption: keeps ~95 % of blinks inside 100-400 ms
 
 # Class edges, METHOD.md sec. 2 defaults (the last edge caps the open last class).
@@ -57,7 +58,7 @@ SACCADE_MAGNITUDE_EDGES = (2.0, 4.0, 7.0, 11.0, 16.0, 24.0, 35.0)  # 35 = practi
 DIRECTION_EDGES = tuple(-22.5 + 45.0 * k for k in range(9))
 FIXATION_MAGNITUDE_EDGES = (0.0, 0.5, 1.0, 1.5, 2.0)  # below the 2 deg threshold by definition
 DURATION_EDGES = tuple(0.1 * 2.0**k for k in range(8))  # log scale from 0.1 s (100 ms nodes)
-BLINK_DURATION_EDGES = tuple(0.1 * 2.0 ** (k / 2) for k in range(5))  # 0.1 ... 0.4 s
+BLINK_DURATION_EDGES = tuple(0.05 * 2.0 ** (k / 2) for k in range(5))  # 0.05 ... 0.2 s
 BLINK_INTERVAL_EDGES = tuple(0.3 * 2.0**k for k in range(8))  # log scale from 0.3 s
 
 # How strongly an element repeats its class on the next occurrence (temporal coherency).

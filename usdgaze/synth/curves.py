@@ -7,7 +7,8 @@
   log-spaced frequencies, so it can be evaluated at any time) plus microsaccades (< 1 deg,
   about 1.5 Hz) around each sequence's resting point.
 * Blinks: lid closure 0 (open) ... 1 (closed), closing in a quarter of the blink and opening
-  in the rest; the eye turns a little nasal-down while the lid is closed.
+  in the rest; the lid covers the pupil (closure >= 0.5) for the model's blink duration, the
+  time a tracker loses the eye; the eye turns a little nasal-down while the lid is closed.
 * Both eyes: the same gaze offset from the reference, plus vergence on the point the
   cyclopean gaze hits at the reference distance; final angles clamped to the oculomotor
   range, zero torsion.
@@ -140,7 +141,7 @@ class Motion:
         self._build_moves(streams, threshold_deg)
         self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
-        self._blink_durations = np.array([b.duration_s for b in timeline.blinks], dtype=float)
+        self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 

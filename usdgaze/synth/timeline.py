@@ -46,11 +46,23 @@ class GazeSequence:
         return (self.magnitude_deg * math.cos(a), self.magnitude_deg * math.sin(a))
 
 
+#: Share of a blink during which the lid covers the pupil (closure >= 0.5 in the
+#: waveform of ``usdgaze.synth.curves``): the part a tracker loses, and what the model's
+#: blink duration measures, since models are fitted on tracker recordings.
+OCCLUDED_FRACTION = 0.5
+
+
 @dataclass(frozen=True)
 class Blink:
+    """One blink; ``duration_s`` is the model's (pupil covered), the lids move longer."""
+
     t_onset: float
     duration_s: float
     classes: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def lid_duration_s(self) -> float:
+        return self.duration_s / OCCLUDED_FRACTION
 
 
 @dataclass(frozen=True)
@@ -158,7 +170,8 @@ def _sample_blinks(walkers, duration_s: float, streams: Streams, starts_closed: 
     t = 0.0 if starts_closed else phase.uniform() * interval
     while t < duration_s:
         k_dur, dur = durations.next()
-        blinks.append(Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}))
+        blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int})
+        blinks.append(blink)
         k_int, interval = intervals.next()
-        t = t + max(interval, dur + MIN_BLINK_GAP_S)
+        t = t + max(interval, blink.lid_duration_s + MIN_BLINK_GAP_S)
     return blinks
