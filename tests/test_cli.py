@@ -114,6 +114,11 @@ BAD = {
     "missing model": (["--model", "/nonexistent/model.json"], "model file not found"),
     "unknown extension": (["-o", "{tmp}/out.abc"], "unknown extension"),
     "missing seed": (["--seed", None], "--seed"),
+    "fps vanishingly small": (["--fps", "1e-300"], "--fps"),
+    "fps overflowing": (["--fps", "1e400"], "--fps"),
+    "frame beyond an int": (["--frames", "3000000000-3000000001"], "--frames"),
+    "shot longer than a day": (["--frames", "1-900000", "--fps", "1"], "more than a shot may"),
+    "seed with underscores": (["--seed", "1_000"], "--seed"),
 }
 
 
@@ -183,3 +188,36 @@ def test_generate_does_not_import_image_or_plotting_libraries():
         out = subprocess.run([sys.executable, "-c", code, os.path.join(d, "x.usda")],
                              capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_standard_output_that_cannot_be_written_exits_4_after_a_complete_layer(tmp_path):
+    import subprocess
+
+    from tests.conftest import installed_script
+
+    out = tmp_path / "s.usda"
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([installed_script(), *MAIN_JOB, str(out)], stdout=full,
+                              stderr=subprocess.PIPE, text=True)
+    assert proc.returncode == 4 and "standard output" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert Sdf.Layer.FindOrOpen(str(out)) is not None
+
+
+def test_sigterm_stops_generate_with_143_and_leaves_no_partial_file(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from tests.conftest import installed_script
+
+    out = tmp_path / "long.usdc"
+    proc = subprocess.Popen([installed_script(), "generate", "--emotion", "happy", "--seed", "1",
+                             "--frames", "1-400000", "--fps", "24", "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "terminated" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

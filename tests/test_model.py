@@ -136,6 +136,22 @@ BROKEN = {
     "a boolean for a number": (lambda d: d.__setitem__("node_s", True), "node_s"),
     "a wrong matrix shape": (
         lambda d: d["transitions"].pop(), "transitions"),
+    "durations of a nanosecond": (
+        lambda d: d["elements"]["saccade"]["duration_s"].__setitem__(
+            "edges", [1e-9 * (k + 1) for k in range(8)]), "elements.saccade.duration_s.edges"),
+    "a negative magnitude": (
+        lambda d: d["elements"]["fixation"]["magnitude_deg"]["edges"].__setitem__(0, -1.0),
+        "elements.fixation.magnitude_deg.edges"),
+    "a number written as text": (
+        lambda d: d["elements"]["blink"]["duration_s"]["initial"].__setitem__(0, "0.25"),
+        "elements.blink.duration_s.initial"),
+    "an unknown field": (lambda d: d.__setitem__("colour", "blue"), "colour"),
+    "an unknown element field": (
+        lambda d: d["elements"]["blink"]["duration_s"].__setitem__("unit", "s"),
+        "elements.blink.duration_s.unit"),
+    "a number of 400 digits": (lambda d: d.__setitem__("node_s", 10**400), "node_s"),
+    "NaN in the provenance": (
+        lambda d: d["provenance"].__setitem__("x", float("nan")), "provenance"),
 }
 
 

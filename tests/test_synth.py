@@ -75,8 +75,9 @@ def test_the_initial_state_option_fixes_the_first_state(state):
                             SynthOptions(initial_state=state))
         tl = motion.timeline
         if state == "blink":
-            assert tl.blinks[0].t_onset == 0.0
-            assert motion.evaluate(np.array([0.01])).state[0] == 2
+            first_frame = motion.evaluate(np.array([0.0]))
+            assert first_frame.state[0] == 2
+            assert first_frame.blink[0] == pytest.approx(1.0)  # the lids are closed at frame one
         else:
             assert tl.sequences[0].state == ("saccade", "fixation").index(state)
 

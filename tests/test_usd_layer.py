@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -180,7 +179,7 @@ def test_any_frame_rate_gets_every_frame_and_matching_time_metadata(tmp_path, fp
     path = tmp_path / "shot.usdc"
     generate_to_file(a_spec(fps=FrameRate.parse(fps), frame_end=1100), path)
     layer = Sdf.Layer.FindOrOpen(str(path))
-    assert layer.timeCodesPerSecond == pytest.approx(float(Fraction(fps)))
+    assert layer.timeCodesPerSecond == pytest.approx(float(FrameRate.parse(fps).value))
     assert layer.framesPerSecond == layer.timeCodesPerSecond
     read = read_gaze_layer(path)
     assert np.isin(np.arange(1001, 1101), read.channels["right"][YAW][0]).all()
@@ -211,3 +210,49 @@ def test_writing_over_an_existing_layer_replaces_it_whole(tmp_path):
     generate_to_file(a_spec(), target)
     assert Sdf.Layer.FindOrOpen(str(target)) is not None
     assert [p.name for p in tmp_path.iterdir()] == ["shot.usda"]
+
+
+def test_a_rational_rate_samples_the_motion_at_the_exact_frame_times():
+    from usdgaze.shot import synthesize_shot
+
+    spec = a_spec(fps=FrameRate.parse("24000/1001"), frame_end=3000)
+    result = synthesize_shot(spec)
+    frames = result.time_codes == np.round(result.time_codes)
+    t_exact = (result.time_codes[frames] - 1001) * 1001 / 24000
+    expected = result.motion.evaluate(t_exact)
+    np.testing.assert_array_equal(result.curves.yaw_deg[:, frames], expected.yaw_deg)
+    # and it is not the 24 fps motion: by frame 3000 the two clocks are 2 s apart
+    at24 = synthesize_shot(a_spec(frame_end=3000))
+    assert not np.array_equal(at24.curves.yaw_deg[:, -50:], result.curves.yaw_deg[:, -50:])
+
+
+def test_29_97_means_the_exact_ntsc_rate():
+    assert FrameRate.parse("29.97").value == FrameRate.parse("30000/1001").value
+    assert FrameRate.parse("23.976").value * 1001 == 24000
+    assert FrameRate.parse("25").value == 25
+
+
+def test_saccade_onsets_and_ends_both_get_sub_frame_samples(tmp_path):
+    path = tmp_path / "long.usdc"
+    result = generate_to_file(a_spec(frame_end=3400), path)
+    times = read_gaze_layer(path).channels["left"][YAW][0]
+    checked = {"onset": 0, "end": 0}
+    for onset, duration, _ in result.motion.saccades():
+        for kind, t in (("onset", onset), ("end", onset + duration)):
+            code = round(1001 + t * 24, 3)
+            if 1001 < code < 3400 and abs(code - round(code)) > 0.001:
+                assert np.min(np.abs(times - code)) < 1e-9, (kind, code)
+                checked[kind] += 1
+    assert min(checked.values()) >= 20
+
+
+@pytest.mark.parametrize("frames", [(1001, 1001), (1001, 1002), (-10, 10), (-20, -5)])
+def test_tiny_and_negative_frame_ranges_sample_every_frame_and_nothing_outside(tmp_path, frames):
+    start, end = frames
+    path = tmp_path / "s.usda"
+    generate_to_file(a_spec(frame_start=start, frame_end=end), path)
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    assert (layer.startTimeCode, layer.endTimeCode) == (start, end)
+    times = read_gaze_layer(path).channels["left"][YAW][0]
+    assert np.isin(np.arange(start, end + 1), times).all()
+    assert times.min() == start and times.max() == end

@@ -15,6 +15,13 @@ from usdgaze.synth.curves import EyeCurves, Motion, SynthOptions, sorted_unique,
 from usdgaze.synth.rng import Streams
 
 MAX_FRAMES = 1_000_000  # about 11.5 h at 24 fps: more is a typo, not a shot
+MAX_SHOT_S = 24 * 3600.0
+MIN_FPS, MAX_FPS = 1, 1000
+FRAME_LIMIT = 2**31 - 1  # frame numbers are stored as USD ints
+# The NTSC rates as editors write them are the exact 1000/1001 rates, as in every DCC.
+NTSC_RATES = {"23.976": Fraction(24000, 1001), "29.97": Fraction(30000, 1001),
+              "47.952": Fraction(48000, 1001), "59.94": Fraction(60000, 1001),
+              "119.88": Fraction(120000, 1001)}
 MAX_SEED = 2**31 - 1  # stored as a USD ``int``
 SUBFRAME_DIGITS = 3  # sub-frame time codes are rounded to 1/1000 of a frame
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -32,16 +39,17 @@ class FrameRate:
     def parse(cls, text: str) -> "FrameRate":
         raw = str(text).strip()
         try:
-            value = Fraction(raw)
+            value = NTSC_RATES.get(raw) or Fraction(raw)
         except (ValueError, ZeroDivisionError):
             raise UsageError(
                 f"--fps: '{text}' is not a frame rate; give a positive number such as 24, "
                 "29.97 or 24000/1001"
             ) from None
-        if value <= 0 or not math.isfinite(float(value)):
-            raise UsageError(f"--fps: '{text}' must be a positive finite frame rate")
-        if value > 1000:
-            raise UsageError(f"--fps: {text} frames per second is beyond any shot's rate (max 1000)")
+        # Compare as exact fractions: float() of '1e400' would overflow.
+        if value <= 0:
+            raise UsageError(f"--fps: '{text}' must be a positive frame rate")
+        if not MIN_FPS <= value <= MAX_FPS:
+            raise UsageError(f"--fps: {text} is outside {MIN_FPS}-{MAX_FPS} frames per second")
         return cls(raw, value)
 
     def __float__(self) -> float:
@@ -54,6 +62,9 @@ def parse_frames(text: str) -> tuple[int, int]:
     if not match:
         raise UsageError(f"--frames: '{text}' is not a range; expected START-END such as 1001-1240")
     start, end = int(match.group(1)), int(match.group(2))
+    for frame in (start, end):
+        if not -FRAME_LIMIT <= frame <= FRAME_LIMIT:
+            raise UsageError(f"--frames: frame {frame} is outside +/-{FRAME_LIMIT}")
     if end < start:
         raise UsageError(f"--frames: end {end} is before start {start}")
     if end - start + 1 > MAX_FRAMES:
@@ -91,6 +102,13 @@ class ShotSpec:
     frame_end: int
     fps: FrameRate
     options: SynthOptions = field(default_factory=SynthOptions)
+
+    def __post_init__(self) -> None:
+        if self.duration_s > MAX_SHOT_S:
+            raise UsageError(
+                f"--frames: {self.frame_end - self.frame_start + 1} frames at {self.fps.text} fps "
+                f"last {self.duration_s / 3600:.1f} h, more than a shot may ({MAX_SHOT_S / 3600:g} h)"
+            )
 
     @property
     def duration_s(self) -> float:

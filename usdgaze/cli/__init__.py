@@ -41,9 +41,31 @@ def build_parser() -> ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM (a farm cancelling the task): unwinds like Ctrl-C so no partial file stays."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (never raises for a user mistake)."""
     args_in = list(sys.argv[1:] if argv is None else argv)
+    import signal
+    import threading
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _run(args_in)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args_in: list[str]) -> int:
     try:
         parser = build_parser()
         try:
@@ -58,8 +80,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("usdgaze: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("usdgaze: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:
         return 0
+    except OSError as exc:
+        if exc.filename is None and exc.errno is not None:  # standard output went away
+            print(f"usdgaze: error: cannot write to standard output ({exc.strerror})",
+                  file=sys.stderr)
+            return 4
+        raise
 
 
 def console_main() -> None:

@@ -21,6 +21,8 @@ def _seed(text: str) -> int:
     from usdgaze.errors import UsageError
 
     try:
+        if not text.strip().lstrip("+-").isdigit():
+            raise ValueError
         value = int(text, 10)
     except ValueError:
         raise UsageError(f"--seed: '{text}' is not a whole number") from None
@@ -37,8 +39,10 @@ def register(sub) -> None:
     p.add_argument("--model", metavar="FILE.json", help="a model file instead of a built-in")
     p.add_argument("--seed", required=True, type=_seed, help="non-negative integer seed")
     p.add_argument("--frames", required=True, metavar="START-END",
-                   help="inclusive frame range, e.g. 1001-1240")
-    p.add_argument("--fps", required=True, help="frame rate: 24, 25, 30, 29.97, 24000/1001, ...")
+                   help="inclusive frame range, e.g. 1001-1240 (a negative start needs the = "
+                   "form: --frames=-10-20)")
+    p.add_argument("--fps", required=True, help="frame rate: 24, 25, 30, 24000/1001, ...; "
+                   "23.976, 29.97, 59.94 mean the exact NTSC rates (30000/1001 ...)")
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="output layer, .usda (text) or .usdc (binary)")
     p.add_argument("--shot", help="shot name (default: the output file's stem)")

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
-from usdgaze.errors import ModelError, WriteError
+from usdgaze.errors import ModelError, ReadError
+from usdgaze.io.atomic import write_text_atomic
 from usdgaze.model.markov import MarkovModel, model_from_dict, model_to_dict
 
 MAX_MODEL_BYTES = 16 * 1024 * 1024  # a model is a few kB; anything this large is not one
@@ -29,7 +29,7 @@ def read_model(path: str | os.PathLike) -> MarkovModel:
     except IsADirectoryError:
         raise ModelError(f"{path}: is a folder, expected a model JSON file") from None
     except OSError as exc:
-        raise ModelError(f"{path}: cannot read model file ({exc.strerror})") from None
+        raise ReadError(f"{path}: cannot read model file ({exc.strerror})") from None
     try:
         data = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
@@ -38,6 +38,8 @@ def read_model(path: str | os.PathLike) -> MarkovModel:
         raise ModelError(f"{path}: line {exc.lineno}: not valid JSON ({exc.msg})") from None
     except RecursionError:
         raise ModelError(f"{path}: JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of thousands of digits
+        raise ModelError(f"{path}: not a valid model JSON file ({str(exc)[:80]})") from None
     try:
         return model_from_dict(data)
     except ModelError as exc:
@@ -51,17 +53,4 @@ def model_json_text(model: MarkovModel) -> str:
 
 def write_model(model: MarkovModel, path: str | os.PathLike) -> None:
     """Write a model atomically: a temporary file in the same folder, then a rename."""
-    path = Path(path)
-    text = model_json_text(model)
-    folder = path.parent if str(path.parent) else Path(".")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
+    write_text_atomic(path, model_json_text(model))

@@ -46,6 +46,13 @@ ELEMENTS: dict[str, tuple[str, ...]] = {
 SCALES = ("linear", "log", "circular")
 
 ROW_TOLERANCE = 1e-6
+# Physically possible element values: no sequence is shorter than 10 ms or longer than an
+# hour, no eye turns more than 180 degrees.
+_EDGE_RANGES = {"duration_s": (0.01, 3600.0), "interval_s": (0.01, 3600.0),
+                "magnitude_deg": (0.0, 180.0)}
+_TOP_KEYS = {"format", "version", "name", "emotion", "description", "node_s", "threshold_deg",
+             "states", "initial", "transitions", "elements", "provenance"}
+_ELEMENT_KEYS = {"scale", "edges", "initial", "transitions"}
 _DIGITS = 12  # probabilities and edges are stored rounded to 12 significant digits
 
 
@@ -163,6 +170,9 @@ def _check_chain(chain: ElementChain, where: str) -> None:
         raise ModelError(f"field '{where}.edges' must be positive on a log scale")
     if chain.scale == "circular" and edges[-1] - edges[0] > 360.0 + 1e-9:
         raise ModelError(f"field '{where}.edges' span more than 360 degrees")
+    low, high = _EDGE_RANGES.get(where.rsplit(".", 1)[-1], (-math.inf, math.inf))
+    if chain.scale != "circular" and (edges[0] < low or edges[-1] > high):
+        raise ModelError(f"field '{where}.edges' must lie within {low:g} ... {high:g}")
     _check_probabilities(chain.initial, f"{where}.initial")
     _check_matrix(chain.transitions, n, f"{where}.transitions")
 
@@ -254,16 +264,37 @@ def _get(d: Mapping[str, Any], key: str, where: str, kind: type | tuple[type, ..
     return value
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _array(value: Any, where: str, ndim: int) -> np.ndarray:
+    shape = "a list" if ndim == 1 else "a matrix"
+    rows = [value] if ndim == 1 else value
+    if not isinstance(value, list) or not all(isinstance(r, list) for r in rows) or not rows:
+        raise ModelError(f"field '{where}' must be {shape} of numbers")
+    if not all(_is_number(v) for r in rows for v in r):
+        raise ModelError(f"field '{where}' must hold numbers only")
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ModelError(f"field '{where}' must be {'a list' if ndim == 1 else 'a matrix'} of numbers")
+    except (TypeError, ValueError, OverflowError):
+        raise ModelError(f"field '{where}' must be {shape} of finite numbers") from None
     if arr.ndim != ndim or (ndim == 2 and arr.shape[0] == 0):
-        raise ModelError(f"field '{where}' must be {'a list' if ndim == 1 else 'a matrix'} of numbers")
-    if any(isinstance(v, bool) for v in np.asarray(value, dtype=object).ravel()):
-        raise ModelError(f"field '{where}' must hold numbers, not true/false")
+        raise ModelError(f"field '{where}' must be {shape} of numbers")
     return arr
+
+
+def _number(value: Any, where: str) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        raise ModelError(f"field '{where}' is too large") from None
+
+
+def _known_keys(data: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ModelError(f"field '{where}{unknown[0]}' is not part of the model format")
 
 
 def model_from_dict(data: Any) -> MarkovModel:
@@ -277,6 +308,7 @@ def model_from_dict(data: Any) -> MarkovModel:
     """
     if not isinstance(data, Mapping):
         raise ModelError("a model file must hold a JSON object")
+    _known_keys(data, _TOP_KEYS, "")
     fmt = _get(data, "format", "", str)
     if fmt != FORMAT_NAME:
         raise ModelError(f"field 'format' is '{fmt}', expected '{FORMAT_NAME}'")
@@ -291,12 +323,15 @@ def model_from_dict(data: Any) -> MarkovModel:
         raise ModelError(f"field 'states' must be {list(STATES)}")
     elements_in = _get(data, "elements", "", dict)
     elements: dict[str, dict[str, ElementChain]] = {}
+    _known_keys(elements_in, set(ELEMENTS), "elements.")
     for state, names in ELEMENTS.items():
         state_in = _get(elements_in, state, "elements", dict)
+        _known_keys(state_in, set(names), f"elements.{state}.")
         elements[state] = {}
         for name in names:
             where = f"elements.{state}.{name}"
             raw = _get(state_in, name, f"elements.{state}", dict)
+            _known_keys(raw, _ELEMENT_KEYS, where + ".")
             elements[state][name] = ElementChain(
                 edges=_array(_get(raw, "edges", where, list), f"{where}.edges", 1),
                 scale=_get(raw, "scale", where, str),
@@ -309,13 +344,24 @@ def model_from_dict(data: Any) -> MarkovModel:
         name=_get(data, "name", "", str),
         emotion=_get(data, "emotion", "", str),
         description=_get(data, "description", "", str) if "description" in data else "",
-        node_s=float(_get(data, "node_s", "", (int, float))),
-        threshold_deg=float(_get(data, "threshold_deg", "", (int, float))),
+        node_s=_number(_get(data, "node_s", "", (int, float)), "node_s"),
+        threshold_deg=_number(_get(data, "threshold_deg", "", (int, float)), "threshold_deg"),
         initial=_array(_get(data, "initial", "", list), "initial", 1),
         transitions=_array(_get(data, "transitions", "", list), "transitions", 2),
         elements=elements,
-        provenance=dict(_get(data, "provenance", "", dict)) if "provenance" in data else {},
+        provenance=_provenance(data),
     )
+
+
+def _provenance(data: Mapping[str, Any]) -> dict[str, Any]:
+    if "provenance" not in data:
+        return {}
+    prov = dict(_get(data, "provenance", "", dict))
+    try:
+        json.dumps(prov, allow_nan=False)
+    except (ValueError, TypeError):
+        raise ModelError("field 'provenance' holds a value JSON cannot store (NaN, infinity)") from None
+    return prov
 
 
 def canonical_json(model: MarkovModel) -> bytes:

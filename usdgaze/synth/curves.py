@@ -26,7 +26,7 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES, MarkovModel
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.timeline import Timeline, sample_timeline
+from usdgaze.synth.timeline import CLOSING_FRACTION, Timeline, sample_timeline
 
 # Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
 MAIN_SEQUENCE_INTERCEPT_S = 0.025
@@ -35,7 +35,8 @@ PEAK_VELOCITY_LIMIT = 650.0  # deg/s, margin below the ~700 deg/s ceiling (S Itt
 # Position profile s(u) = 6u^2 - 8u^3 + 3u^4: velocity 12 u (1 - u)^2 peaks at u = 1/3 with
 # 16/9 of the mean velocity (acceleration about a third of the saccade).
 PROFILE_PEAK_RATIO = 16.0 / 9.0
-BLINK_CLOSING_FRACTION = 0.25  # closing about 1/3 of the opening time (V Trutoiu et al. 2011)
+# closing about 1/3 of the opening time (V Trutoiu et al. 2011)
+BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 _DRIFT_COMPONENTS = 16
 _DRIFT_BAND_HZ = (0.1, 10.0)
@@ -229,10 +230,12 @@ class Motion:
                         amp.tolist()))
 
     def event_times(self) -> np.ndarray:
-        """Times a sampler must not miss: saccade onsets and ends, blink onset, peak, end."""
-        sel = self._move_is_gaze
-        on = self._move_onsets[sel]
-        parts = [on, on + self._move_durations[sel], self._blink_onsets,
+        """Times a sampler must not miss: saccade and microsaccade onsets and ends, blink
+        onset, full closure and end."""
+        # every move: gaze saccades and microsaccades (a 0.5 deg jump inside one frame
+        # would otherwise be smoothed over the frame)
+        on = self._move_onsets
+        parts = [on, on + self._move_durations, self._blink_onsets,
                  self._blink_onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
                  self._blink_onsets + self._blink_durations]
         return sorted_unique(np.concatenate(parts))

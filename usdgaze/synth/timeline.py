@@ -23,6 +23,7 @@ from usdgaze.model.markov import (
     MarkovModel,
     normalized_rows,
 )
+from usdgaze.errors import ModelError
 from usdgaze.synth.rng import Streams
 
 GAZE_STATES = (SACCADE, FIXATION)
@@ -50,6 +51,7 @@ class GazeSequence:
 #: waveform of ``usdgaze.synth.curves``): the part a tracker loses, and what the model's
 #: blink duration measures, since models are fitted on tracker recordings.
 OCCLUDED_FRACTION = 0.5
+CLOSING_FRACTION = 0.25  # the lids close in a quarter of the blink, open in the rest
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,11 @@ def sample_timeline(
     sequences: list[GazeSequence] = []
     rest_direction = streams["fixation.direction"]
     t = 0.0
+    limit = 1000 + int(duration_s * 200)  # no real model has more than ~10 sequences a second
     while t < duration_s:
+        if len(sequences) > limit:
+            raise ModelError(f"model '{model.name}': its sequences are too short to fill the "
+                             "shot (more than 200 a second)")
         name = STATES[current]
         k_dur, dur = walkers[(name, "duration_s")].next()
         k_mag, mag = walkers[(name, "magnitude_deg")].next()
@@ -166,10 +172,13 @@ def _sample_blinks(walkers, duration_s: float, streams: Streams, starts_closed: 
     blinks: list[Blink] = []
     k_int, interval = intervals.next()
     # A shot starts mid-conversation: the first onset falls at a uniform point of the first
-    # interval, unless the shot is fixed to start in a blink.
-    t = 0.0 if starts_closed else phase.uniform() * interval
-    while t < duration_s:
+    # interval, unless the shot is fixed to start in a blink: then the lids are fully
+    # closed at the first frame.
+    t = None if starts_closed else phase.uniform() * interval
+    while t is None or t < duration_s:
         k_dur, dur = durations.next()
+        if t is None:
+            t = -Blink(0.0, dur).lid_duration_s * CLOSING_FRACTION
         blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int})
         blinks.append(blink)
         k_int, interval = intervals.next()

@@ -10,6 +10,7 @@ from typing import Any, Sequence
 from pxr import Sdf, Tf, Usd
 
 from usdgaze.errors import UsageError, WriteError
+from usdgaze.io.atomic import atomic_path
 from usdgaze.usd.contract import BLINK, PITCH, SIDE, SIDES, STATE, YAW
 
 EXTENSIONS = (".usda", ".usdc")
@@ -149,39 +150,18 @@ def _write_eye_samples(layer: Sdf.Layer, eye: Sdf.PrimSpec, side: str, samples: 
 
 
 def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
-    """Export atomically: a temporary file in the same folder, then a rename over ``path``."""
+    """Export atomically: a temporary file in the same folder, then a rename over ``path``.
+
+    The temporary keeps the target's extension, which picks the file format.
+    """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    tmp = _reserve_temporary(folder, path)
-    try:
+    with atomic_path(path) as tmp:
         try:
-            ok = layer.Export(tmp)
+            ok = layer.Export(str(tmp))
         except Tf.ErrorException as exc:
-            raise WriteError(f"{path}: cannot write ({str(exc).strip().splitlines()[-1]})") from None
+            lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+            detail = lines[-1].replace(str(tmp), str(path)) if lines else "export failed"
+            raise WriteError(f"{path}: cannot write (USD: {detail[:160]}; is the disk full "
+                             "or the folder read-only?)") from None
         if not ok:
             raise WriteError(f"{path}: cannot write (USD could not export the layer)")
-        try:
-            os.replace(tmp, path)
-        except OSError as exc:
-            raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def _reserve_temporary(folder: Path, path: Path) -> str:
-    """Create an empty, uniquely named file beside ``path`` with the target's extension.
-
-    (``tempfile`` would cost a few milliseconds of imports on every farm task.)
-    """
-    for attempt in range(100):
-        tmp = str(folder / f".{path.stem}.{os.getpid()}-{attempt}.tmp{path.suffix}")
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        except OSError as exc:
-            raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
-        os.close(fd)
-        return tmp
-    raise WriteError(f"{path}: cannot write (no free temporary name in {folder})")
