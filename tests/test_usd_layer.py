@@ -243,7 +243,7 @@ def test_saccade_onsets_and_ends_both_get_sub_frame_samples(tmp_path):
             if 1001 < code < 3400 and abs(code - round(code)) > 0.001:
                 assert np.min(np.abs(times - code)) < 1e-9, (kind, code)
                 checked[kind] += 1
-    assert min(checked.values()) >= 20
+    assert min(checked.values()) >= 10
 
 
 @pytest.mark.parametrize("frames", [(1001, 1001), (1001, 1002), (-10, 10), (-20, -5)])

@@ -290,3 +290,93 @@ def _stationary_weights(chain) -> np.ndarray:
     from usdgaze.model.markov import normalized_rows
 
     return stationary(normalized_rows(chain.transitions))
+
+
+# --- synthetic against real ------------------------------------------------------------------------
+
+
+def ks_distance(a, b) -> float:
+    """Two-sample Kolmogorov-Smirnov statistic: the largest gap between the two ECDFs."""
+    a, b = np.sort(np.asarray(a, float)), np.sort(np.asarray(b, float))
+    if a.size == 0 or b.size == 0:
+        return 1.0
+    grid = np.concatenate([a, b])
+    fa = np.searchsorted(a, grid, side="right") / a.size
+    fb = np.searchsorted(b, grid, side="right") / b.size
+    return float(np.max(np.abs(fa - fb)))
+
+
+def sequence_statistics(analyses) -> dict[str, np.ndarray]:
+    """Complete sequences only (the first and last of a recording are cut by its ends)."""
+    fix, avert, mag = [], [], []
+    near, total = 0.0, 0.0
+    for a in analyses:
+        seqs = a.sequences
+        for k, s in enumerate(seqs):
+            if s.state == BLINK:
+                continue
+            total += s.duration_s
+            if s.state != SACCADE:
+                near += s.duration_s
+            if 0 < k < len(seqs) - 1:
+                if s.state == SACCADE:
+                    avert.append(s.duration_s)
+                    mag.append(s.magnitude_deg)
+                else:
+                    fix.append(s.duration_s)
+    return {"fixation_duration_s": np.asarray(fix), "aversion_duration_s": np.asarray(avert),
+            "aversion_magnitude_deg": np.asarray(mag),
+            "share_near_reference": near / total if total else math.nan}
+
+
+# Halves by alternate participant ids: people differ, and a contiguous block of ids would
+# measure one group of people against another rather than the model against people.
+REALISM_TRAIN = "even participant ids"
+REALISM_TEST = "odd participant ids"
+
+
+def _halves(recordings):
+    even = [r for r in recordings if int(r.participant) % 2 == 0]
+    odd = [r for r in recordings if int(r.participant) % 2 == 1]
+    return even, odd
+
+
+def evaluate_realism(data_dir, hours: float = 2.0, seed: int = 3) -> dict:
+    """A model fitted on some participants against the others, per label.
+
+    Synthetic motion (without blinks: the fixation lists show none) is analysed exactly as
+    the real recordings are: 60 Hz, 100 ms nodes, reference the gaze's median (for the
+    synthetic subject, the reference itself).
+    """
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions, analyze, analyze_all
+    from usdgaze.io.recording import Recording
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.synth.curves import SynthOptions, synthesize
+    from usdgaze.synth.rng import Streams
+
+    out = {"train_participants": REALISM_TRAIN, "test_participants": REALISM_TEST,
+           "synthetic_hours": hours, "labels": {}}
+    for label in ("SPEAK", "LISTEN"):
+        train, test = _halves(_conversation(data_dir, label, None))
+        model = fit_recordings(train, label.lower(), label.lower(),
+                               blinks_from=load_builtin("talking"))
+        # Fixation lists give each fixation's centre: micro-movement is averaged out of
+        # the real data, so the synthetic subject is compared without it too.
+        motion = synthesize(model, hours * 3600.0, Streams(seed, "realism", label),
+                            SynthOptions(drift_rms_deg=0.0, microsaccade_rate_hz=0.0))
+        t = np.arange(0.0, hours * 3600.0, 1 / 60.0)
+        off = motion.offset(t)
+        rec = Recording(source=f"synthetic:{label}", format="synthetic", t=t, x=-off[0],
+                        y=off[1], valid=np.ones(t.size, bool))
+        synth = sequence_statistics([analyze(rec, AnalysisOptions(reference="fixed"))])
+        real_train = sequence_statistics(analyze_all(train))
+        real_test = sequence_statistics(analyze_all(test))
+        row = {}
+        for key in ("fixation_duration_s", "aversion_duration_s", "aversion_magnitude_deg"):
+            row[key] = {"ks_synthetic_vs_test": ks_distance(synth[key], real_test[key]),
+                        "ks_train_vs_test": ks_distance(real_train[key], real_test[key])}
+        row["share_near_reference"] = {"synthetic": synth["share_near_reference"],
+                                       "real_test": real_test["share_near_reference"]}
+        out["labels"][label] = row
+    return out

@@ -99,8 +99,15 @@ def segments_of(analyses: Sequence[Analysis]):
     """Fitting segments: each recording split at long losses, blinks bridged."""
     from usdgaze.analysis.events import _fix_intervals
 
-    return [bridge_blinks(_fix_intervals(run)) for a in analyses
-            for run in split_at_losses(a.sequences)]
+    out = []
+    for a in analyses:
+        for run in split_at_losses(a.sequences):
+            segment = bridge_blinks(_fix_intervals(run))
+            window = run[-1].t_end - run[0].t_start
+            for _, values in segment:
+                values["window_s"] = window
+            out.append(segment)
+    return out
 
 
 def file_digest(path: str) -> str:

@@ -81,8 +81,10 @@ def smoothed_rows(counts: np.ndarray, marginal: np.ndarray, alpha: float,
     return rows
 
 
-def _chain(spec: ClassSpec, runs: list[list[float]], alpha: float, where: str) -> ElementChain:
-    values = np.asarray([v for run in runs for v in run], dtype=float)
+def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
+           where: str) -> ElementChain:
+    """A class chain from runs of (value, weight) occurrences."""
+    values = np.asarray([v for run in runs for v, _ in run], dtype=float)
     if values.size == 0:
         raise InputError(f"no {where.replace('.', ' ')} values in the recordings; cannot fit "
                          "its chain")
@@ -94,18 +96,35 @@ def _chain(spec: ClassSpec, runs: list[list[float]], alpha: float, where: str) -
     first = np.zeros(n)
     counts = np.zeros((n, n))
     for run in runs:
-        classes = [chain.class_of(v) for v in run]
+        classes = [(chain.class_of(v), w) for v, w in run]
         if not classes:
             continue
-        first[classes[0]] += 1
-        for k in classes:
-            marginal[k] += 1
-        for l, m in zip(classes, classes[1:]):
-            counts[l, m] += 1
+        first[classes[0][0]] += classes[0][1]
+        for k, w in classes:
+            marginal[k] += w
+        for (l, _), (m, w) in zip(classes, classes[1:]):
+            counts[l, m] += w
     marginal /= marginal.sum()
     initial = (first + alpha * marginal) / (first.sum() + alpha)
     return ElementChain(edges=edges, scale=spec.scale, initial=initial,
                         transitions=smoothed_rows(counts, marginal, alpha))
+
+
+MAX_WINDOW_WEIGHT = 10.0
+
+
+def window_weight(duration_s: float, window_s: float) -> float:
+    """Horvitz-Thompson weight of a sequence seen whole inside a recording of ``window_s``.
+
+    A sequence of duration d lies wholly inside a window of length L with probability about
+    (L - d) / L, so long sequences are seen whole less often than they happen; weighting
+    each complete one by L / (L - d) undoes that bias (capped for d close to L).
+    """
+    if not math.isfinite(window_s) or window_s <= 0:
+        return 1.0
+    if duration_s >= window_s:
+        return MAX_WINDOW_WEIGHT
+    return min(window_s / (window_s - duration_s), MAX_WINDOW_WEIGHT)
 
 
 @dataclass(frozen=True)
@@ -155,8 +174,11 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
             occurrences = [(k, v) for k, (s, v) in enumerate(seg) if s == state_i]
             for el in ELEMENTS[state]:
                 # The first and last sequence of a segment are cut by its ends: their
-                # durations are censored and would bias the duration chains short.
-                vals = [o[el] for k, o in occurrences
+                # durations are censored and would bias the duration chains short; the
+                # complete ones are weighted for the window they had to fit in.
+                vals = [(o[el], window_weight(o[el], o.get("window_s", math.inf))
+                         if el == "duration_s" else 1.0)
+                        for k, o in occurrences
                         if el in o and math.isfinite(o[el])
                         and not (el == "duration_s" and k in (0, last))]
                 if vals:
