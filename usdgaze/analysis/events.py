@@ -157,7 +157,8 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
     if not gaze:
         return sequences
     node = opts.node_s
-    edges = [g.t_start for g in gaze] + [gaze[-1].t_end]
+    # Sample level reaches the recording's own ends (nodes drop a last partial node).
+    edges = [float(t[0])] + [g.t_start for g in gaze[1:]] + [float(t[-1] + dt)]
     for k in range(1, len(gaze)):
         tb = edges[k]
         lo, hi = np.searchsorted(t, [tb - node, tb + node])

@@ -1,0 +1,69 @@
+"""The evaluations on real data: temporal coherency, parameter recovery, realism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from usdgaze.analysis.evaluate import ks_distance, total_variation
+
+from tests.conftest import SHARED_DATA
+
+needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
+                                reason=f"real recordings not found at {SHARED_DATA}")
+
+
+def test_ks_and_total_variation_measure_what_they_say():
+    assert ks_distance([1, 2, 3], [1, 2, 3]) == 0.0
+    assert ks_distance([1, 2], [3, 4]) == 1.0
+    assert ks_distance(np.arange(100), np.arange(50, 150)) == pytest.approx(0.5)
+    assert total_variation([0.5, 0.5], [1.0, 0.0]) == pytest.approx(0.5)
+
+
+@needs_data
+def test_first_order_chains_predict_held_out_participants_better_than_order_0():
+    from usdgaze.analysis.evaluate import evaluate_coherency
+
+    result = evaluate_coherency(SHARED_DATA)
+    for label, row in result["labels"].items():
+        lo, hi = row["gain_95ci"]
+        assert 0 < lo <= row["gain_per_event"] <= hi, label
+        assert row["events"] > 1000
+
+
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_parameters_are_recovered_from_10_hours_of_generated_motion(name):
+    from usdgaze.analysis.evaluate import evaluate_recovery
+    from usdgaze.model.builtin import load_builtin
+
+    r = evaluate_recovery(load_builtin(name), hours=10.0)
+    assert r["max_state_row_tv"] <= 0.03
+    assert r["element_rows_weighted_mean_tv"] <= 0.05
+
+
+@needs_data
+def test_synthetic_speakers_match_real_ones_as_well_as_real_halves_match_each_other():
+    from usdgaze.analysis.evaluate import evaluate_realism
+
+    row = evaluate_realism(SHARED_DATA)["labels"]["SPEAK"]
+    for key in ("fixation_duration_s", "aversion_duration_s"):
+        assert row[key]["ks_synthetic_vs_test"] <= row[key]["ks_train_vs_test"], key
+    share = row["share_near_reference"]
+    assert abs(share["synthetic"] - share["real_test"]) <= 0.05
+
+
+@needs_data
+def test_the_evaluate_command_reports_and_writes_json(run_usdgaze, tmp_path):
+    out = tmp_path / "e.json"
+    r = run_usdgaze("evaluate", "detection", "--data", SHARED_DATA, "--json", out)
+    assert r.code == 0, r.err
+    assert "saccade F1" in r.out
+    data = json.loads(out.read_text())
+    assert data["detection"]["refined"]["saccade_f1"] >= 0.92
+
+
+def test_evaluate_without_the_data_exits_4(run_usdgaze, tmp_path):
+    r = run_usdgaze("evaluate", "coherency", "--data", tmp_path / "nope")
+    assert r.code == 4 and "not found" in r.err

@@ -1,0 +1,163 @@
+"""Tracker readers: every format to degrees; every bad file named with its line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from usdgaze.errors import InputError, ReadError
+from usdgaze.io.recording import ScreenGeometry
+from usdgaze.io.trackers import read_recordings, sniff_format
+
+from tests.conftest import SHARED_DATA
+
+needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
+                                reason=f"real recordings not found at {SHARED_DATA}")
+GEOMETRY = ScreenGeometry(1920, 1080, 533, 301, 565)
+
+
+def a_generic_csv(path, rate=250.0, seconds=2.0, extra_rows=()):
+    t = np.arange(0, seconds, 1 / rate)
+    lines = ["t,x,y,valid"] + [f"{v:.6f},{np.sin(v):.4f},{np.cos(v):.4f},1" for v in t]
+    lines += list(extra_rows)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_the_generic_csv_reads_seconds_and_degrees(tmp_path):
+    rec = read_recordings(a_generic_csv(tmp_path / "r.csv"))[0]
+    assert rec.format == "generic" and rec.rate_hz == pytest.approx(250.0)
+    assert rec.x[10] == pytest.approx(np.sin(rec.t[10]), abs=1e-4)
+    assert rec.valid.all()
+
+
+def test_an_empty_or_nan_gaze_marks_the_sample_invalid_whatever_valid_says(tmp_path):
+    path = tmp_path / "r.csv"
+    path.write_text("t,x,y,valid\n0,1,1,1\n0.01,,1,1\n0.02,nan,1,1\n0.03,1,1,0\n0.04,1,1,1\n")
+    rec = read_recordings(path)[0]
+    assert rec.valid.tolist() == [True, False, False, False, True]
+
+
+def test_pixels_turn_into_degrees_around_the_screen_centre(tmp_path):
+    path = tmp_path / "p.csv"
+    path.write_text("t,x_px,y_px\n" + "".join(f"{k / 100},960,540\n" for k in range(5))
+                    + "0.05,1920,540\n0.06,960,0\n")
+    rec = read_recordings(path, geometry=GEOMETRY)[0]
+    assert rec.x[0] == pytest.approx(0.0) and rec.y[0] == pytest.approx(0.0)
+    assert rec.x[5] == pytest.approx(np.degrees(np.arctan2(533 / 2, 565)))  # right is +x
+    assert rec.y[6] > 14  # the top of the screen is up
+
+
+def test_a_tobii_pro_lab_export_averages_valid_eyes(tmp_path):
+    head = ("Recording timestamp [μs]\tSensor\tGaze point X [DACS px]\tGaze point Y [DACS px]\t"
+            "Gaze point left X [DACS px]\tGaze point left Y [DACS px]\tGaze point right X "
+            "[DACS px]\tGaze point right Y [DACS px]\tValidity left\tValidity right")
+    rows = [head]
+    for k in range(40):
+        rows.append(f"{k * 8333}\tEye Tracker\t960\t540\t950\t540\t970\t540\tValid\tValid")
+    rows.append("333320\tGyroscope\t\t\t\t\t\t\t\t")
+    rows.append("341653\tEye Tracker\t\t\t\t\t\t\tInvalid\tInvalid")
+    (tmp_path / "t.tsv").write_text("\n".join(rows) + "\n")
+    rec = read_recordings(tmp_path / "t.tsv", geometry=GEOMETRY)[0]
+    assert rec.format == "tobii" and rec.t.size == 41  # the gyroscope row is skipped
+    assert rec.x[0] == pytest.approx(0.0, abs=1e-9)
+    assert rec.rate_hz == pytest.approx(120, rel=0.01) and not rec.valid[-1]
+    right = read_recordings(tmp_path / "t.tsv", "tobii", GEOMETRY, eye="right")[0]
+    assert right.x[0] > 0
+
+
+def test_an_eyelink_asc_reads_binocular_samples_and_blinks(tmp_path):
+    lines = ["** CONVERTED FROM x.edf", "MSG 1000 GAZE_COORDS 0.00 0.00 1919.00 1079.00",
+             "START 1000 LEFT RIGHT SAMPLES EVENTS",
+             "SAMPLES GAZE LEFT RIGHT RATE 500.00 TRACKING CR FILTER 2"]
+    for k in range(200):
+        t = 1000 + 2 * k
+        if 100 <= k < 130:
+            lines.append(f"{t}\t   .\t   .\t    0.0\t   .\t   .\t    0.0\t.....")
+        else:
+            lines.append(f"{t}\t 950.0\t 540.0\t 1000.0\t 970.0\t 540.0\t 1000.0\t.....")
+    lines += ["SBLINK L 1200", "EBLINK L 1200 1258 60"]
+    (tmp_path / "e.asc").write_text("\n".join(lines) + "\n")
+    rec = read_recordings(tmp_path / "e.asc", geometry=GEOMETRY)[0]
+    assert rec.format == "eyelink" and rec.rate_hz == pytest.approx(500)
+    assert rec.x[0] == pytest.approx(0.0, abs=1e-9)
+    assert not rec.valid[100:130].any() and rec.valid[:100].all()
+    with pytest.raises(InputError, match="screen-px"):
+        read_recordings(tmp_path / "e.asc")
+
+
+def test_pupil_labs_gaze_uses_the_3d_gaze_point_and_confidence(tmp_path):
+    rows = ["gaze_timestamp,world_index,confidence,norm_pos_x,norm_pos_y,gaze_point_3d_x,"
+            "gaze_point_3d_y,gaze_point_3d_z"]
+    for k in range(100):
+        conf = 0.3 if k == 50 else 0.95
+        rows.append(f"{1000 + k / 200:.4f},{k // 8},{conf},0.5,0.5,100,-100,1000")
+    (tmp_path / "gaze_positions.csv").write_text("\n".join(rows) + "\n")
+    rec = read_recordings(tmp_path / "gaze_positions.csv")[0]
+    assert rec.format == "pupil" and rec.t[0] == 0.0
+    assert rec.x[0] == pytest.approx(np.degrees(np.arctan2(100, 1000)))
+    assert rec.y[0] > 0  # the camera's y points down; gaze up is +y here
+    assert not rec.valid[50] and rec.valid[49]
+
+
+@needs_data
+def test_the_shared_irf_and_gazebase_files_read_with_their_labels():
+    irf = read_recordings(SHARED_DATA / "irf_lookAtPoint_EL" / "lookAtPoint_EL_S1.npy")[0]
+    assert irf.format == "irf" and irf.rate_hz == pytest.approx(1000)
+    assert irf.events is not None and set(np.unique(irf.events)) >= {1, 2, 5}
+    gb = read_recordings(SHARED_DATA / "gazebase_vd1" / "S_1001_S1_VD1.csv")[0]
+    assert gb.format == "gazebase" and 59 < gb.duration_s < 61 and 0.9 < gb.valid.mean() < 1
+
+
+@needs_data
+def test_fixation_lists_filter_by_label_and_participants():
+    path = SHARED_DATA / "conversation_dembinsky2024" / "fixations_all.csv"
+    geometry = ScreenGeometry(2250, 1500, 637, 439, 675)
+    recs = read_recordings(path, "auto", geometry, label="LISTEN", participants=(3, 5))
+    assert recs and {r.label for r in recs} == {"LISTEN"}
+    assert {r.participant for r in recs} == {"3", "4", "5"}
+    assert all(r.rate_hz == pytest.approx(60) for r in recs)
+
+
+BAD_CSV = {
+    "empty": ("", "empty file"),
+    "header only": ("t,x,y,valid\n", "header only"),
+    "wrong header": ("time,x,y,valid\n0,1,1,1\n", "unknown recording format"),
+    "short row": ("t,x,y,valid\n0,1,1,1\n0.01,1\n", "line 3"),
+    "text in a number": ("t,x,y,valid\n0,1,1,1\n0.01,abc,1,1\n", "line 3: x 'abc'"),
+    "infinite gaze": ("t,x,y,valid\n0,1,1,1\n0.01,inf,1,1\n0.02,1,1,1\n", "line 3: x is infinite"),
+    "time going back": ("t,x,y,valid\n0,1,1,1\n0.01,1,1,1\n0.005,1,1,1\n", "line 4: time"),
+    "time repeating": ("t,x,y,valid\n0,1,1,1\n0.01,1,1,1\n0.01,1,1,1\n", "does not increase"),
+    "rate too low": ("t,x,y,valid\n0,1,1,1\n0.1,1,1,1\n0.2,1,1,1\n", "below the 30 Hz"),
+    "no valid samples": ("t,x,y,valid\n0,1,1,0\n0.01,1,1,0\n", "no valid samples"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CSV))
+def test_a_bad_recording_is_refused_naming_the_file_and_line(case, tmp_path):
+    text, expected = BAD_CSV[case]
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        read_recordings(path)
+    assert str(path) in str(info.value) and expected in str(info.value)
+
+
+def test_binary_garbage_and_missing_files_are_clear_errors(tmp_path):
+    garbage = tmp_path / "g.csv"
+    garbage.write_bytes(b"\x00\xff" * 100)
+    with pytest.raises(InputError, match="binary"):
+        read_recordings(garbage, "generic")
+    with pytest.raises(ReadError, match="not found"):
+        read_recordings(tmp_path / "none.csv")
+    with pytest.raises(InputError, match="--format"):
+        read_recordings(garbage, "edf")
+
+
+def test_the_format_is_sniffed_from_the_header(tmp_path):
+    for header, fmt in [("t,x,y,valid", "generic"), ("t,x_px,y_px", "pixels"),
+                        ("n,x,y,val,dP", "gazebase"), ("gaze_timestamp,confidence", "pupil"),
+                        ("Recording timestamp [ms]\tGaze point X", "tobii")]:
+        path = tmp_path / "f.txt"
+        path.write_text(header + "\n")
+        assert sniff_format(path) == fmt
