@@ -55,7 +55,7 @@ def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     cuts = np.flatnonzero(labels[1:] != labels[:-1]) + 1
     bounds = np.concatenate([[0], cuts, [labels.size]])
-    dt = float(np.median(np.diff(rec.t)))
+    dt = 1.0 / rec.rate_hz
     out = []
     for a, b in zip(bounds[:-1], bounds[1:]):
         kind = int(labels[a])

@@ -54,9 +54,15 @@ def _merge(runs: list[tuple[int, int]], t: np.ndarray, gap_s: float) -> list[tup
     return [(a, b) for a, b in out]
 
 
-def blink_runs(t: np.ndarray, valid: np.ndarray) -> list[tuple[int, int]]:
+def _step(t: np.ndarray) -> float:
+    """The median sample interval (of at most ~100k evenly spread intervals)."""
+    d = np.diff(t[:: max(1, t.size // 100_000)]) / max(1, t.size // 100_000)
+    return float(np.median(d))
+
+
+def blink_runs(t: np.ndarray, valid: np.ndarray, dt: float | None = None) -> list[tuple[int, int]]:
     runs = _merge(_runs(~valid), t, BLINK_MERGE_GAP_S)
-    dt = float(np.median(np.diff(t)))
+    dt = _step(t) if dt is None else dt
     return [(a, b) for a, b in runs if (t[b - 1] - t[a]) + dt >= MIN_BLINK_S]
 
 
@@ -72,7 +78,7 @@ def _smooth(values: np.ndarray, width: int) -> np.ndarray:
 def velocity(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-axis angular velocity (deg/s) from lightly smoothed positions, central differences
     over +/- 2 samples (about a 5 ms span at 1000 Hz)."""
-    rate = 1.0 / float(np.median(np.diff(t)))
+    rate = 1.0 / _step(t)
     width = max(1, int(round(0.003 * rate)))
     y, p = _smooth(yaw, width), _smooth(pitch, width)
     k = max(1, int(round(0.002 * rate)))
@@ -102,7 +108,7 @@ def detect_saccades(t, yaw, pitch, valid, min_amplitude_deg: float,
     ellipse = (vy / (VELOCITY_LAMBDA * sy)) ** 2 + (vp / (VELOCITY_LAMBDA * sp)) ** 2
     fast = ok & (ellipse > 1.0) & (np.hypot(vy, vp) > MIN_SPEED_DEG_S)
     runs = _merge(_runs(fast), t, MERGE_GAP_S)
-    dt = float(np.median(np.diff(t)))
+    dt = _step(t)
     guard = []
     for a, b in blinks:
         guard.append((t[a] - BLINK_GUARD_S, t[b - 1] + BLINK_GUARD_S))
@@ -130,8 +136,8 @@ def sample_events(rec, opts) -> list[Event]:
     from usdgaze.analysis.pipeline import to_yaw_pitch
 
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
-    blinks = blink_runs(rec.t, rec.valid)
-    dt = float(np.median(np.diff(rec.t)))
+    dt = 1.0 / rec.rate_hz
+    blinks = blink_runs(rec.t, rec.valid, dt)
     events = [Event(BLINK, a, b, float(rec.t[a]), float(rec.t[b - 1] + dt)) for a, b in blinks]
     events += detect_saccades(rec.t, yaw, pitch, rec.valid, opts.threshold_deg, blinks)
     return sorted(events, key=lambda e: e.t_start)
@@ -151,8 +157,7 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
         return _sequences_from_events(rec, sample_events(rec, opts))
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     t = rec.t
-    dt = float(np.median(np.diff(t)))
-    theta = theta_deg(yaw, pitch, ref[0], ref[1])
+    dt = 1.0 / rec.rate_hz
     gaze = _gaze_only(sequences)
     if not gaze:
         return sequences
@@ -162,7 +167,8 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
     for k in range(1, len(gaze)):
         tb = edges[k]
         lo, hi = np.searchsorted(t, [tb - node, tb + node])
-        seg = theta[lo:hi] - opts.threshold_deg
+        # θ only where a boundary can move: within one node of it
+        seg = theta_deg(yaw[lo:hi], pitch[lo:hi], ref[0], ref[1]) - opts.threshold_deg
         good = np.isfinite(seg)
         cross = np.flatnonzero(good[:-1] & good[1:] & (np.sign(seg[:-1]) != np.sign(seg[1:])))
         if cross.size:
@@ -178,7 +184,7 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
                                                           g.direction_deg))
             continue
         timeline.append(Sequence(g.state, t0, t1, g.magnitude_deg, g.direction_deg))
-    blinks = [(float(t[a]), float(t[b - 1] + dt)) for a, b in blink_runs(t, rec.valid)]
+    blinks = [(float(t[a]), float(t[b - 1] + dt)) for a, b in blink_runs(t, rec.valid, dt)]
     return _fix_intervals(_cut_blinks(timeline, blinks))
 
 
@@ -282,6 +288,6 @@ def _sequences_from_events(rec, events):
         else:
             out.append(Sequence(BLINK, e.t_start, e.t_end))
         cursor_t, cursor_i = e.t_end, e.i_end
-    dt = float(np.median(np.diff(rec.t)))
+    dt = 1.0 / rec.rate_hz
     fixation(cursor_i, rec.t.size, cursor_t, float(rec.t[-1] + dt))
     return _fix_intervals(out)

@@ -127,12 +127,19 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
     ``blinks_from`` supplies the blink chains (duration, interval) when the recordings hold
     no blinks, or should not define them (fixation lists, for instance).
     """
-    analyses = analyze_all(recordings, opts)
     sources = sorted({rec.source for rec in recordings})
+    # Hash the source files on the other core while the analysis runs (hashlib releases
+    # the GIL on large blocks).
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        digests = pool.map(lambda s: file_digest(s) if Path(s).is_file() else None, sources)
+        analyses = analyze_all(recordings, opts)
+        digests = list(digests)
     provenance = {
         "source": "fitted",
-        "recordings": [{"file": Path(s).name, "sha256": file_digest(s)} if Path(s).is_file()
-                       else {"file": s} for s in sources],
+        "recordings": [{"file": Path(s).name, "sha256": d} if d else {"file": s}
+                       for s, d in zip(sources, digests)],
         "filters": sorted({f"label={r.label}" for r in recordings if r.label}),
         "analysis": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()},
         "smoothing_alpha": alpha,

@@ -116,13 +116,26 @@ def unit_vectors(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
 
 
 def theta_deg(yaw, pitch, ref_yaw, ref_pitch) -> np.ndarray:
-    """Eq. (1): the angle between gaze and reference vectors, in degrees."""
-    a = unit_vectors(yaw, pitch)
-    b = unit_vectors(ref_yaw, ref_pitch)
-    cos = np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)
-    # arctan2 of cross and dot keeps precision for the small angles that matter here
-    sin = np.linalg.norm(np.cross(a, b), axis=-1)
-    return np.degrees(np.arctan2(sin, cos))
+    """Eq. (1): the angle between gaze and reference vectors, in degrees.
+
+    Computed from the chord between the two unit vectors (2 asin(|a - b| / 2)), which keeps
+    full precision for the small angles that matter here.
+    """
+    y1, p1 = np.radians(yaw), np.radians(pitch)
+    y2, p2 = np.radians(ref_yaw), np.radians(ref_pitch)
+    c1, c2 = np.cos(p1), np.cos(p2)
+    dx = np.sin(y1) * c1 - np.sin(y2) * c2
+    dy = np.sin(p1) - np.sin(p2)
+    dz = np.cos(y1) * c1 - np.cos(y2) * c2
+    chord = np.sqrt(dx * dx + dy * dy + dz * dz)
+    return np.degrees(2.0 * np.arcsin(np.minimum(chord * 0.5, 1.0)))
+
+
+def _median(values: np.ndarray) -> float:
+    """Median of a short array (np.median costs tens of microseconds per call)."""
+    v = sorted(values.tolist())
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def direction_deg(d_yaw: float, d_pitch: float) -> float:
@@ -141,12 +154,13 @@ def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     centres = t0 + (np.arange(n) + 0.5) / rate_hz
     if rec.rate_hz >= rate_hz * 0.999:
-        k = np.minimum(((rec.t - t0) * rate_hz + 1e-9).astype(np.int64), n - 1)
+        k = ((rec.t - t0) * rate_hz + 1e-9).astype(np.int64)
+        np.minimum(k, n - 1, out=k)
         total = np.bincount(k, minlength=n).astype(float)
         v = rec.valid
-        good = np.bincount(k[v], minlength=n).astype(float)
-        sy = np.bincount(k[v], weights=yaw[v], minlength=n)
-        sp = np.bincount(k[v], weights=pitch[v], minlength=n)
+        good = np.bincount(k, weights=v, minlength=n)
+        sy = np.bincount(k, weights=np.where(v, yaw, 0.0), minlength=n)
+        sp = np.bincount(k, weights=np.where(v, pitch, 0.0), minlength=n)
         with np.errstate(invalid="ignore", divide="ignore"):
             out_y, out_p = sy / good, sp / good
         valid = (total > 0) & (good >= 0.5 * total) & (good > 0)
@@ -222,7 +236,7 @@ def node_sequences(nodes: Nodes, ref: tuple[float, float] | None) -> list[Sequen
             last_blink_onset = t0
             continue
         yaw, pitch = nodes.yaw[a:b], nodes.pitch[a:b]
-        magnitude = float(np.median(nodes.theta_deg[a:b]))
+        magnitude = _median(nodes.theta_deg[a:b])
         direction = math.nan
         if state == SACCADE:
             if ref is not None:

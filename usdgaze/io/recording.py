@@ -33,9 +33,12 @@ class Recording:
     segment: str | None = None
     events: np.ndarray | None = None  # per-sample human labels, where the format has them
     meta: dict[str, Any] = field(default_factory=dict)
+    sample_rate_hz: float = 0.0  # the median rate, computed once by ``finish``
 
     @property
     def rate_hz(self) -> float:
+        if self.sample_rate_hz > 0:
+            return self.sample_rate_hz
         return 1.0 / float(np.median(np.diff(self.t)))
 
     @property
@@ -60,8 +63,8 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
     for formats without lines (numpy files).
     """
     t = np.asarray(t, dtype=np.float64)
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
+    x = np.array(x, dtype=np.float64)  # copies: invalid samples are set to NaN below
+    y = np.array(y, dtype=np.float64)
     valid = np.asarray(valid, dtype=bool)
 
     def where(i: int) -> str:
@@ -86,7 +89,8 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
             f"{source}: {where(i)}: time {t[i]:.6g} s does not increase (previous {t[i-1]:.6g} s)"
         )
     valid = valid & np.isfinite(x) & np.isfinite(y)
-    rate = 1.0 / float(np.median(step))
+    # The median step of at most ~100k evenly spread intervals: the rate to well within 1 %.
+    rate = 1.0 / float(np.median(step[:: max(1, step.size // 100_000)]))
     if check_rate and rate < MIN_RATE_HZ:
         raise InputError(
             f"{source}: sampling rate {rate:.3g} Hz is below the {MIN_RATE_HZ:g} Hz analysis needs"
@@ -95,8 +99,10 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
         raise InputError(f"{source}: no valid samples (the tracker never saw the eye)")
     if not math.isfinite(rate):
         raise InputError(f"{source}: time stamps do not advance")
-    return Recording(source=source, format=fmt, t=t, x=np.where(valid, x, np.nan),
-                     y=np.where(valid, y, np.nan), valid=valid, **kw)
+    x[~valid] = np.nan
+    y[~valid] = np.nan
+    return Recording(source=source, format=fmt, t=t, x=x, y=y, valid=valid,
+                     sample_rate_hz=rate, **kw)
 
 
 @dataclass(frozen=True)

@@ -92,11 +92,44 @@ def _find_bad_line(path: Path, body: str, names: Sequence[str], delimiter: str,
                 ) from None
 
 
-def _numeric_columns(path: Path, text: str, wanted: Sequence[str], delimiter: str = ",",
+def _check_file(path: Path) -> int:
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise ReadError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    if path.is_dir():
+        raise ReadError(f"{path}: is a folder, expected a recording")
+    if size > MAX_RECORDING_BYTES:
+        raise InputError(f"{path}: {size} bytes is larger than a recording may be (2 GiB)")
+    return size
+
+
+def _head(path: Path) -> str:
+    """The first 64 KiB as text (for the header and a binary check)."""
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(65536)
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    if b"\0" in raw:
+        raise InputError(f"{path}: binary data, expected a text recording")
+    return raw.decode("utf-8-sig", errors="replace")
+
+
+def _numeric_columns(path: Path, wanted: Sequence[str], delimiter: str = ",",
                      allow_empty: Sequence[str] = ()) -> tuple[dict[str, np.ndarray], int]:
     """Columns by name from a header-first numeric table; empty cells become NaN where
-    ``allow_empty`` permits. Fast path through ``numpy.loadtxt``."""
-    header, start = _header(text, path, delimiter)
+    ``allow_empty`` permits.
+
+    The fast path hands the file to ``numpy.loadtxt`` (C); only when that fails is the file
+    read as text, to parse empty cells or to find and name the first bad line.
+    """
+    import warnings
+
+    _check_file(path)
+    header, _ = _header(_head(path), path, delimiter)
     index = {}
     for name in wanted:
         if name not in header:
@@ -104,17 +137,21 @@ def _numeric_columns(path: Path, text: str, wanted: Sequence[str], delimiter: st
                 f"{path}: line 1: no column '{name}' in the header (found: {', '.join(header[:12])})"
             )
         index[name] = header.index(name)
-    body = text[start:]
-    if not body.strip():
-        raise InputError(f"{path}: header only, no samples")
     cols = [index[n] for n in wanted]
+    data = None
     try:
-        data = np.loadtxt(io.StringIO(body), delimiter=delimiter, usecols=cols, ndmin=2,
-                          dtype=np.float64, comments=None)
-    except ValueError:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": handled below
+            data = np.loadtxt(path, delimiter=delimiter, usecols=cols, ndmin=2, skiprows=1,
+                              dtype=np.float64, comments=None, encoding="utf-8-sig")
+    except (ValueError, UnicodeDecodeError):
         data = None
     if data is None:
-        # Empty cells (allowed for gaze) defeat loadtxt; the converter path is slower.
+        text = _read_text(path)
+        _, start = _header(text, path, delimiter)
+        body = text[start:]
+
+        # Empty cells (allowed for gaze) defeat the fast path; the converter path is slower.
         def conv(s: str) -> float:
             s = s.strip()
             return float(s) if s else math.nan
@@ -128,6 +165,8 @@ def _numeric_columns(path: Path, text: str, wanted: Sequence[str], delimiter: st
         for name in wanted:
             if name not in allow_empty and np.isnan(data[:, wanted.index(name)]).any():
                 _find_bad_line(path, body, header, delimiter, 2, allow_empty)
+    if data.shape[0] == 0:
+        raise InputError(f"{path}: header only, no samples")
     return {name: data[:, k] for k, name in enumerate(wanted)}, 2
 
 
@@ -138,9 +177,7 @@ def read_generic_csv(path: str | os.PathLike) -> Recording:
     """``t,x,y,valid``: seconds, degrees (x + right, y + up), 1/0. Empty or NaN x / y marks
     a sample invalid whatever ``valid`` says."""
     path = Path(path)
-    text = _read_text(path)
-    cols, first = _numeric_columns(path, text, ["t", "x", "y", "valid"],
-                                   allow_empty=("x", "y"))
+    cols, first = _numeric_columns(path, ["t", "x", "y", "valid"], allow_empty=("x", "y"))
     return finish(str(path), "generic", cols["t"], cols["x"], cols["y"], cols["valid"] != 0,
                   first_line=first)
 
@@ -151,10 +188,10 @@ def read_pixel_csv(path: str | os.PathLike, geometry: ScreenGeometry | None) -> 
     if geometry is None:
         raise InputError(f"{path}: pixel coordinates need --screen-px W H --screen-mm W H "
                          "--distance-mm D")
-    text = _read_text(path)
-    header, _ = _header(text, path, ",")
+    _check_file(path)
+    header, _ = _header(_head(path), path, ",")
     wanted = ["t", "x_px", "y_px"] + (["valid"] if "valid" in header else [])
-    cols, first = _numeric_columns(path, text, wanted, allow_empty=("x_px", "y_px"))
+    cols, first = _numeric_columns(path, wanted, allow_empty=("x_px", "y_px"))
     x, y = geometry.degrees(cols["x_px"], cols["y_px"])
     valid = cols["valid"] != 0 if "valid" in cols else np.ones(x.size, bool)
     return finish(str(path), "pixels", cols["t"], x, y, valid, first_line=first)
@@ -166,8 +203,7 @@ def read_pixel_csv(path: str | os.PathLike, geometry: ScreenGeometry | None) -> 
 def read_gazebase_csv(path: str | os.PathLike) -> Recording:
     """GazeBase: ``n`` (ms), ``x``, ``y`` (degrees), ``val`` (non-zero = invalid), ..."""
     path = Path(path)
-    text = _read_text(path)
-    cols, first = _numeric_columns(path, text, ["n", "x", "y", "val"], allow_empty=("x", "y"))
+    cols, first = _numeric_columns(path, ["n", "x", "y", "val"], allow_empty=("x", "y"))
     return finish(str(path), "gazebase", cols["n"] / 1000.0, cols["x"], cols["y"],
                   cols["val"] == 0, first_line=first)
 
@@ -369,9 +405,8 @@ def read_pupil_csv(path: str | os.PathLike, min_confidence: float = 0.6) -> Reco
     3-D gaze point in the scene camera (x right, y down, z forward), from which the angles
     come; samples below ``min_confidence`` (Pupil Labs' own advice: 0.6) are invalid."""
     path = Path(path)
-    text = _read_text(path)
     cols, first = _numeric_columns(
-        path, text, ["gaze_timestamp", "confidence", "gaze_point_3d_x", "gaze_point_3d_y",
+        path, ["gaze_timestamp", "confidence", "gaze_point_3d_x", "gaze_point_3d_y",
                      "gaze_point_3d_z"],
         allow_empty=("gaze_point_3d_x", "gaze_point_3d_y", "gaze_point_3d_z"))
     gx, gy, gz = cols["gaze_point_3d_x"], cols["gaze_point_3d_y"], cols["gaze_point_3d_z"]
