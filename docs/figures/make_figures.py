@@ -19,7 +19,7 @@ def run() -> None:
         for emotion in ("sad", "happy"):
             layer = Path(tmp) / f"sh010_{emotion}.usda"
             code = main(["generate", "--emotion", emotion, "--seed", "7", "--frames",
-                         "1001-1240", "--fps", "24", "-o", str(layer), "--shot", "sh010",
+                         "1001-1240", "--fps", "24", "-o", str(layer), "--shot", "sh010_gaze",
                          "--quiet"])
             assert code == 0
             plot_gaze_layer(layer, HERE / f"sh010_{emotion}_curves.png")
