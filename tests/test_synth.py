@@ -50,8 +50,8 @@ def test_sampling_never_takes_a_zero_probability_transition():
                 continue
             classes = [o.classes[name] for o in occurrences if name in o.classes]
             assert chain.initial[classes[0]] > 0
-            for l, m in zip(classes, classes[1:]):
-                assert chain.transitions[l, m] > 0, (state, name, l, m)
+            for prev, m in zip(classes, classes[1:]):
+                assert chain.transitions[prev, m] > 0, (state, name, prev, m)
                 checked += 1
     assert checked > 1000
 

@@ -33,16 +33,7 @@ EYES = ("average", "left", "right")
 
 
 def _read_text(path: Path) -> str:
-    try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise ReadError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    if path.is_dir():
-        raise ReadError(f"{path}: is a folder, expected a recording")
-    if size > MAX_RECORDING_BYTES:
-        raise InputError(f"{path}: {size} bytes is larger than a recording may be (2 GiB)")
+    _check_file(path)
     try:
         raw = path.read_bytes()
     except OSError as exc:

@@ -102,8 +102,8 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
         first[classes[0][0]] += classes[0][1]
         for k, w in classes:
             marginal[k] += w
-        for (l, _), (m, w) in zip(classes, classes[1:]):
-            counts[l, m] += w
+        for (prev, _), (m, w) in zip(classes, classes[1:]):
+            counts[prev, m] += w
     marginal /= marginal.sum()
     initial = (first + alpha * marginal) / (first.sum() + alpha)
     return ElementChain(edges=edges, scale=spec.scale, initial=initial,
