@@ -65,7 +65,7 @@ def the_happy_model():
 
 
 def pytest_report_header(config):
-    from pxr import Usd
     import numpy
+    from pxr import Usd
 
     return f"usd-core {'.'.join(map(str, Usd.GetVersion()))}, numpy {numpy.__version__}"

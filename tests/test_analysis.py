@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import SHARED_DATA
 from usdgaze.analysis.pipeline import AnalysisOptions, analyze, theta_deg
 from usdgaze.io.recording import finish
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE
-
-from tests.conftest import SHARED_DATA
 
 needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
                                 reason=f"real recordings not found at {SHARED_DATA}")

@@ -34,9 +34,9 @@ def test_rerunning_the_main_job_gives_the_same_bytes(run_usdgaze, tmp_path):
 
 
 def test_the_script_and_the_library_write_the_same_bytes(tmp_path, capsys):
-    from tests.conftest import installed_script
     import subprocess
 
+    from tests.conftest import installed_script
     from usdgaze.cli import main
 
     a, b = tmp_path / "x" / "s.usdc", tmp_path / "y" / "s.usdc"
@@ -181,8 +181,8 @@ def test_generate_does_not_import_image_or_plotting_libraries():
             "bad=[m for m in sys.modules if m.split('.')[0] in "
             "('OpenImageIO','OpenEXR','matplotlib','jsonschema','yaml','scipy')]; "
             "print(','.join(bad))")
-    import tempfile
     import os
+    import tempfile
 
     with tempfile.TemporaryDirectory() as d:
         out = subprocess.run([sys.executable, "-c", code, os.path.join(d, "x.usda")],

@@ -7,9 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from usdgaze.analysis.evaluate import ks_distance, total_variation
-
 from tests.conftest import SHARED_DATA
+from usdgaze.analysis.evaluate import ks_distance, total_variation
 
 needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
                                 reason=f"real recordings not found at {SHARED_DATA}")

@@ -8,12 +8,11 @@ import jsonschema
 import numpy as np
 import pytest
 
+from tests.conftest import SHARED_DATA
 from usdgaze.errors import InputError
 from usdgaze.model.fit import fit_model, smoothed_rows, window_weight
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE
 from usdgaze.resources import schemas_dir
-
-from tests.conftest import SHARED_DATA
 
 needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
                                 reason=f"real recordings not found at {SHARED_DATA}")

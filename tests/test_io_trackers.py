@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conftest import SHARED_DATA
 from usdgaze.errors import InputError, ReadError
 from usdgaze.io.recording import ScreenGeometry
 from usdgaze.io.trackers import read_recordings, sniff_format
-
-from tests.conftest import SHARED_DATA
 
 needs_data = pytest.mark.skipif(not SHARED_DATA.is_dir(),
                                 reason=f"real recordings not found at {SHARED_DATA}")

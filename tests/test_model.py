@@ -9,14 +9,13 @@ import jsonschema
 import numpy as np
 import pytest
 
+from tests.conftest import SHARED_DATA
 from usdgaze.errors import ModelError
 from usdgaze.io.model_file import model_json_text, read_model, write_model
 from usdgaze.model import ELEMENTS, STATES, model_from_dict, model_to_dict
 from usdgaze.model.builtin import BUILTIN_NAMES, builtin_by_sha256, load_builtin
 from usdgaze.model.literature import build_all
 from usdgaze.resources import builtin_models_dir, schemas_dir
-
-from tests.conftest import SHARED_DATA
 
 
 def the_schema():

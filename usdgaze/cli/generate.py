@@ -60,7 +60,12 @@ def build_spec(args):
 
     from usdgaze.errors import UsageError
     from usdgaze.shot import (
-        FrameRate, ShotSpec, SynthOptions, check_prim_name, check_seed, parse_frames,
+        FrameRate,
+        ShotSpec,
+        SynthOptions,
+        check_prim_name,
+        check_seed,
+        parse_frames,
     )
 
     seed = check_seed(args.seed)

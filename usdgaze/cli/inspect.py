@@ -36,8 +36,8 @@ def _row(values) -> str:
 
 
 def format_tables(model) -> str:
-    from usdgaze.model.markov import ELEMENTS, STATES
     from usdgaze.model.literature import mean_value
+    from usdgaze.model.markov import ELEMENTS, STATES
 
     out = [f"model {model.name} (emotion {model.emotion})  sha256 {model.sha256}",
            model.description, "",

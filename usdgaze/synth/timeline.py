@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from usdgaze.errors import ModelError
 from usdgaze.model.markov import (
     BLINK,
     ELEMENTS,
@@ -23,7 +24,6 @@ from usdgaze.model.markov import (
     MarkovModel,
     normalized_rows,
 )
-from usdgaze.errors import ModelError
 from usdgaze.synth.rng import Streams
 
 GAZE_STATES = (SACCADE, FIXATION)

@@ -81,3 +81,13 @@ def channel_samples(time_codes: np.ndarray, yaw_deg: np.ndarray, pitch_deg: np.n
             STATE: (state_times, tokens),
         })
     return eyes
+
+
+def tf_message(exc: BaseException, limit: int = 160) -> str:
+    """The last line of a USD error, safe for messages that are not valid UTF-8."""
+    try:
+        text = str(exc)
+    except UnicodeDecodeError:
+        return "the file holds text that is not UTF-8"
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return (lines[-1] if lines else "unreadable")[:limit]

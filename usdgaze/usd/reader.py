@@ -11,7 +11,7 @@ import numpy as np
 from pxr import Sdf, Tf
 
 from usdgaze.errors import InputError, ReadError
-from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE
+from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE, tf_message
 
 
 @dataclass(frozen=True)
@@ -36,8 +36,7 @@ def open_layer(path: str | os.PathLike) -> Sdf.Layer:
     try:
         layer = Sdf.Layer.FindOrOpen(str(path))
     except Tf.ErrorException as exc:
-        detail = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
-        raise ReadError(f"{path}: not a readable USD layer ({detail})") from None
+        raise ReadError(f"{path}: not a readable USD layer ({tf_message(exc)})") from None
     if layer is None:
         raise ReadError(f"{path}: not a readable USD layer")
     return layer

@@ -11,7 +11,8 @@ from pxr import Sdf, Tf, Usd
 
 from usdgaze.errors import UsageError, WriteError
 from usdgaze.io.atomic import atomic_path
-from usdgaze.usd.contract import BLINK, PITCH, SIDE, SIDES, STATE, YAW
+from usdgaze.usd.contract import BLINK, PITCH, SIDE, SIDES, STATE, YAW, tf_message
+from usdgaze.usd.schema import GAZE_API
 
 EXTENSIONS = (".usda", ".usdc")
 ROTATE_OP = "xformOp:rotateXYZ"
@@ -116,6 +117,7 @@ def build_default_layer(character: str, eyes: Sequence[dict], provenance: dict[s
         _sphere(head, "Skull", HEAD_RADIUS_CM, SKIN)
         for side, samples in zip(SIDES, eyes):
             eye = _prim(head, EYE_PRIM_NAMES[side], "Xform")
+            eye.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=[GAZE_API]))
             eye.customData = {"usdgaze": provenance}
             _attr(eye, TRANSLATE_OP, Sdf.ValueTypeNames.Double3, EYE_CENTRES_CM[side])
             _attr(eye, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, [TRANSLATE_OP, ROTATE_OP],
@@ -159,8 +161,7 @@ def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
         try:
             ok = layer.Export(str(tmp))
         except Tf.ErrorException as exc:
-            lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-            detail = lines[-1].replace(str(tmp), str(path)) if lines else "export failed"
+            detail = tf_message(exc).replace(str(tmp), str(path))
             raise WriteError(f"{path}: cannot write (USD: {detail[:160]}; is the disk full "
                              "or the folder read-only?)") from None
         if not ok:

@@ -1,0 +1,1 @@
+"""Validation of gaze layers, shot stages and usdgaze's JSON files against ``schemas/``."""

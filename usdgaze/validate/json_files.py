@@ -1,0 +1,68 @@
+"""usdgaze's JSON files (models, manifests, rig profiles, rules) against their schemas."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from usdgaze.errors import ReadError
+from usdgaze.resources import schemas_dir
+from usdgaze.validate.rules import ERROR, Finding
+
+KINDS = {
+    "usdgaze-model": "model.schema.json",
+    "usdgaze-rig-profile": "rig_profile.schema.json",
+    "usdgaze-gaze-rules": "gaze_rules.schema.json",
+}
+MANIFEST_SCHEMA = "shots.schema.json"
+MAX_BYTES = 64 * 1024 * 1024
+
+
+def kind_of(data) -> str | None:
+    if isinstance(data, dict):
+        if data.get("format") in KINDS:
+            return str(data["format"])
+        if "shots" in data:
+            return "manifest"
+    return None
+
+
+def validate_json_file(path: Path) -> tuple[str, list[Finding]]:
+    """(kind, findings) for one JSON file; unreadable files raise ReadError."""
+    import jsonschema
+
+    try:
+        if path.stat().st_size > MAX_BYTES:
+            return "unknown", [Finding(ERROR, "JSON", f"{path.stat().st_size} bytes is too large")]
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ReadError(f"{path}: file not found") from None
+    except UnicodeDecodeError:
+        return "unknown", [Finding(ERROR, "JSON", "not UTF-8 text")]
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        return "unknown", [Finding(ERROR, "JSON", f"not valid JSON ({str(exc)[:100]})")]
+    kind = kind_of(data)
+    if kind is None:
+        return "unknown", [Finding(ERROR, "JSON", "not a usdgaze file: no known 'format' and no "
+                                   "'shots'", expected=", ".join([*KINDS, "a shot manifest"]))]
+    schema_file = KINDS.get(kind, MANIFEST_SCHEMA)
+    schema = json.loads((schemas_dir() / schema_file).read_text(encoding="utf-8"))
+    validator = jsonschema.Draft202012Validator(schema)
+    findings = []
+    for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.path))):
+        where = "/".join(str(p) for p in err.absolute_path) or "(top level)"
+        findings.append(Finding(ERROR, f"SCHEMA:{schema_file}", err.message[:200],
+                                attribute=where))
+    if kind == "usdgaze-model" and not findings:
+        from usdgaze.errors import ModelError
+        from usdgaze.model.markov import model_from_dict
+
+        try:
+            model_from_dict(data)
+        except ModelError as exc:
+            findings.append(Finding(ERROR, "MODEL", str(exc)))
+    return kind, findings

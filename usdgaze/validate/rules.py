@@ -1,0 +1,363 @@
+"""The sample rules of ``schemas/gaze_rules.json`` applied to a gaze layer's data.
+
+The rules file is data: ids, severities and numbers. This module holds one function per
+``check`` kind. Each finding names its rule, the prim and attribute, the first offending
+time code and value, what was expected, and how many samples broke the rule.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from typing import Any, Callable
+
+import numpy as np
+
+from usdgaze.errors import InputError
+from usdgaze.resources import schemas_dir
+from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, YAW, samples_sha256
+
+ERROR, WARNING = "error", "warning"
+_SHA = re.compile(r"^[0-9a-f]{64}$")
+_PY_TYPES = {"int": (int,), "double": (float, int), "string": (str,), "dictionary": (dict,)}
+
+
+@dataclass(frozen=True)
+class Finding:
+    severity: str
+    rule: str
+    message: str
+    prim: str = ""
+    attribute: str = ""
+    time: float | None = None
+    value: Any = None
+    expected: str = ""
+    count: int = 1
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        if isinstance(d["value"], float) and not math.isfinite(d["value"]):
+            d["value"] = str(d["value"])
+        return d
+
+
+@lru_cache(maxsize=None)
+def load_rules(path: str | None = None) -> tuple[dict, ...]:
+    """The rules list; the shipped file unless another is given."""
+    where = schemas_dir() / "gaze_rules.json" if path is None else path
+    try:
+        data = json.loads(open(where, encoding="utf-8").read())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{where}: cannot read the gaze rules ({exc})") from None
+    if data.get("format") != "usdgaze-gaze-rules" or data.get("version") != 1:
+        raise InputError(f"{where}: not a version 1 usdgaze gaze-rules file")
+    for rule in data["rules"]:
+        if rule["check"] not in CHECKS:
+            raise InputError(f"{where}: rule {rule['id']}: unknown check '{rule['check']}'")
+    return tuple(data["rules"])
+
+
+def _first_bad(times, mask):
+    k = int(np.argmax(mask))
+    return float(times[k]), k, int(mask.sum())
+
+
+# --- checks -----------------------------------------------------------------------------------
+# Each returns a list of (message, fields) for the findings it makes.
+
+
+def check_eyes_present(data, rule, ctx):
+    out = []
+    for side in SIDES:
+        if data.eye(side) is None:
+            out.append(Finding(rule["severity"], rule["id"], f"no {side} eye prim",
+                               attribute="usdgaze:side", expected=f"a prim with usdgaze:side = {side}"))
+    return out
+
+
+def check_api_schema(data, rule, ctx):
+    return [Finding(rule["severity"], rule["id"], f"{rule['schema']} is not applied", prim=e.path,
+                    expected=f"apiSchemas containing {rule['schema']}")
+            for e in data.eyes if rule["schema"] not in e.api_schemas]
+
+
+def check_attribute_types(data, rule, ctx):
+    out = []
+    for e in data.eyes:
+        for name, want in rule["attributes"].items():
+            attr = e.attributes.get(name)
+            if attr is None:
+                if want.get("required"):
+                    out.append(Finding(rule["severity"], rule["id"], "missing attribute",
+                                       prim=e.path, attribute=name,
+                                       expected=f"{want['variability']} {want['type']}"))
+                continue
+            if attr.type_name != want["type"] or attr.variability != want["variability"]:
+                out.append(Finding(rule["severity"], rule["id"], "wrong type", prim=e.path,
+                                   attribute=name, value=f"{attr.variability} {attr.type_name}",
+                                   expected=f"{want['variability']} {want['type']}"))
+                continue
+            allowed = want.get("allowed")
+            if allowed:
+                values = [attr.default] if attr.variability == "uniform" else list(attr.values or [])
+                bad = [v for v in values if v is not None and str(v) not in allowed]
+                if bad:
+                    out.append(Finding(rule["severity"], rule["id"], "value not allowed",
+                                       prim=e.path, attribute=name, value=str(bad[0]),
+                                       expected=" | ".join(allowed), count=len(bad)))
+            if want["variability"] == "varying" and want.get("required") and attr.times.size == 0:
+                out.append(Finding(rule["severity"], rule["id"], "no time samples", prim=e.path,
+                                   attribute=name, expected="time samples on every frame"))
+    return out
+
+
+def _floats(e, name):
+    attr = e.attributes.get(name)
+    if attr is None or not isinstance(attr.values, np.ndarray) or attr.values.ndim != 1:
+        return None
+    return attr
+
+
+def check_finite(data, rule, ctx):
+    out = []
+    for e in data.eyes:
+        for name in rule["attributes"]:
+            attr = _floats(e, name)
+            if attr is None or attr.times.size == 0:
+                continue
+            bad = ~np.isfinite(attr.values)
+            if bad.any():
+                t, k, n = _first_bad(attr.times, bad)
+                out.append(Finding(rule["severity"], rule["id"], "not a finite number", e.path,
+                                   name, t, float(attr.values[k]), "a finite number", n))
+    return out
+
+
+def _limit(spec, ctx, end):
+    value = spec[end]
+    option = spec.get(f"{end}_option")
+    opts = ctx.get("options") or {}
+    if option and isinstance(opts.get(option), (int, float)) and not isinstance(opts.get(option), bool):
+        value = float(opts[option]) * spec.get(f"{end}_option_sign", 1)
+    return float(value)
+
+
+def check_range(data, rule, ctx):
+    out = []
+    tol = float(rule.get("tolerance", 0.0))
+    for e in data.eyes:
+        for name, spec in rule["limits"].items():
+            attr = _floats(e, name)
+            if attr is None or attr.times.size == 0:
+                continue
+            lo, hi = _limit(spec, ctx, "min"), _limit(spec, ctx, "max")
+            v = attr.values
+            with np.errstate(invalid="ignore"):
+                bad = np.isfinite(v) & ((v < lo - tol) | (v > hi + tol))
+            if bad.any():
+                t, k, n = _first_bad(attr.times, bad)
+                out.append(Finding(rule["severity"], rule["id"], "outside its range", e.path, name,
+                                   t, float(v[k]), f"{lo:g} ... {hi:g}", n))
+    return out
+
+
+def _frame_range(data, ctx):
+    prov = ctx.get("provenance") or {}
+    start, end = prov.get("frameStart"), prov.get("frameEnd")
+    if isinstance(start, int) and isinstance(end, int) and not isinstance(start, bool):
+        return float(start), float(end)
+    return float(data.start), float(data.end)
+
+
+def check_every_frame(data, rule, ctx):
+    out = []
+    start, end = _frame_range(data, ctx)
+    if not (math.isfinite(start) and math.isfinite(end)) or end < start or end - start > 5e7:
+        return [Finding(rule["severity"], rule["id"], "no usable frame range", expected=
+                        "frameStart <= frameEnd in the provenance or the layer's time codes")]
+    frames = np.arange(start, end + 1.0)
+    for e in data.eyes:
+        for name in rule["attributes"]:
+            attr = e.attributes.get(name)
+            if attr is None:
+                continue
+            missing = ~np.isin(frames, attr.times)
+            if missing.any():
+                t, _, n = _first_bad(frames, missing)
+                out.append(Finding(rule["severity"], rule["id"], "frame not sampled", e.path, name,
+                                   t, None, f"a sample on every frame {start:g}...{end:g}", n))
+    return out
+
+
+def check_time_codes(data, rule, ctx):
+    out = []
+    start, end = _frame_range(data, ctx)
+    reference = None
+    for e in data.eyes:
+        for name in (*FLOAT_CHANNELS,):
+            attr = e.attributes.get(name)
+            if attr is None or attr.times.size == 0:
+                continue
+            t = attr.times
+            bad = ~np.isfinite(t) | (t < start - 1e-9) | (t > end + 1e-9)
+            if bad.any():
+                tt, _, n = _first_bad(t, bad)
+                out.append(Finding(rule["severity"], rule["id"], "time code outside the range",
+                                   e.path, name, tt, None, f"{start:g} ... {end:g}", n))
+            if reference is None:
+                reference = (e.path, name, t)
+            elif t.shape != reference[2].shape or not np.array_equal(t, reference[2]):
+                out.append(Finding(rule["severity"], rule["id"],
+                                   f"time codes differ from {reference[0]}.{reference[1]}",
+                                   e.path, name, expected="the same time codes on every channel"))
+    return out
+
+
+def check_angular_speed(data, rule, ctx):
+    out = []
+    fps = float(data.fps) if data.fps and data.fps > 0 else 24.0
+    limit = float(rule["max_deg_per_s"])
+    for e in data.eyes:
+        yaw, pitch = _floats(e, YAW), _floats(e, PITCH)
+        if yaw is None or pitch is None or yaw.times.size < 2 or yaw.times.shape != pitch.times.shape:
+            continue
+        dt = np.diff(yaw.times) / fps
+        with np.errstate(invalid="ignore", divide="ignore"):
+            speed = np.hypot(np.diff(yaw.values), np.diff(pitch.values)) / dt
+        bad = np.isfinite(speed) & (speed > limit)
+        if bad.any():
+            t, k, n = _first_bad(yaw.times[1:], bad)
+            out.append(Finding(rule["severity"], rule["id"], "the eye turns too fast", e.path,
+                               f"{YAW}, {PITCH}", t, round(float(speed[k]), 1),
+                               f"<= {limit:g} deg/s", n))
+    return out
+
+
+def check_vergence(data, rule, ctx):
+    left, right = data.eye("left"), data.eye("right")
+    if left is None or right is None:
+        return []
+    out = []
+    ly, ry, lp, rp = (_floats(e, n) for e, n in ((left, YAW), (right, YAW), (left, PITCH),
+                                                 (right, PITCH)))
+    if None in (ly, ry, lp, rp) or not (np.array_equal(ly.times, ry.times)
+                                        and np.array_equal(lp.times, rp.times)):
+        return out
+    vergence = ry.values - ly.values
+    with np.errstate(invalid="ignore"):
+        bad = np.isfinite(vergence) & ((vergence < rule["min_deg"]) | (vergence > rule["max_deg"]))
+    if bad.any():
+        t, k, n = _first_bad(ly.times, bad)
+        out.append(Finding(rule["severity"], rule["id"],
+                           "the eyes diverge" if vergence[k] < rule["min_deg"] else
+                           "the eyes cross beyond the limit", f"{left.path}, {right.path}", YAW, t,
+                           round(float(vergence[k]), 4),
+                           f"right minus left yaw {rule['min_deg']:g} ... {rule['max_deg']:g} deg", n))
+    vertical = np.abs(rp.values - lp.values)
+    with np.errstate(invalid="ignore"):
+        bad = np.isfinite(vertical) & (vertical > rule["max_vertical_deg"])
+    if bad.any():
+        t, k, n = _first_bad(lp.times, bad)
+        out.append(Finding(rule["severity"], rule["id"], "the eyes look at different heights",
+                           f"{left.path}, {right.path}", PITCH, t, round(float(vertical[k]), 4),
+                           f"|right - left pitch| <= {rule['max_vertical_deg']:g} deg", n))
+    return out
+
+
+def check_provenance(data, rule, ctx):
+    prov = ctx.get("provenance")
+    if prov is None:
+        return [Finding(rule["severity"], rule["id"], "no provenance", attribute="usdgaze",
+                        expected="customLayerData['usdgaze'] or the eye prims' customData")]
+    out = []
+    for key, kind in rule["keys"].items():
+        if key not in prov:
+            out.append(Finding(rule["severity"], rule["id"], "provenance key missing",
+                               attribute=key, expected=kind))
+            continue
+        value = prov[key]
+        if isinstance(value, bool) or not isinstance(value, _PY_TYPES[kind]):
+            out.append(Finding(rule["severity"], rule["id"], "provenance key has the wrong type",
+                               attribute=key, value=repr(value)[:80], expected=kind))
+    if prov.get("formatVersion") not in rule["format_versions"] and "formatVersion" in prov:
+        out.append(Finding(rule["severity"], rule["id"], "unknown format version",
+                           attribute="formatVersion", value=repr(prov.get("formatVersion")),
+                           expected=" or ".join(map(str, rule["format_versions"]))))
+    digest = prov.get("samplesSha256")
+    if isinstance(digest, str) and not _SHA.match(digest):
+        out.append(Finding(rule["severity"], rule["id"], "not a sha256", attribute="samplesSha256",
+                           value=digest[:80], expected="64 lower-case hex digits"))
+    models = prov.get("models")
+    if isinstance(models, dict):
+        if not models:
+            out.append(Finding(rule["severity"], rule["id"], "no model recorded",
+                               attribute="models", expected="model name -> sha256"))
+        for name, sha in models.items():
+            if not (isinstance(sha, str) and _SHA.match(sha)):
+                out.append(Finding(rule["severity"], rule["id"], "model sha256 is not a sha256",
+                                   attribute=f"models.{name}", value=repr(sha)[:80],
+                                   expected="64 lower-case hex digits"))
+    seed = prov.get("seed")
+    if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
+        out.append(Finding(rule["severity"], rule["id"], "negative seed", attribute="seed",
+                           value=seed, expected="a non-negative integer"))
+    return out
+
+
+def check_samples_sha256(data, rule, ctx):
+    prov = ctx.get("provenance") or {}
+    recorded = prov.get("samplesSha256")
+    if not isinstance(recorded, str) or data.eye("left") is None or data.eye("right") is None:
+        return []
+    eyes = []
+    for side in SIDES:
+        e = data.eye(side)
+        per = {}
+        for name in (*FLOAT_CHANNELS, STATE):
+            attr = e.attributes.get(name)
+            if attr is None:
+                return []
+            per[name] = (attr.times, attr.values)
+        eyes.append(per)
+    try:
+        actual = samples_sha256(eyes)
+    except (TypeError, ValueError):
+        return []
+    if actual != recorded:
+        return [Finding(rule["severity"], rule["id"], "the samples differ from those recorded at "
+                        "generation (edited after it?)", attribute="samplesSha256",
+                        value=actual, expected=recorded)]
+    return []
+
+
+CHECKS: dict[str, Callable] = {
+    "eyes_present": check_eyes_present,
+    "api_schema": check_api_schema,
+    "attribute_types": check_attribute_types,
+    "finite": check_finite,
+    "range": check_range,
+    "every_frame": check_every_frame,
+    "time_codes": check_time_codes,
+    "angular_speed": check_angular_speed,
+    "vergence": check_vergence,
+    "provenance": check_provenance,
+    "samples_sha256": check_samples_sha256,
+}
+
+
+def apply_rules(data, rules=None) -> list[Finding]:
+    """Every rule on the data; the eye-presence rule short-circuits the sample rules."""
+    rules = load_rules() if rules is None else rules
+    prov = data.provenance
+    ctx = {"provenance": prov, "options": (prov or {}).get("options") if isinstance(prov, dict)
+           else None}
+    findings: list[Finding] = []
+    for rule in rules:
+        findings += CHECKS[rule["check"]](data, rule, ctx)
+    return findings
+
+
+__all__ = ["ERROR", "WARNING", "Finding", "apply_rules", "load_rules", "BLINK"]

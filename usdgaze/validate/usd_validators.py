@@ -1,0 +1,80 @@
+"""usdgaze's rules as a validator in ``pxr.UsdValidation`` (keyword ``usdgaze``), and a
+runner for USD's own validators beside them."""
+
+from __future__ import annotations
+
+from pxr import Sdf, Usd, UsdValidation
+
+from usdgaze.validate.rules import ERROR, Finding, apply_rules
+
+VALIDATOR_NAME = "usdgaze:GazeRules"
+KEYWORD = "usdgaze"
+_SEVERITY = {ERROR: UsdValidation.ValidationErrorType.Error}
+
+
+def _describe(f: Finding) -> str:
+    parts = [f"{f.rule} {f.message}"]
+    if f.attribute:
+        parts.append(f"attribute {f.attribute}")
+    if f.time is not None:
+        parts.append(f"at time {f.time:g}")
+    if f.value is not None:
+        parts.append(f"value {f.value}")
+    if f.expected:
+        parts.append(f"expected {f.expected}")
+    if f.count > 1:
+        parts.append(f"{f.count} samples")
+    return "; ".join(parts)
+
+
+def _stage_task(stage: Usd.Stage, time_range=None):
+    from usdgaze.validate.data import read_from_stage
+
+    errors = []
+    for f in apply_rules(read_from_stage(stage)):
+        path = Sdf.Path(f.prim.split(",")[0]) if f.prim.startswith("/") else \
+            Sdf.Path.absoluteRootPath
+        errors.append(UsdValidation.ValidationError(
+            f.rule, _SEVERITY.get(f.severity, UsdValidation.ValidationErrorType.Warn),
+            [UsdValidation.ValidationErrorSite(stage, path)], _describe(f)))
+    return errors
+
+
+def register() -> None:
+    """Register once per process (the registry is a singleton)."""
+    registry = UsdValidation.ValidationRegistry()
+    if registry.HasValidator(VALIDATOR_NAME):
+        return
+    metadata = UsdValidation.ValidatorMetadata(
+        name=VALIDATOR_NAME,
+        doc="usdgaze gaze-layer rules (schemas/gaze_rules.json): channels, ranges, frame "
+            "coverage, angular speed, vergence, provenance.",
+        keywords=[KEYWORD])
+    registry.RegisterStageValidator(metadata, _stage_task)
+
+
+_USD_SEVERITY = {
+    UsdValidation.ValidationErrorType.Error: "error",
+    UsdValidation.ValidationErrorType.Warn: "warning",
+}
+
+
+def usd_builtin_findings(stage: Usd.Stage) -> list[Finding]:
+    """USD's own validators (all but usdgaze's) on the stage, as findings."""
+    registry = UsdValidation.ValidationRegistry()
+    validators = [v for v in registry.GetOrLoadAllValidators()
+                  if KEYWORD not in v.GetMetadata().GetKeywords()]
+    findings = []
+    for e in UsdValidation.ValidationContext(validators).Validate(stage):
+        severity = _USD_SEVERITY.get(e.GetType())
+        if severity is None:
+            continue
+        validator = e.GetValidator()
+        name = validator.GetMetadata().name if validator else e.GetName()
+        sites = e.GetSites()
+        prim = str(sites[0].GetPrim().GetPath()) if sites and sites[0].GetPrim() else ""
+        findings.append(Finding(severity, str(name), e.GetMessage(), prim=prim))
+    return findings
+
+
+register()
