@@ -1,0 +1,132 @@
+"""Check renders: EXRs hold what the layer holds; the eyes look where the samples say."""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenEXR
+import pytest
+from pxr import Sdf
+
+from usdgaze.generate import generate_to_file
+from usdgaze.model.builtin import load_builtin
+from usdgaze.render.eyes import EyeRenderer, luminance, pupil_centroids
+from usdgaze.render.frames import DATA_CHANNELS, render_layer
+from usdgaze.shot import FrameRate, ShotSpec
+from usdgaze.usd.gaze_data import read_gaze
+
+BASELINE = __import__("pathlib").Path(__file__).parent / "baselines" / "render_160x90.npy"
+
+
+def a_layer(path, frames=(1001, 1012), seed=7, fps="24"):
+    spec = ShotSpec(shot="sh010", character="hero", seed=seed, emotion="sad",
+                    model=load_builtin("sad"), frame_start=frames[0], frame_end=frames[1],
+                    fps=FrameRate.parse(fps))
+    generate_to_file(spec, path)
+    return path
+
+
+def test_the_exrs_carry_the_layers_samples_and_provenance(tmp_path):
+    layer = a_layer(tmp_path / "sh010_gaze.usda")
+    result = render_layer(layer, tmp_path / "r", size=(320, 180))
+    assert len(result["frames"]) == 12
+    data = read_gaze(layer)
+    yaw_l = data.eye("left").attributes["usdgaze:yaw"]
+    f = OpenEXR.File(str(tmp_path / "r" / "sh010.1005.exr"), separate_channels=True)
+    header, channels = f.header(), f.channels()
+    assert set(DATA_CHANNELS) | {"R", "G", "B", "A"} <= set(channels)
+    value = float(yaw_l.values[np.searchsorted(yaw_l.times, 1005.0)])
+    assert channels["gaze.L.yaw"].pixels[0, 0] == pytest.approx(value, abs=1e-6)
+    assert np.all(channels["gaze.L.yaw"].pixels == channels["gaze.L.yaw"].pixels[0, 0])
+    blink_r = data.eye("right").attributes["usdgaze:blink"]
+    assert channels["gaze.R.blink"].pixels[5, 7] == pytest.approx(
+        float(blink_r.values[np.searchsorted(blink_r.times, 1005.0)]), abs=1e-6)
+    assert header["usdgaze:shot"] == "sh010" and header["usdgaze:frame"] == 1005
+    assert header["usdgaze:seed"] == 7 and header["usdgaze:emotion"] == "sad"
+    assert header["usdgaze:layer"] == "sh010_gaze.usda"
+    assert header["usdgaze:samplesSha256"] == data.provenance["samplesSha256"]
+    assert header["framesPerSecond"] == 24
+    assert "capDate" not in header  # no wall-clock time
+    assert str(header["compression"]).endswith("ZIP_COMPRESSION")
+    assert channels["R"].pixels.dtype == np.float16
+    assert (tmp_path / "r" / "sh010.contact.exr").exists()
+    assert (tmp_path / "r" / "sh010.contact.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "r" / "sh010.curves.png").exists()
+
+
+def test_the_same_layer_renders_to_the_same_bytes(tmp_path):
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1003))
+    render_layer(layer, tmp_path / "a", size=(160, 90))
+    render_layer(layer, tmp_path / "b", size=(160, 90), jobs=2)
+    for name in ("sh010.1002.exr", "sh010.contact.exr", "sh010.contact.png", "sh010.curves.png"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+
+
+def test_pupils_move_with_yaw_and_pitch_in_the_documented_directions():
+    r = EyeRenderer(320, 180)
+    still = pupil_centroids(r.render({"left": 0, "right": 0}, {"left": 0, "right": 0},
+                                     {"left": 0, "right": 0}))
+    left_turn = pupil_centroids(r.render({"left": 20, "right": 20}, {"left": 0, "right": 0},
+                                         {"left": 0, "right": 0}))
+    up = pupil_centroids(r.render({"left": 0, "right": 0}, {"left": 15, "right": 15},
+                                  {"left": 0, "right": 0}))
+    for side in ("left", "right"):
+        assert left_turn[side][0] > still[side][0] + 5  # the character's left is image right
+        assert up[side][1] < still[side][1] - 5  # image rows grow downward
+    assert still["left"][0] > still["right"][0]  # the left eye is on the image's right
+
+
+def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
+    r = EyeRenderer(320, 180)
+    closed = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 1, "right": 1})
+    assert pupil_centroids(closed) == {"left": None, "right": None}
+    half = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 0.5, "right": 0})
+    assert pupil_centroids(half)["left"] is not None
+    open_ = r.render({"left": 5, "right": 5}, {"left": -5, "right": -5}, {"left": 0, "right": 0})
+    dark = luminance(open_[..., :3]) < 0.05
+    assert 0 < dark.sum() < 0.05 * dark.size
+    assert luminance(open_[:5, :5, :3]).mean() == pytest.approx(0.18, abs=1e-6)  # background
+
+
+def test_a_small_golden_image_is_reproduced_within_tolerance():
+    img = EyeRenderer(160, 90).render({"left": 12, "right": 14}, {"left": -6, "right": -6},
+                                      {"left": 0.35, "right": 0.35})
+    golden = np.load(BASELINE)
+    assert img.shape == golden.shape
+    assert np.abs(img - golden).max() < 1e-3
+
+
+def test_an_edited_layer_still_renders_with_a_warning(tmp_path, capsys):
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1002))
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    edited.SetTimeSample("/hero/Head/Eye_L.usdgaze:yaw", 1001.0, 9.0)
+    edited.Save()
+    result = render_layer(layer, tmp_path / "r", size=(160, 90))
+    assert result["edited"]
+    assert "samplesSha256" in capsys.readouterr().err
+    f = OpenEXR.File(result["frames"][0], separate_channels=True)
+    assert f.channels()["gaze.L.yaw"].pixels[0, 0] == pytest.approx(9.0)
+
+
+def test_the_render_command_and_its_bad_inputs(run_usdgaze, tmp_path):
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1004))
+    r = run_usdgaze("render", layer, "-o", tmp_path / "out", "--size", "160x90", "--step", "2")
+    assert r.code == 0, r.err
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.????.exr")) == [
+        "sh010.1001.exr", "sh010.1003.exr"]
+    r = run_usdgaze("render", tmp_path / "none.usda", "-o", tmp_path / "o2")
+    assert r.code == 4 and len(r.err.splitlines()) == 1
+    r = run_usdgaze("render", layer, "-o", tmp_path / "o3", "--frames", "900-1002")
+    assert r.code == 2 and "outside the layer's range" in r.err
+    r = run_usdgaze("render", layer, "-o", tmp_path / "o4", "--size", "huge")
+    assert r.code == 2 and "--size" in r.err
+    empty = Sdf.Layer.CreateNew(str(tmp_path / "noeyes.usda"))
+    Sdf.CreatePrimInLayer(empty, "/World").specifier = Sdf.SpecifierDef
+    empty.Save()
+    r = run_usdgaze("render", tmp_path / "noeyes.usda", "-o", tmp_path / "o5")
+    assert r.code == 2 and "eye prim" in r.err and "Traceback" not in r.err
+
+
+if __name__ == "__main__":
+    np.save(BASELINE, EyeRenderer(160, 90).render({"left": 12, "right": 14},
+                                                  {"left": -6, "right": -6},
+                                                  {"left": 0.35, "right": 0.35}))

@@ -1,0 +1,76 @@
+"""usdgaze render: check EXRs of what a gaze layer (or composed shot stage) holds.
+
+example:
+  usdgaze render sh010_gaze.usda -o renders/
+  usdgaze render shot.usda -o renders/ --frames 1001-1048 --step 2 --size 640x360 --jobs 2
+
+Writes <shot>.<frame>.exr (RGBA plus data channels gaze.L.yaw ... gaze.R.blink, usdgaze:*
+header attributes, ZIP by default), <shot>.contact.exr / .png and <shot>.curves.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser("render", help="check EXRs, a contact sheet and curves of a layer",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("path", metavar="PATH")
+    p.add_argument("-o", "--output", required=True, metavar="DIR")
+    p.add_argument("--frames", metavar="A-B", help="frame range (default: the layer's)")
+    p.add_argument("--step", type=int, default=1, help="render every N-th frame")
+    p.add_argument("--size", default="960x540", metavar="WxH")
+    p.add_argument("--jobs", type=int, default=1, help="frames in parallel")
+    p.add_argument("--pixel-type", default="half", choices=("half", "float"),
+                   help="RGBA storage (data channels are always float)")
+    p.add_argument("--compression", default="zip", help="EXR compression (default zip, lossless)")
+    p.add_argument("--font", help="burn-in font: a bundled name or a full path to a .ttf")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(run=run)
+
+
+def _size(text: str) -> tuple[int, int]:
+    from usdgaze.errors import UsageError
+
+    m = re.match(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$", text)
+    if not m:
+        raise UsageError(f"--size: '{text}' is not WxH such as 960x540")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (64 <= w <= 8192 and 36 <= h <= 8192):
+        raise UsageError(f"--size: {w}x{h} is outside 64x36 ... 8192x8192")
+    return w, h
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from usdgaze.errors import ReadError
+    from usdgaze.render.frames import render_layer
+    from usdgaze.shot import parse_frames
+
+    if not Path(args.path).exists():
+        raise ReadError(f"{args.path}: file not found")
+    frames = parse_frames(args.frames) if args.frames else None
+    size = _size(args.size)
+    tty = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if args.quiet:
+            return
+        if tty:
+            bar = "#" * int(30 * done / total)
+            print(f"\rrendering [{bar:<30}] {done}/{total}", end="", file=sys.stderr, flush=True)
+            if done == total:
+                print(file=sys.stderr)
+        elif done == total or done % max(1, total // 10) == 0:
+            print(f"rendered {done}/{total} frames", file=sys.stderr, flush=True)
+
+    result = render_layer(args.path, args.output, frames, args.step, size, args.jobs,
+                          args.pixel_type, args.compression, progress, args.font)
+    if not args.quiet:
+        print(f"wrote {len(result['frames'])} frames, {result['contact_sheet'][0]}, "
+              f"{result['curves']}")
+    return 0

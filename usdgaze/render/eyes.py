@@ -1,0 +1,147 @@
+"""A deterministic numpy renderer of the two eyes seen from the front.
+
+Orthographic view of two spheres (sclera, iris, pupil) turned by each eye's yaw and pitch,
+with upper and lower lids closing with the blink. The character faces the camera, so its
+left eye (and a positive yaw) appears on the image's right, and a positive pitch moves the
+pupils up. Linear light; the background is mid-grey (0.18) and the pupil is the only
+near-black element (luminance < 0.05), so any tool can find it.
+
+Edges are anti-aliased analytically: every boundary (eyeball outline, iris, pupil, lid
+edges) is a smooth step one pixel wide in that boundary's own distance, so there is no
+supersampling. What does not change between frames (each pixel's position on the sphere,
+its shading, the socket) is computed once per image size; a frame is a few dot products
+and blends over the two eye boxes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+BACKGROUND = 0.18
+SCLERA = np.array([0.85, 0.84, 0.80], dtype=np.float32)
+IRIS = np.array([0.16, 0.34, 0.52], dtype=np.float32)
+PUPIL = np.array([0.012, 0.012, 0.014], dtype=np.float32)
+SKIN = np.array([0.62, 0.43, 0.34], dtype=np.float32)
+SOCKET = SKIN * 0.8
+LID_EDGE = np.array([0.36, 0.22, 0.18], dtype=np.float32)
+IRIS_RADIUS = math.radians(26.0)  # angular radius on the eyeball, seen from its centre
+PUPIL_RADIUS = math.radians(10.0)
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    """Rec. 709 luminance of linear RGB (the last axis)."""
+    return rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
+
+
+@dataclass(frozen=True)
+class EyeGeometry:
+    """One eye's box: per pixel its place on the sphere and what never moves."""
+
+    x0: int
+    y0: int
+    size: int
+    radius: float  # pixels
+    nx: np.ndarray  # surface normal, camera space (x right, y up, z toward the camera)
+    ny: np.ndarray
+    nz: np.ndarray
+    u: np.ndarray  # normalised coordinates, +v up
+    v: np.ndarray
+    ball: np.ndarray  # coverage of the eyeball disc, 0 ... 1
+    shade: np.ndarray  # Lambert term toward the camera
+    base: np.ndarray  # (size, size, 3) background and socket skin
+    socket: np.ndarray  # coverage of the socket ellipse
+    curve: np.ndarray  # how far the lid edges bow at each u
+
+
+def _step(distance: np.ndarray) -> np.ndarray:
+    """Coverage from a signed distance in pixels (positive inside), one pixel wide."""
+    return np.clip(distance + 0.5, 0.0, 1.0)
+
+
+class EyeRenderer:
+    """Renders frames of one size; build once, call :meth:`render` per frame."""
+
+    def __init__(self, width: int = 960, height: int = 540) -> None:
+        if width < 64 or height < 36 or width > 8192 or height > 8192:
+            raise ValueError(f"image size {width}x{height} is outside 64x36 ... 8192x8192")
+        self.width, self.height = width, height
+        radius = 0.165 * min(width, 1.9 * height)
+        cy = 0.5 * height
+        # the character's left eye on the image's right
+        self.eyes = {
+            "left": self._geometry(0.5 * width + 1.3 * radius, cy, radius),
+            "right": self._geometry(0.5 * width - 1.3 * radius, cy, radius),
+        }
+        self.base = np.full((height, width, 4), BACKGROUND, dtype=np.float32)
+        self.base[..., 3] = 1.0
+        for g in self.eyes.values():
+            self.base[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = g.base
+
+    @staticmethod
+    def _geometry(cx: float, cy: float, radius: float) -> EyeGeometry:
+        size = int(math.ceil(2.6 * radius)) + 2
+        x0, y0 = int(round(cx - size / 2)), int(round(cy - size / 2))
+        yy, xx = np.mgrid[0:size, 0:size].astype(np.float64)
+        u = (xx + x0 + 0.5 - cx) / radius
+        v = -(yy + y0 + 0.5 - cy) / radius  # image rows go down; +v is up
+        r = np.sqrt(u * u + v * v)
+        z = np.sqrt(np.clip(1.0 - r * r, 0.0, 1.0))
+        # pixels just outside the rim take the rim's normal so the blend there is clean
+        rim = np.maximum(r, 1.0)
+        nx, ny = u / rim, v / rim
+        socket_d = (1.0 - np.sqrt((u / 1.22) ** 2 + (v / 1.12) ** 2)) * radius * 1.1
+        socket = _step(socket_d)
+        base = BACKGROUND + (SOCKET - BACKGROUND)[None, None, :] * socket[..., None]
+        f32 = np.float32
+        return EyeGeometry(x0, y0, size, radius, nx.astype(f32), ny.astype(f32), z.astype(f32),
+                           u.astype(f32), v.astype(f32), _step((1.0 - r) * radius).astype(f32),
+                           (0.35 + 0.65 * z).astype(f32), base.astype(f32), socket.astype(f32),
+                           (0.18 * u * u).astype(f32))
+
+    def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
+               blink: dict[str, float]) -> np.ndarray:
+        """Linear RGBA float32 (height, width, 4) for one frame."""
+        img = self.base.copy()
+        for side, g in self.eyes.items():
+            img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = self._eye(
+                g, yaw_deg[side], pitch_deg[side], float(np.clip(blink[side], 0.0, 1.0)))
+        return img
+
+    @staticmethod
+    def _eye(g: EyeGeometry, yaw: float, pitch: float, b: float) -> np.ndarray:
+        y, p = math.radians(yaw), math.radians(pitch)
+        gx, gy, gz = math.sin(y) * math.cos(p), math.sin(p), math.cos(y) * math.cos(p)
+        cos_a = g.nx * gx + g.ny * gy + g.nz * gz
+        # angular distance from the gaze axis, in pixels on the image (about radius per radian
+        # near the centre of the visible disc)
+        angle = np.arccos(np.clip(cos_a, -1.0, 1.0))
+        scale = g.radius * np.maximum(g.nz, 0.25)
+        iris = _step((IRIS_RADIUS - angle) * scale)[..., None]
+        pupil = _step((PUPIL_RADIUS - angle) * scale)[..., None]
+        colour = SCLERA + (IRIS - SCLERA) * iris
+        colour = colour + (PUPIL - colour) * pupil
+        colour *= g.shade[..., None]
+        out = g.base + (colour - g.base) * g.ball[..., None]
+        # lids: upper edge from v = +0.78 (open) to -0.22 (closed), lower from -0.86 to -0.22
+        px = g.radius
+        above = (g.v + g.curve * (1 - b) - (0.78 - b)) * px
+        below = ((-0.86 + 0.64 * b) - (g.v - g.curve * (1 - b))) * px
+        lid = np.maximum(_step(above), _step(below)) * g.socket
+        edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))
+        skin = SKIN + (LID_EDGE - SKIN) * (edge_band * g.socket)[..., None]
+        return out + (skin - out) * lid[..., None]
+
+
+def pupil_centroids(rgba: np.ndarray, threshold: float = 0.05) -> dict[str, tuple[float, float] | None]:
+    """(x, y) centroid of the near-black pixels in each image half (left half = the
+    character's right eye); None where no pupil is visible."""
+    dark = luminance(rgba[..., :3]) < threshold
+    h, w = dark.shape
+    out = {}
+    for side, sl in (("right", slice(0, w // 2)), ("left", slice(w // 2, w))):
+        ys, xs = np.nonzero(dark[:, sl])
+        out[side] = None if xs.size == 0 else (float(xs.mean() + sl.start), float(ys.mean()))
+    return out

@@ -1,0 +1,303 @@
+"""Check renders of a written gaze layer: EXR frames, a contact sheet and a curve plot.
+
+Everything is read back from the layer (or composed shot stage) on disk, never from the
+in-memory curves, so a reviewer sees what was delivered. EXRs carry RGBA plus the frame's
+sample values as data channels ``gaze.L.yaw`` ... ``gaze.R.blink`` and the provenance as
+``usdgaze:*`` header attributes; no wall-clock time goes in (OpenImageIO's ``DateTime`` is
+set empty), so the same layer renders to the same bytes.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from usdgaze import __version__
+from usdgaze.errors import InputError, UsageError, WriteError
+from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, YAW
+
+DATA_CHANNELS = tuple(f"gaze.{s[0].upper()}.{c.split(':')[1]}" for s in SIDES
+                      for c in FLOAT_CHANNELS)
+COMPRESSIONS = ("zip", "zips", "piz", "none", "rle", "pxr24", "b44", "dwaa")
+TEXT = (0.92, 0.92, 0.92, 1.0)
+
+
+@dataclass(frozen=True)
+class FrameSamples:
+    frame: int
+    yaw: dict[str, float]
+    pitch: dict[str, float]
+    blink: dict[str, float]
+    state: str
+
+
+@dataclass(frozen=True)
+class RenderJob:
+    """What every frame of a render shares (small, so it pickles to worker processes)."""
+
+    out_dir: str
+    shot: str
+    width: int
+    height: int
+    pixel_type: str  # "half" | "float"
+    compression: str
+    header: dict[str, Any]
+    burn_in: str  # shot, emotion and seed; frame and state are added per frame
+    warning: str
+    font: str
+
+
+def _value_at(times: np.ndarray, values, frame: float):
+    k = int(np.searchsorted(times, frame))
+    if k < len(times) and times[k] == frame:
+        return values[k]
+    return None
+
+
+def _held(times: np.ndarray, tokens, frame: float) -> str:
+    k = int(np.searchsorted(times, frame, side="right")) - 1
+    return str(tokens[k]) if k >= 0 and tokens is not None and len(tokens) else ""
+
+
+def frame_samples(data, frames: list[int]) -> list[FrameSamples]:
+    """The layer's samples at each requested frame (every frame is sampled in a gaze layer)."""
+    out = []
+    eyes = {side: data.eye(side) for side in SIDES}
+    for frame in frames:
+        vals: dict[str, dict[str, float]] = {YAW: {}, PITCH: {}, BLINK: {}}
+        for side, eye in eyes.items():
+            for name in (YAW, PITCH, BLINK):
+                attr = eye.attributes.get(name)
+                v = None if attr is None else _value_at(attr.times, attr.values, float(frame))
+                if v is None or not np.isfinite(v):
+                    raise InputError(f"{data.source}: {eye.path}.{name} has no finite sample at "
+                                     f"frame {frame}")
+                vals[name][side] = float(v)
+        st = eyes["left"].attributes.get(STATE)
+        state = _held(st.times, st.values, float(frame)) if st is not None else ""
+        out.append(FrameSamples(frame, vals[YAW], vals[PITCH], vals[BLINK], state))
+    return out
+
+
+def header_attributes(data) -> dict[str, Any]:
+    prov = data.provenance or {}
+    return {
+        "usdgaze:shot": str(prov.get("shot", "")),
+        "usdgaze:seed": int(prov.get("seed", -1)) if isinstance(prov.get("seed"), int) else -1,
+        "usdgaze:emotion": str(prov.get("emotion", "")),
+        "usdgaze:layer": Path(data.source).name,
+        "usdgaze:version": __version__,
+        "usdgaze:samplesSha256": str(prov.get("samplesSha256", "")),
+    }
+
+
+def _fps_rational(fps: float) -> tuple[int, int]:
+    from fractions import Fraction
+
+    f = Fraction(fps).limit_denominator(1001)
+    return f.numerator, f.denominator
+
+
+def write_exr(path: Path, rgba: np.ndarray, samples: FrameSamples, job: RenderJob,
+              fps: tuple[int, int]) -> None:
+    import OpenImageIO as oiio
+
+    from usdgaze.io.atomic import atomic_path
+
+    h, w, _ = rgba.shape
+    data = np.empty((h, w, 4 + len(DATA_CHANNELS)), dtype=np.float32)
+    data[..., :4] = rgba
+    values = [samples.yaw["left"], samples.pitch["left"], samples.blink["left"],
+              samples.yaw["right"], samples.pitch["right"], samples.blink["right"]]
+    data[..., 4:] = np.asarray(values, dtype=np.float32)
+    rgb_type = oiio.TypeHalf if job.pixel_type == "half" else oiio.TypeFloat
+    spec = oiio.ImageSpec(w, h, data.shape[2], rgb_type)
+    spec.channelnames = ("R", "G", "B", "A", *DATA_CHANNELS)
+    spec.channelformats = (rgb_type,) * 4 + (oiio.TypeFloat,) * len(DATA_CHANNELS)
+    spec.attribute("compression", job.compression)
+    spec.attribute("oiio:ColorSpace", "lin_rec709")
+    spec.attribute("DateTime", "")  # no wall-clock time in the file
+    spec.attribute("framesPerSecond", oiio.TypeRational, fps)
+    spec.attribute("usdgaze:frame", int(samples.frame))
+    for key, value in job.header.items():
+        spec.attribute(key, value)
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
+            raise WriteError(f"{path}: cannot write ({oiio.geterror() or 'OpenImageIO'})")
+        ok = out.write_image(data)
+        out.close()
+        if not ok:
+            raise WriteError(f"{path}: cannot write ({out.geterror() or 'disk full?'})")
+
+
+def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
+    import OpenImageIO as oiio
+
+    h, w, _ = rgba.shape
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), rgba)
+    size = max(12, h // 30)
+    for k, line in enumerate(lines):
+        oiio.ImageBufAlgo.render_text(buf, 12, 12 + size * (k + 1), line, size, font, TEXT)
+    return buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
+
+
+_RENDERER = None
+
+
+def _renderer(job: RenderJob):
+    global _RENDERER
+    from usdgaze.render.eyes import EyeRenderer
+
+    if _RENDERER is None or (_RENDERER.width, _RENDERER.height) != (job.width, job.height):
+        _RENDERER = EyeRenderer(job.width, job.height)
+    return _RENDERER
+
+
+def render_one(job: RenderJob, samples: FrameSamples, fps: tuple[int, int]) -> str:
+    rgba = _renderer(job).render(samples.yaw, samples.pitch, samples.blink)
+    lines = [f"{job.burn_in}  frame {samples.frame}  {samples.state}"]
+    if job.warning:
+        lines.append(job.warning)
+    rgba = burn_in(rgba, lines, job.font)
+    path = Path(job.out_dir) / f"{job.shot}.{samples.frame:04d}.exr"
+    write_exr(path, rgba, samples, job, fps)
+    return str(path)
+
+
+def _worker(args):
+    job, samples, fps = args
+    return render_one(job, samples, fps)
+
+
+def default_font() -> str:
+    return "DroidSans"
+
+
+def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
+                 frames: tuple[int, int] | None = None, step: int = 1,
+                 size: tuple[int, int] = (960, 540), jobs: int = 1, pixel_type: str = "half",
+                 compression: str = "zip", progress: Callable[[int, int], None] | None = None,
+                 font: str | None = None) -> dict[str, Any]:
+    """Render a layer's frames, its contact sheet and its curve plot into ``out_dir``."""
+    from usdgaze.usd.gaze_data import read_gaze
+    from usdgaze.validate.rules import check_samples_sha256
+
+    if step < 1:
+        raise UsageError("--step: must be a whole number of at least 1")
+    if jobs < 1:
+        raise UsageError("--jobs: must be at least 1")
+    if compression not in COMPRESSIONS:
+        raise UsageError(f"--compression: '{compression}' is not one of {', '.join(COMPRESSIONS)}")
+    if pixel_type not in ("half", "float"):
+        raise UsageError("--pixel-type: half or float")
+    data = read_gaze(path)
+    missing = [s for s in SIDES if data.eye(s) is None]
+    if missing:
+        raise InputError(f"{path}: no {' or '.join(missing)} eye prim (usdgaze:side); not a "
+                         "gaze layer or shot stage")
+    prov = data.provenance or {}
+    first = prov.get("frameStart", data.start)
+    last = prov.get("frameEnd", data.end)
+    lo, hi = (int(first), int(last)) if frames is None else frames
+    if lo < first or hi > last or hi < lo:
+        raise UsageError(f"--frames: {lo}-{hi} is outside the layer's range {first}-{last}")
+    wanted = list(range(lo, hi + 1, step))
+    samples = frame_samples(data, wanted)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise WriteError(f"{out}: cannot write renders: not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WriteError(f"{out}: cannot create the folder ({exc.strerror})") from None
+    edited = check_samples_sha256(data, {"id": "GZ011", "severity": "warning"},
+                                  {"provenance": prov})
+    warning = ""
+    if edited:
+        warning = "WARNING: samples differ from the recorded samplesSha256 (edited by hand?)"
+        print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
+    shot = str(prov.get("shot") or Path(path).stem)
+    header = header_attributes(data)
+    job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
+                    f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
+                    warning, font or default_font())
+    fps = _fps_rational(data.fps)
+    written: list[str] = []
+    tasks = [(job, s, fps) for s in samples]
+    if jobs == 1 or len(tasks) == 1:
+        for k, task in enumerate(tasks):
+            written.append(_worker(task))
+            if progress:
+                progress(k + 1, len(tasks))
+    else:
+        import multiprocessing as mp
+
+        # spawn, not fork: OpenImageIO and USD keep thread pools that a fork would deadlock
+        with mp.get_context("spawn").Pool(jobs) as pool:
+            for k, name in enumerate(pool.imap(_worker, tasks, chunksize=2)):
+                written.append(name)
+                if progress:
+                    progress(k + 1, len(tasks))
+    sheet = contact_sheet(samples, out, shot, job)
+    from usdgaze.render.plot import plot_gaze_layer
+
+    curves = out / f"{shot}.curves.png"
+    from usdgaze.io.atomic import atomic_path
+
+    with atomic_path(curves) as tmp:
+        plot_gaze_layer(path, tmp)
+    return {"frames": written, "contact_sheet": sheet, "curves": str(curves), "edited": bool(edited)}
+
+
+def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: RenderJob,
+                  columns: int = 6, max_tiles: int = 36) -> list[str]:
+    """Up to 36 frames spread over the range as tiles: ``<shot>.contact.exr`` and ``.png``.
+
+    Tiles are rendered from the same samples at tile size (sharper and much cheaper than
+    shrinking the written frames).
+    """
+    import OpenImageIO as oiio
+
+    from usdgaze.io.atomic import atomic_path
+    from usdgaze.render.eyes import EyeRenderer
+
+    pick = samples if len(samples) <= max_tiles else [
+        samples[round(k * (len(samples) - 1) / (max_tiles - 1))] for k in range(max_tiles)]
+    tile_w, tile_h = max(64, job.width // 4), max(36, job.height // 4)
+    renderer = EyeRenderer(tile_w, tile_h)
+    cols = min(columns, len(pick))
+    rows = (len(pick) + columns - 1) // columns
+    sheet = np.full((rows * tile_h, cols * tile_w, 4), 0.1, dtype=np.float32)
+    sheet[..., 3] = 1.0
+    for k, smp in enumerate(pick):
+        tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink), [str(smp.frame)], job.font)
+        r, c = divmod(k, columns)
+        sheet[r * tile_h : (r + 1) * tile_h, c * tile_w : (c + 1) * tile_w] = tile
+    h, w, _ = sheet.shape
+    exr, png = out / f"{shot}.contact.exr", out / f"{shot}.contact.png"
+    spec = oiio.ImageSpec(w, h, 4, oiio.TypeHalf)
+    spec.attribute("compression", job.compression)
+    spec.attribute("oiio:ColorSpace", "lin_rec709")
+    spec.attribute("DateTime", "")
+    for key, value in job.header.items():
+        spec.attribute(key, value)
+    display = np.clip(sheet, 0.0, 1.0)
+    display[..., :3] = np.where(display[..., :3] <= 0.0031308, display[..., :3] * 12.92,
+                                1.055 * np.power(display[..., :3], 1 / 2.4) - 0.055)
+    pspec = oiio.ImageSpec(w, h, 4, oiio.TypeUInt8)
+    pspec.attribute("DateTime", "")
+    for target, image_spec, pixels in ((exr, spec, sheet), (png, pspec, display)):
+        with atomic_path(target) as tmp:
+            writer = oiio.ImageOutput.create(str(tmp))
+            if writer is None or not writer.open(str(tmp), image_spec) or not writer.write_image(
+                    pixels):
+                raise WriteError(f"{target}: cannot write ({oiio.geterror() or 'disk full?'})")
+            writer.close()
+    return [str(exr), str(png)]
