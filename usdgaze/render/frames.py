@@ -137,15 +137,20 @@ def write_exr(path: Path, rgba: np.ndarray, samples: FrameSamples, job: RenderJo
 
 
 def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
+    """Text in the top-left corner, drawn by OpenImageIO into just that strip of the image."""
     import OpenImageIO as oiio
 
     h, w, _ = rgba.shape
-    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
-    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), rgba)
     size = max(12, h // 30)
+    strip = min(h, 12 + size * (len(lines) + 1))
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, strip, 4, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, w, 0, strip, 0, 1, 0, 4), np.ascontiguousarray(rgba[:strip]))
     for k, line in enumerate(lines):
-        oiio.ImageBufAlgo.render_text(buf, 12, 12 + size * (k + 1), line, size, font, TEXT)
-    return buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
+        if not oiio.ImageBufAlgo.render_text(buf, 12, 12 + size * (k + 1), line, size, font, TEXT):
+            raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
+                             "full path to a .ttf)")
+    rgba[:strip] = buf.get_pixels(oiio.FLOAT).reshape(strip, w, 4)
+    return rgba
 
 
 _RENDERER = None
