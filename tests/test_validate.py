@@ -46,11 +46,8 @@ def _remove_prim(layer, path):
 
 def _retype(layer, prim, name, type_name):
     spec = layer.GetPrimAtPath(prim)
-    old = spec.attributes[name]
-    samples = {}
     del spec.properties[name]
     Sdf.AttributeSpec(spec, name, type_name)
-    return samples, old
 
 
 def _set_prov(key, value):
@@ -83,6 +80,7 @@ BREAKS = {
                             for t in range(1001, 1073)],
     "GZ010": _set_prov("seed", "seven"),
     "GZ011": lambda layer: _sample(layer, EYE_L, "usdgaze:blink", 1050.0, 0.01),
+    "GZ012": lambda layer: setattr(layer, "timeCodesPerSecond", 12.0),
 }
 
 
@@ -222,3 +220,102 @@ def test_json_files_are_checked_against_their_schema_by_kind(run_usdgaze, tmp_pa
 def test_a_missing_file_exits_4(run_usdgaze, tmp_path):
     r = run_usdgaze("validate", tmp_path / "nope.usda")
     assert r.code == 4 and "not found" in r.err
+
+
+def findings(path, rule=None):
+    return [f for f in apply_rules(read_gaze(path)) if rule is None or f.rule == rule]
+
+
+def test_the_findings_name_prim_time_value_and_expectation(tmp_path):
+    path = a_good_layer(tmp_path / "g.usda")
+    edit(path, BREAKS["GZ004"])
+    (f,) = findings(path, "GZ004")
+    assert (f.prim, f.attribute, f.time) == (EYE_L, "usdgaze:pitch", 1010.0)
+    assert f.expected == "a finite number"
+
+
+@pytest.mark.parametrize("name,make", [
+    ("a blocked sample", lambda layer: _sample(layer, EYE_L, "usdgaze:yaw", 1010.0,
+                                                Sdf.ValueBlock())),
+    ("widened limits", lambda layer: (_set_prov("options", {"yawLimitDeg": 1000.0})(layer),
+                                      _sample(layer, EYE_L, "usdgaze:yaw", 1010.0, 150.0))),
+    ("an integer intensity", _set_prov("intensity", 1)),
+    ("a nonsense fps", _set_prov("fps", "banana")),
+    ("an inactive eye", lambda layer: setattr(layer.GetPrimAtPath(EYE_L), "active", False)),
+    ("a class eye", lambda layer: setattr(layer.GetPrimAtPath(EYE_R), "specifier",
+                                          Sdf.SpecifierClass)),
+    ("a deleted state channel", lambda layer: [
+        layer.GetPrimAtPath(e).RemoveProperty(layer.GetPrimAtPath(e).attributes["usdgaze:state"])
+        for e in (EYE_L, EYE_R)]),
+    ("two left eyes", lambda layer: setattr(layer.GetAttributeAtPath(
+        EYE_R + ".usdgaze:side"), "default", "left")),
+    ("a start time code that moved", lambda layer: setattr(layer, "startTimeCode", 1.0)),
+])
+def test_edits_that_used_to_slip_through_are_caught(name, make, tmp_path):
+    path = a_good_layer(tmp_path / "g.usda")
+    edit(path, make)
+    assert findings(path), name
+
+
+def test_a_second_broken_eye_pair_in_one_layer_is_checked_too(tmp_path):
+    path = a_good_layer(tmp_path / "g.usda")
+
+    def copy_eye(layer):
+        Sdf.CopySpec(layer, "/hero", layer, "/villain")
+        layer.SetTimeSample("/villain/Head/Eye_L.usdgaze:yaw", 1010.0, float("nan"))
+
+    edit(path, copy_eye)
+    assert any(f.prim.startswith("/villain") for f in findings(path, "GZ004"))
+
+
+def test_a_shot_that_offsets_the_gaze_layer_is_checked_in_its_own_time(tmp_path):
+    a_good_layer(tmp_path / "gaze.usda")
+    shot = Sdf.Layer.CreateNew(str(tmp_path / "shot.usda"))
+    shot.subLayerPaths.append("gaze.usda")
+    shot.subLayerOffsets[0] = Sdf.LayerOffset(100.0)
+    shot.timeCodesPerSecond = 24
+    shot.startTimeCode, shot.endTimeCode = 1101, 1172
+    shot.Save()
+    assert findings(tmp_path / "shot.usda") == []
+
+
+def test_text_that_is_not_utf8_inside_samples_is_a_clean_error(run_usdgaze, tmp_path):
+    path = a_good_layer(tmp_path / "g.usda")
+    text = path.read_text().replace('"fixation"', '"fix\\xffation"', 1)
+    path.write_text(text)
+    r = run_usdgaze("validate", path)
+    assert r.code in (3, 4) and "Traceback" not in r.err
+
+
+def test_json_reports_are_printed_for_unreadable_files_too(run_usdgaze, tmp_path):
+    r = run_usdgaze("validate", tmp_path / "none.usda", "--json")
+    assert r.code == 4
+    report = json.loads(r.out)
+    assert report["status"] == "error" and "not found" in report["error"]
+
+
+@pytest.mark.parametrize("text", ['{"format": []}', '{"format": {}}',
+                                  '{"format": "usdgaze-rig-profile", "version": 1, "name": "x", '
+                                  '"mode": "xform", "limits_deg": {"yaw": NaN}}'])
+def test_odd_json_files_get_a_report_not_a_traceback(run_usdgaze, tmp_path, text):
+    path = tmp_path / "odd.json"
+    path.write_text(text)
+    r = run_usdgaze("validate", path)
+    assert r.code == 3 and "Traceback" not in r.err
+
+
+def test_a_deeply_nested_layer_is_refused_before_usd_parses_it(run_usdgaze, tmp_path):
+    depth = 5000
+    path = tmp_path / "deep.usda"
+    path.write_text("#usda 1.0\n(\n customLayerData = {\n" + "dictionary a = {\n" * depth
+                    + "}\n" * depth + "}\n)\n")
+    r = run_usdgaze("validate", path)
+    assert r.code == 4 and "nested" in r.err
+
+
+def test_the_usd_framework_validator_leaves_stages_without_eyes_alone(tmp_path):
+    import usdgaze.validate.usd_validators  # noqa: F401
+
+    stage = Usd.Stage.CreateInMemory()
+    stage.DefinePrim("/World", "Xform")
+    assert list(UsdValidation.ValidationContext(keywords=["usdgaze"]).Validate(stage)) == []

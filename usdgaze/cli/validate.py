@@ -32,6 +32,19 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from usdgaze.errors import UsdgazeError
+
+    try:
+        return _run(args)
+    except UsdgazeError as exc:
+        if args.json:  # a farm reading stdout still gets a report
+            json.dump({"path": str(args.path), "status": "error", "error": str(exc),
+                       "exit_code": exc.exit_code}, sys.stdout, indent=2)
+            print()
+        raise
+
+
+def _run(args) -> int:
     from usdgaze.errors import ReadError
 
     path = Path(args.path)
@@ -56,7 +69,7 @@ def run(args) -> int:
             where = " ".join(x for x in (f.prim, f.attribute) if x)
             detail = []
             if f.time is not None:
-                detail.append(f"time {f.time:g}")
+                detail.append(f"time {f.time:.10g}")
             if f.value is not None:
                 detail.append(f"value {f.value}")
             if f.expected:

@@ -38,6 +38,7 @@ PROFILE_PEAK_RATIO = 16.0 / 9.0
 # closing about 1/3 of the opening time (V Trutoiu et al. 2011)
 BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
+MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
 _DRIFT_COMPONENTS = 16
 _DRIFT_BAND_HZ = (0.1, 10.0)
 _CHUNK = 1 << 16
@@ -166,6 +167,7 @@ class Motion:
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
         onsets, durations, sources, targets, is_gaze = [], [], [], [], []
+        landed = []  # per sequence: when the saccade into it ends
         position = None
         for seq in self.timeline.sequences:
             rest = self._resting_point(seq, threshold_deg)
@@ -173,6 +175,7 @@ class Motion:
             if position is None:
                 position = rest  # the shot opens with the gaze already there
                 move_end = start
+                landed.append(start)
             else:
                 rest, d = _reachable(position, rest, seq.t_end - seq.t_start)
                 onsets.append(start)
@@ -182,6 +185,7 @@ class Motion:
                 is_gaze.append(True)
                 position = rest
                 move_end = start + d
+                landed.append(move_end)
             if o.microsaccade_rate_hz > 0:
                 t = move_end + 0.15
                 while True:
@@ -193,10 +197,13 @@ class Motion:
                     angle = 2.0 * math.pi * micro_points.uniform()
                     point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
                     amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
+                    duration = float(saccade_duration_s(amplitude))
                     onsets.append(t)
-                    durations.append(float(saccade_duration_s(amplitude)))
+                    durations.append(duration)
                     sources.append(position)
                     targets.append(point)
+                    # refractory period: the next microsaccade starts after this one ends
+                    t += duration + MICROSACCADE_REFRACTORY_S
                     is_gaze.append(False)
                     position = point
         first = self._resting_point(self.timeline.sequences[0], threshold_deg)
@@ -206,6 +213,10 @@ class Motion:
         self._move_sources = np.asarray(sources, dtype=float).reshape(-1, 2)
         self._move_targets = np.asarray(targets, dtype=float).reshape(-1, 2)
         self._move_is_gaze = np.asarray(is_gaze, dtype=bool)
+        self._landed = np.asarray(landed, dtype=float)
+        # Drift peaks can reach a few times its RMS: once landed, a fixation is held strictly
+        # inside the threshold that defines it.
+        self._fixation_radius = 0.99 * threshold_deg
 
     def _build_drift(self, streams: Streams) -> None:
         s = streams["drift"]
@@ -261,7 +272,14 @@ class Motion:
             pos[:, moving] = (src + (dst - src) * frac[:, None]).T
         phase = 2.0 * np.pi * self._drift_freq[:, :, None] * t[None, None, :]
         drift = np.cos(phase + self._drift_phase[:, :, None]).sum(axis=1) * self._drift_amp
-        return pos + drift
+        pos = pos + drift
+        k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
+        hold = (self._seq_states[k] == FIXATION) & (t >= self._landed[k])
+        if hold.any():
+            r = np.hypot(pos[0, hold], pos[1, hold])
+            scale = np.minimum(1.0, self._fixation_radius / np.maximum(r, 1e-12))
+            pos[:, hold] *= scale
+        return pos
 
     def blink(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)

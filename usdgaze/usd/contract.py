@@ -90,4 +90,8 @@ def tf_message(exc: BaseException, limit: int = 160) -> str:
     except UnicodeDecodeError:
         return "the file holds text that is not UTF-8"
     lines = [line.strip() for line in text.splitlines() if line.strip()]
-    return (lines[-1] if lines else "unreadable")[:limit]
+    last = lines[-1] if lines else "unreadable"
+    # USD prefixes its messages with "Error in '...' at line N of file F -- "
+    if " -- " in last:
+        last = last.split(" -- ", 1)[1]
+    return last.strip(" '\"")[:limit] or "unreadable"

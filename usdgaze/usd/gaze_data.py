@@ -19,7 +19,7 @@ from pxr import Sdf, Tf, Usd
 import usdgaze.usd.schema  # noqa: F401 - registers GazeAPI
 from usdgaze.errors import ReadError
 from usdgaze.usd.contract import FLOAT_CHANNELS, NAMESPACE, SIDE, SIDES, STATE, tf_message
-from usdgaze.usd.reader import find_eye_prims
+from usdgaze.usd.reader import all_eye_prims, find_eye_prims
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE)
 MAX_SAMPLES = 50_000_000  # per attribute: beyond any shot, and beyond what memory holds
@@ -40,6 +40,12 @@ class Eye:
     path: str
     api_schemas: list[str]
     attributes: dict[str, Attribute]
+    active: bool = True
+    specifier: str = "def"  # def | over | class
+
+    @property
+    def parent(self) -> str:
+        return self.path.rsplit("/", 1)[0] or "/"
 
 
 @dataclass
@@ -55,8 +61,34 @@ class GazeData:
     stage: Usd.Stage | None = None
     notes: list[str] = field(default_factory=list)
 
+    layer_meta: dict[str, Any] = field(default_factory=dict)
+    provenance_layer: str = ""  # in a stage: the gaze layer the provenance came from
+
     def eye(self, side: str) -> Eye | None:
         return next((e for e in self.eyes if e.side == side), None)
+
+    def pairs(self) -> list[tuple[str, Eye | None, Eye | None]]:
+        """(parent path, left, right) per character: eyes grouped by their parent prim."""
+        groups: dict[str, dict[str, Eye]] = {}
+        for e in self.eyes:
+            groups.setdefault(e.parent, {}).setdefault(e.side, e)
+        return [(parent, g.get("left"), g.get("right")) for parent, g in sorted(groups.items())]
+
+
+MAX_NESTING = 200
+
+
+def _check_nesting(path: Path) -> None:
+    """Refuse text layers nested deeper than any real one: USD's parser recurses and a
+    hostile file of thousands of nested dictionaries would crash the process."""
+    with open(path, "rb") as handle:
+        if handle.read(5) != b"#usda":
+            return
+        data = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    depth = np.cumsum((data == ord("{")).astype(np.int32) + (data == ord("(")).astype(np.int32)
+                      - (data == ord("}")).astype(np.int32) - (data == ord(")")).astype(np.int32))
+    if depth.size and depth.max() > MAX_NESTING:
+        raise ReadError(f"{path}: nested more than {MAX_NESTING} levels deep; not a gaze layer")
 
 
 def _open_layer(path: Path) -> Sdf.Layer:
@@ -64,6 +96,11 @@ def _open_layer(path: Path) -> Sdf.Layer:
         raise ReadError(f"{path}: file not found")
     if path.is_dir():
         raise ReadError(f"{path}: is a folder, expected a USD layer")
+    if not path.is_file():
+        raise ReadError(f"{path}: not a regular file")
+    if not os.access(path, os.R_OK):
+        raise ReadError(f"{path}: no permission to read")
+    _check_nesting(path)
     try:
         layer = Sdf.Layer.FindOrOpen(str(path))
     except Tf.ErrorException as exc:
@@ -85,29 +122,51 @@ def _variability(spec) -> str:
 
 
 def _layer_attribute(layer: Sdf.Layer, spec) -> Attribute:
-    samples = spec.GetInfo("timeSamples") if spec.HasInfo("timeSamples") else {}
-    if len(samples) > MAX_SAMPLES:
-        raise ReadError(f"{layer.identifier}: {spec.path} has {len(samples)} samples, more "
-                        f"than validation reads ({MAX_SAMPLES})")
+    n = layer.GetNumTimeSamplesForPath(spec.path)
+    if n > MAX_SAMPLES:
+        raise ReadError(f"{layer.identifier}: {spec.path} has {n} samples, more than a shot "
+                        f"holds ({MAX_SAMPLES})")
+    try:
+        samples = spec.GetInfo("timeSamples") if spec.HasInfo("timeSamples") else {}
+        default = spec.default if spec.HasDefaultValue() else None
+    except UnicodeDecodeError:
+        raise ReadError(f"{layer.identifier}: {spec.path} holds text that is not UTF-8") from None
     times = np.fromiter(samples.keys(), dtype=np.float64, count=len(samples))
     order = np.argsort(times, kind="stable")
     times = times[order]
     raw = list(samples.values())
     raw = [raw[i] for i in order]
-    return Attribute(str(spec.typeName), _variability(spec), times, _values(raw),
-                     spec.default if spec.HasDefaultValue() else None)
+    return Attribute(str(spec.typeName), _variability(spec), times,
+                     _values(raw, str(spec.typeName)), default)
 
 
-def _values(raw: list) -> Any:
+def _values(raw: list, type_name: str) -> Any:
+    """float64 for numeric channels (a blocked or non-numeric sample becomes NaN, which the
+    finite rule reports); tokens as strings."""
+    if type_name in ("float", "double", "half"):
+        return np.asarray([float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                           else np.nan for v in raw], dtype=np.float64)
     try:
         return np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
         return [str(v) for v in raw]
 
 
+_SPECIFIERS = {Sdf.SpecifierDef: "def", Sdf.SpecifierOver: "over", Sdf.SpecifierClass: "class"}
+
+
+def _custom(getter, where: str):
+    try:
+        data = getter()
+    except UnicodeDecodeError:
+        raise ReadError(f"{where}: metadata holds text that is not UTF-8") from None
+    value = data.get(NAMESPACE) if hasattr(data, "get") else None
+    return _plain(value) if isinstance(value, dict) else None
+
+
 def read_layer(path: Path, layer: Sdf.Layer) -> GazeData:
     eyes = []
-    for side, prim_path in sorted(find_eye_prims(layer).items()):
+    for side, prim_path in all_eye_prims(layer):
         prim = layer.GetPrimAtPath(prim_path)
         attrs = {}
         for name in CHANNELS:
@@ -116,11 +175,24 @@ def read_layer(path: Path, layer: Sdf.Layer) -> GazeData:
                 attrs[name] = _layer_attribute(layer, spec)
         api = list(prim.GetInfo("apiSchemas").GetAddedOrExplicitItems()) if prim.HasInfo(
             "apiSchemas") else []
-        eyes.append(Eye(side, prim_path, [str(a) for a in api], attrs))
-    data = layer.customLayerData.get(NAMESPACE)
-    return GazeData(str(path), "layer", eyes, _plain(data) if isinstance(data, dict) else None,
-                    "customLayerData" if isinstance(data, dict) else "", layer.timeCodesPerSecond,
-                    layer.startTimeCode, layer.endTimeCode)
+        eyes.append(Eye(side, prim_path, [str(a) for a in api], attrs,
+                        active=prim.active if prim.HasInfo("active") else True,
+                        specifier=_SPECIFIERS.get(prim.specifier, "def")))
+    provenance, where = _custom(lambda: layer.customLayerData, str(path)), "customLayerData"
+    if provenance is None:
+        for eye in eyes:
+            prim = layer.GetPrimAtPath(eye.path)
+            provenance = _custom(lambda: prim.customData, str(path))
+            if provenance is not None:
+                where = f"customData of {eye.path}"
+                break
+    meta = {"timeCodesPerSecond": layer.timeCodesPerSecond,
+            "framesPerSecond": layer.framesPerSecond,
+            "startTimeCode": layer.startTimeCode if layer.HasStartTimeCode() else None,
+            "endTimeCode": layer.endTimeCode if layer.HasEndTimeCode() else None}
+    return GazeData(str(path), "layer", eyes, provenance, where if provenance else "",
+                    layer.timeCodesPerSecond, layer.startTimeCode, layer.endTimeCode,
+                    layer_meta=meta)
 
 
 def open_stage(path: Path) -> Usd.Stage:
@@ -140,9 +212,7 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
         side_attr = prim.GetAttribute(SIDE)
         if not side_attr:
             continue
-        side = side_attr.Get()
-        if side not in SIDES or any(e.side == side for e in eyes):
-            continue
+        side = str(side_attr.Get())
         attrs = {}
         for name in CHANNELS:
             attr = prim.GetAttribute(name)
@@ -153,27 +223,42 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
                 raise ReadError(f"{path}: {attr.GetPath()} has {times.size} samples, more than "
                                 f"validation reads ({MAX_SAMPLES})")
             query = Usd.AttributeQuery(attr)
-            raw = [query.Get(float(t)) for t in times]
-            attrs[name] = Attribute(str(attr.GetTypeName()),
+            try:
+                raw = [query.Get(float(t)) for t in times]
+                default = attr.Get()
+            except UnicodeDecodeError:
+                raise ReadError(f"{path}: {attr.GetPath()} holds text that is not UTF-8") from None
+            type_name = str(attr.GetTypeName())
+            attrs[name] = Attribute(type_name,
                                     "uniform" if attr.GetVariability() == Sdf.VariabilityUniform
-                                    else "varying", times, _values(raw), attr.Get())
-        eyes.append(Eye(str(side), str(prim.GetPath()), [str(a) for a in prim.GetAppliedSchemas()],
-                        attrs))
-    provenance, where = None, ""
+                                    else "varying", times, _values(raw, type_name), default)
+        spec = {Sdf.SpecifierDef: "def", Sdf.SpecifierOver: "over",
+                Sdf.SpecifierClass: "class"}.get(prim.GetSpecifier(), "def")
+        eyes.append(Eye(side, str(prim.GetPath()), [str(a) for a in prim.GetAppliedSchemas()],
+                        attrs, active=prim.IsActive(), specifier=spec))
+    provenance, where, provenance_layer = None, "", ""
     for layer in stage.GetLayerStack(includeSessionLayers=False):
-        data = layer.customLayerData.get(NAMESPACE)
-        if isinstance(data, dict):
-            provenance, where = _plain(data), f"customLayerData of {Path(layer.identifier).name}"
+        data = _custom(lambda: layer.customLayerData, str(path))
+        if data is not None:
+            provenance, where = data, f"customLayerData of {Path(layer.identifier).name}"
+            provenance_layer = layer.realPath
             break
     if provenance is None:
         for eye in eyes:
-            data = stage.GetPrimAtPath(eye.path).GetCustomDataByKey(NAMESPACE)
-            if isinstance(data, dict):
-                provenance, where = _plain(data), f"customData of {eye.path}"
+            prim = stage.GetPrimAtPath(eye.path)
+            data = _custom(lambda: prim.GetCustomData(), str(path))
+            if data is not None:
+                provenance, where = data, f"customData of {eye.path}"
                 break
-    return GazeData(str(path), "stage", sorted(eyes, key=lambda e: e.side), provenance, where,
+    root = stage.GetRootLayer()
+    meta = {"timeCodesPerSecond": stage.GetTimeCodesPerSecond(),
+            "framesPerSecond": stage.GetFramesPerSecond(),
+            "startTimeCode": stage.GetStartTimeCode() if root.HasStartTimeCode() else None,
+            "endTimeCode": stage.GetEndTimeCode() if root.HasEndTimeCode() else None}
+    return GazeData(str(path), "stage", sorted(eyes, key=lambda e: e.path), provenance, where,
                     stage.GetTimeCodesPerSecond(), stage.GetStartTimeCode(),
-                    stage.GetEndTimeCode(), stage=stage)
+                    stage.GetEndTimeCode(), stage=stage, layer_meta=meta,
+                    provenance_layer=provenance_layer if provenance_layer != root.realPath else "")
 
 
 def read_gaze(path: str | os.PathLike) -> GazeData:

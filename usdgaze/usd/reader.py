@@ -50,18 +50,27 @@ def time_samples(layer: Sdf.Layer, attr_path: Sdf.Path) -> tuple[np.ndarray, lis
     return np.asarray(times, dtype=np.float64), [samples[t] for t in times]
 
 
-def find_eye_prims(layer: Sdf.Layer) -> dict[str, str]:
-    """Prims carrying ``usdgaze:side``, keyed by side."""
-    found: dict[str, str] = {}
+def all_eye_prims(layer: Sdf.Layer) -> list[tuple[str, str]]:
+    """(side, prim path) of every prim carrying ``usdgaze:side``, in path order; a side
+    that is not left / right is reported as given."""
+    found: list[tuple[str, str]] = []
 
     def visit(path: Sdf.Path) -> None:
         if path.IsPropertyPath() and path.name == SIDE:
             spec = layer.GetAttributeAtPath(path)
             side = spec.default if spec is not None else None
-            if side in SIDES:
-                found.setdefault(str(side), str(path.GetPrimPath()))
+            found.append((str(side), str(path.GetPrimPath())))
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return sorted(found, key=lambda e: e[1])
+
+
+def find_eye_prims(layer: Sdf.Layer) -> dict[str, str]:
+    """The first prim of each side carrying ``usdgaze:side``, keyed by side."""
+    found: dict[str, str] = {}
+    for side, path in all_eye_prims(layer):
+        if side in SIDES:
+            found.setdefault(side, path)
     return found
 
 

@@ -20,8 +20,9 @@ MAX_BYTES = 64 * 1024 * 1024
 
 def kind_of(data) -> str | None:
     if isinstance(data, dict):
-        if data.get("format") in KINDS:
-            return str(data["format"])
+        fmt = data.get("format")
+        if isinstance(fmt, str) and fmt in KINDS:
+            return fmt
         if "shots" in data:
             return "manifest"
     return None
@@ -41,8 +42,11 @@ def validate_json_file(path: Path) -> tuple[str, list[Finding]]:
         return "unknown", [Finding(ERROR, "JSON", "not UTF-8 text")]
     except OSError as exc:
         raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    def no_constants(name: str):
+        raise ValueError(f"{name} is not a number JSON allows")
+
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_constant=no_constants)
     except (ValueError, RecursionError) as exc:
         return "unknown", [Finding(ERROR, "JSON", f"not valid JSON ({str(exc)[:100]})")]
     kind = kind_of(data)

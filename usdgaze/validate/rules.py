@@ -22,7 +22,7 @@ from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, YAW
 
 ERROR, WARNING = "error", "warning"
 _SHA = re.compile(r"^[0-9a-f]{64}$")
-_PY_TYPES = {"int": (int,), "double": (float, int), "string": (str,), "dictionary": (dict,)}
+_PY_TYPES = {"int": (int,), "double": (float,), "string": (str,), "dictionary": (dict,)}
 
 
 @dataclass(frozen=True)
@@ -71,10 +71,31 @@ def _first_bad(times, mask):
 
 def check_eyes_present(data, rule, ctx):
     out = []
-    for side in SIDES:
-        if data.eye(side) is None:
-            out.append(Finding(rule["severity"], rule["id"], f"no {side} eye prim",
-                               attribute="usdgaze:side", expected=f"a prim with usdgaze:side = {side}"))
+    sev, rid = rule["severity"], rule["id"]
+    for e in data.eyes:
+        if e.side not in SIDES:
+            out.append(Finding(sev, rid, "unknown side", e.path, "usdgaze:side", value=e.side,
+                               expected="left | right"))
+        if not e.active:
+            out.append(Finding(sev, rid, "eye prim is inactive", e.path, expected="active"))
+        if e.specifier == "class":
+            out.append(Finding(sev, rid, "eye prim is a class", e.path, expected="def or over"))
+    pairs = data.pairs()
+    if not pairs:
+        return out + [Finding(sev, rid, f"no {side} eye prim", attribute="usdgaze:side",
+                              expected=f"a prim with usdgaze:side = {side}") for side in SIDES]
+    for parent, left, right in pairs:
+        for side, eye in (("left", left), ("right", right)):
+            if eye is None:
+                out.append(Finding(sev, rid, f"no {side} eye prim", prim=parent,
+                                   attribute="usdgaze:side",
+                                   expected=f"a prim with usdgaze:side = {side} under {parent}"))
+        sides = [e for e in data.eyes if e.parent == parent]
+        for side in SIDES:
+            extra = [e.path for e in sides if e.side == side][1:]
+            for path in extra:
+                out.append(Finding(sev, rid, f"a second {side} eye", path, "usdgaze:side",
+                                   expected=f"one {side} eye per character"))
     return out
 
 
@@ -137,12 +158,15 @@ def check_finite(data, rule, ctx):
 
 
 def _limit(spec, ctx, end):
+    """The rig's limit recorded in the layer's options, but never beyond the absolute range
+    of the rules (a layer cannot widen its own limits past physiology)."""
     value = spec[end]
     option = spec.get(f"{end}_option")
     opts = ctx.get("options") or {}
     if option and isinstance(opts.get(option), (int, float)) and not isinstance(opts.get(option), bool):
         value = float(opts[option]) * spec.get(f"{end}_option_sign", 1)
-    return float(value)
+    lo, hi = spec.get("absolute", (-math.inf, math.inf))
+    return float(min(max(value, lo), hi))
 
 
 def check_range(data, rule, ctx):
@@ -165,6 +189,12 @@ def check_range(data, rule, ctx):
 
 
 def _frame_range(data, ctx):
+    """A shot stage places the gaze layer (offsets, rescaling): its own range counts. A gaze
+    layer is checked against the range it recorded."""
+    meta = getattr(data, "layer_meta", {}) or {}
+    if data.mode == "stage" and meta.get("startTimeCode") is not None \
+            and meta.get("endTimeCode") is not None:
+        return float(meta["startTimeCode"]), float(meta["endTimeCode"])
     prov = ctx.get("provenance") or {}
     start, end = prov.get("frameStart"), prov.get("frameEnd")
     if isinstance(start, int) and isinstance(end, int) and not isinstance(start, bool):
@@ -195,24 +225,29 @@ def check_every_frame(data, rule, ctx):
 def check_time_codes(data, rule, ctx):
     out = []
     start, end = _frame_range(data, ctx)
-    reference = None
-    for e in data.eyes:
-        for name in (*FLOAT_CHANNELS,):
-            attr = e.attributes.get(name)
-            if attr is None or attr.times.size == 0:
+    if not (end >= start):
+        return out  # reported once, by the frame-coverage rule
+    channels = [(e, name, e.attributes[name].times) for e in data.eyes for name in FLOAT_CHANNELS
+                if name in e.attributes and e.attributes[name].times.size]
+    for e, name, t in channels:
+        bad = ~np.isfinite(t) | (t < start - 1e-9) | (t > end + 1e-9)
+        if bad.any():
+            tt, _, n = _first_bad(t, bad)
+            out.append(Finding(rule["severity"], rule["id"], "time code outside the range",
+                               e.path, name, tt, None, f"{start:g} ... {end:g}", n))
+    # The time codes most channels share are the reference; only the odd ones are reported.
+    groups: dict[bytes, list] = {}
+    for e, name, t in channels:
+        groups.setdefault(t.tobytes(), []).append((e, name))
+    if len(groups) > 1:
+        majority = max(groups.values(), key=len)
+        for members in groups.values():
+            if members is majority:
                 continue
-            t = attr.times
-            bad = ~np.isfinite(t) | (t < start - 1e-9) | (t > end + 1e-9)
-            if bad.any():
-                tt, _, n = _first_bad(t, bad)
-                out.append(Finding(rule["severity"], rule["id"], "time code outside the range",
-                                   e.path, name, tt, None, f"{start:g} ... {end:g}", n))
-            if reference is None:
-                reference = (e.path, name, t)
-            elif t.shape != reference[2].shape or not np.array_equal(t, reference[2]):
+            for e, name in members:
                 out.append(Finding(rule["severity"], rule["id"],
-                                   f"time codes differ from {reference[0]}.{reference[1]}",
-                                   e.path, name, expected="the same time codes on every channel"))
+                                   "time codes differ from the other channels", e.path, name,
+                                   expected="the same time codes on every channel"))
     return out
 
 
@@ -237,9 +272,14 @@ def check_angular_speed(data, rule, ctx):
 
 
 def check_vergence(data, rule, ctx):
-    left, right = data.eye("left"), data.eye("right")
-    if left is None or right is None:
-        return []
+    out = []
+    for _, left, right in data.pairs():
+        if left is not None and right is not None:
+            out += _vergence(left, right, rule)
+    return out
+
+
+def _vergence(left, right, rule):
     out = []
     ly, ry, lp, rp = (_floats(e, n) for e, n in ((left, YAW), (right, YAW), (left, PITCH),
                                                  (right, PITCH)))
@@ -304,22 +344,69 @@ def check_provenance(data, rule, ctx):
     if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
         out.append(Finding(rule["severity"], rule["id"], "negative seed", attribute="seed",
                            value=seed, expected="a non-negative integer"))
+    fps = prov.get("fps")
+    if isinstance(fps, str):
+        from usdgaze.errors import UsageError
+        from usdgaze.shot import FrameRate
+
+        try:
+            FrameRate.parse(fps)
+        except UsageError:
+            out.append(Finding(rule["severity"], rule["id"], "not a frame rate", attribute="fps",
+                               value=fps[:40], expected="a rate such as 24 or 24000/1001"))
+    return out
+
+
+def check_layer_metadata(data, rule, ctx):
+    """The layer plays at the rate and over the range it recorded."""
+    prov = ctx.get("provenance") or {}
+    meta = getattr(data, "layer_meta", {}) or {}
+    if data.mode != "layer" or not isinstance(prov.get("fps"), str):
+        return []
+    from usdgaze.errors import UsageError
+    from usdgaze.shot import FrameRate
+
+    try:
+        fps = float(FrameRate.parse(prov["fps"]).value)
+    except UsageError:
+        return []  # the provenance rule reports it
+    out = []
+    for key in ("timeCodesPerSecond", "framesPerSecond"):
+        value = meta.get(key)
+        if value is None or abs(float(value) - fps) > 1e-6 * fps:
+            out.append(Finding(rule["severity"], rule["id"], f"{key} differs from the recorded fps",
+                               attribute=key, value=value, expected=f"{fps:.10g} (fps {prov['fps']})"))
+    for key, pkey in (("startTimeCode", "frameStart"), ("endTimeCode", "frameEnd")):
+        value, want = meta.get(key), prov.get(pkey)
+        if isinstance(want, int) and (value is None or float(value) != float(want)):
+            out.append(Finding(rule["severity"], rule["id"], f"{key} differs from the recorded "
+                               f"{pkey}", attribute=key, value=value, expected=str(want)))
     return out
 
 
 def check_samples_sha256(data, rule, ctx):
     prov = ctx.get("provenance") or {}
     recorded = prov.get("samplesSha256")
-    if not isinstance(recorded, str) or data.eye("left") is None or data.eye("right") is None:
+    if not isinstance(recorded, str):
+        return []
+    source = getattr(data, "provenance_layer", None)
+    if data.mode == "stage" and source:
+        # the digest speaks of the gaze layer's own samples, not of the shot's placement
+        from usdgaze.usd.gaze_data import read_gaze
+
+        data = read_gaze(source)
+    left, right = data.eye("left"), data.eye("right")
+    if left is None or right is None:
         return []
     eyes = []
-    for side in SIDES:
-        e = data.eye(side)
+    for e in (left, right):
         per = {}
         for name in (*FLOAT_CHANNELS, STATE):
             attr = e.attributes.get(name)
             if attr is None:
-                return []
+                return [Finding(rule["severity"], rule["id"], "cannot verify the samples: a "
+                                "channel is missing", e.path, name, expected=
+                                "every channel the digest covers")]
             per[name] = (attr.times, attr.values)
         eyes.append(per)
     try:
@@ -345,6 +432,7 @@ CHECKS: dict[str, Callable] = {
     "vergence": check_vergence,
     "provenance": check_provenance,
     "samples_sha256": check_samples_sha256,
+    "layer_metadata": check_layer_metadata,
 }
 
 

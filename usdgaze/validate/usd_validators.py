@@ -30,8 +30,11 @@ def _describe(f: Finding) -> str:
 def _stage_task(stage: Usd.Stage, time_range=None):
     from usdgaze.validate.data import read_from_stage
 
+    data = read_from_stage(stage)
+    if not data.eyes and data.provenance is None:
+        return []  # not a gaze layer or shot: nothing of usdgaze's to check
     errors = []
-    for f in apply_rules(read_from_stage(stage)):
+    for f in apply_rules(data):
         path = Sdf.Path(f.prim.split(",")[0]) if f.prim.startswith("/") else \
             Sdf.Path.absoluteRootPath
         errors.append(UsdValidation.ValidationError(
