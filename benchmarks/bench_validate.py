@@ -1,8 +1,9 @@
 """How fast `usdgaze validate` checks a layer, against opening it and reading its samples.
 
-A 2,400-frame, two-eye gaze layer (.usdc) is validated in-process (usdgaze's rules, read in
-bulk through Sdf, without USD's own validators) and compared with the floor: opening the
-layer and reading every sample of every attribute with the Sdf API. Target: <= 3x.
+A 2,400-frame, two-eye gaze layer (.usdc) is validated in-process as the command does it
+(usdgaze's rules on the layer read in bulk through Sdf, then USD's own validators on the
+stage) and compared with the floor: opening the layer and reading every sample of the eye
+attributes, one Sdf GetInfo call each. Target: <= 3x.
 
 usage: python benchmarks/bench_validate.py [--frames N] [--repeat N] [--json OUT]
 """
@@ -24,24 +25,32 @@ from usdgaze.validate.data import read_gaze
 from usdgaze.validate.rules import apply_rules
 
 
+ATTRIBUTES = ("usdgaze:yaw", "usdgaze:pitch", "usdgaze:blink", "usdgaze:state",
+              "usdgaze:side", "xformOp:rotateXYZ")
+
+
 def floor(path: Path) -> int:
+    """Open the layer and read every sample of the eyes' attributes, one GetInfo each."""
     layer = Sdf.Layer.OpenAsAnonymous(str(path))
     n = 0
-
-    def visit(p):
-        nonlocal n
-        if p.IsPropertyPath():
-            spec = layer.GetAttributeAtPath(p)
+    for eye in ("/Character/Head/Eye_L", "/Character/Head/Eye_R"):
+        for name in ATTRIBUTES:
+            spec = layer.GetAttributeAtPath(f"{eye}.{name}")
             if spec is not None and spec.HasInfo("timeSamples"):
                 n += len(spec.GetInfo("timeSamples"))
-
-    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
     return n
 
 
 def ours(path: Path) -> int:
-    Sdf.Layer.OpenAsAnonymous(str(path))  # the same cold open as the floor
-    return len(apply_rules(read_gaze(path)))
+    """What `usdgaze validate PATH` does: usdgaze's rules on the bulk-read layer, then USD's
+    own validators on the opened stage."""
+    from pxr import Usd
+
+    from usdgaze.validate.usd_validators import usd_builtin_findings
+
+    findings = apply_rules(read_gaze(path))
+    findings += usd_builtin_findings(Usd.Stage.Open(str(path)))
+    return len(findings)
 
 
 def best(repeat, fn, *args) -> float:

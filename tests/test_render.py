@@ -48,6 +48,10 @@ def test_the_exrs_carry_the_layers_samples_and_provenance(tmp_path):
     assert "capDate" not in header  # no wall-clock time
     assert str(header["compression"]).endswith("ZIP_COMPRESSION")
     assert channels["R"].pixels.dtype == np.float16
+    import OpenImageIO as oiio
+
+    spec = oiio.ImageInput.open(str(tmp_path / "r" / "sh010.1005.exr")).spec()
+    assert spec.getattribute("oiio:ColorSpace") in ("lin_rec709", "lin_rec709_scene")
     assert (tmp_path / "r" / "sh010.contact.exr").exists()
     assert (tmp_path / "r" / "sh010.contact.png").read_bytes()[:4] == b"\x89PNG"
     assert (tmp_path / "r" / "sh010.curves.png").exists()
