@@ -24,7 +24,6 @@ from usdgaze.shot import FrameRate, ShotSpec
 from usdgaze.validate.data import read_gaze
 from usdgaze.validate.rules import apply_rules
 
-
 ATTRIBUTES = ("usdgaze:yaw", "usdgaze:pitch", "usdgaze:blink", "usdgaze:state",
               "usdgaze:side", "xformOp:rotateXYZ")
 

@@ -10,7 +10,12 @@ import numpy as np
 from usdgaze import __version__
 from usdgaze.model.markov import STATES
 from usdgaze.shot import ShotCurves, ShotSpec, synthesize_shot
-from usdgaze.usd.contract import FORMAT_VERSION, channel_samples, samples_sha256
+from usdgaze.usd.contract import (
+    FORMAT_VERSION,
+    channel_samples,
+    provenance_sha256,
+    samples_sha256,
+)
 
 
 def shot_channels(result: ShotCurves) -> list[dict]:
@@ -23,7 +28,7 @@ def provenance(spec: ShotSpec, samples_digest: str, usd_version: str) -> dict[st
     """``customLayerData["usdgaze"]``: everything needed to regenerate the shot."""
     options = spec.options.to_metadata()
     options["rig"] = "default"
-    return {
+    meta = {
         "formatVersion": FORMAT_VERSION,
         "version": __version__,
         "shot": spec.shot,
@@ -40,6 +45,8 @@ def provenance(spec: ShotSpec, samples_digest: str, usd_version: str) -> dict[st
         "usdVersion": usd_version,
         "samplesSha256": samples_digest,
     }
+    meta["provenanceSha256"] = provenance_sha256(meta)
+    return meta
 
 
 def generate_layer(spec: ShotSpec):

@@ -14,7 +14,8 @@ from typing import Sequence
 from usdgaze import __version__
 from usdgaze.errors import UsageError, UsdgazeError
 
-COMMANDS = ("generate", "validate", "render", "models", "analyze", "fit", "inspect", "evaluate")
+COMMANDS = ("generate", "validate", "render", "audit", "models", "analyze", "fit", "inspect",
+            "evaluate")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -34,9 +35,19 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--version", action="version", version=f"usdgaze {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
-    from usdgaze.cli import analyze, evaluate, fit, generate, inspect, models, render, validate
+    from usdgaze.cli import (
+        analyze,
+        audit,
+        evaluate,
+        fit,
+        generate,
+        inspect,
+        models,
+        render,
+        validate,
+    )
 
-    for module in (generate, validate, render, models, analyze, fit, inspect, evaluate):
+    for module in (generate, validate, render, audit, models, analyze, fit, inspect, evaluate):
         module.register(sub)
     return parser
 

@@ -95,3 +95,13 @@ def tf_message(exc: BaseException, limit: int = 160) -> str:
     if " -- " in last:
         last = last.split(" -- ", 1)[1]
     return last.strip(" '\"")[:limit] or "unreadable"
+
+
+def provenance_sha256(provenance: dict) -> str:
+    """sha256 of the provenance dictionary itself (sorted-key JSON, without this key), so an
+    audit can tell that metadata was edited even where it does not change the samples."""
+    import json
+
+    body = {k: v for k, v in provenance.items() if k != "provenanceSha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
