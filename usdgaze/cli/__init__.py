@@ -14,8 +14,8 @@ from typing import Sequence
 from usdgaze import __version__
 from usdgaze.errors import UsageError, UsdgazeError
 
-COMMANDS = ("generate", "validate", "render", "audit", "models", "analyze", "fit", "inspect",
-            "evaluate")
+COMMANDS = ("generate", "validate", "render", "audit", "batch", "models", "analyze", "fit",
+            "inspect", "evaluate")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -38,6 +38,7 @@ def build_parser() -> ArgumentParser:
     from usdgaze.cli import (
         analyze,
         audit,
+        batch,
         evaluate,
         fit,
         generate,
@@ -47,7 +48,8 @@ def build_parser() -> ArgumentParser:
         validate,
     )
 
-    for module in (generate, validate, render, audit, models, analyze, fit, inspect, evaluate):
+    for module in (generate, validate, render, audit, batch, models, analyze, fit, inspect,
+                   evaluate):
         module.register(sub)
     return parser
 

@@ -1,0 +1,166 @@
+"""Batches: manifests checked whole, shots in a pool, resumable, failures isolated."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from pxr import Sdf
+
+from usdgaze.batch import derived_seed, load_manifest
+
+MINIMAL = {"version": 1, "output_root": "out",
+           "defaults": {"fps": 24, "emotion": "happy", "frames": "1001-1048"},
+           "shots": [{"name": "sh010", "seed": 1, "emotion": "sad"}, {"name": "sh020", "seed": 2}]}
+
+
+def a_manifest(folder, data=MINIMAL, name="shots.json"):
+    path = folder / name
+    path.write_text(json.dumps(data))
+    return path
+
+
+def outputs(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*.usd?"))
+
+
+def test_the_minimal_manifest_runs_every_shot(run_usdgaze, tmp_path):
+    r = run_usdgaze("batch", a_manifest(tmp_path), "--jobs", "2")
+    assert r.code == 0, r.err
+    assert outputs(tmp_path / "out") == ["sh010/sh010_Character_gaze.usda",
+                                         "sh020/sh020_Character_gaze.usda"]
+    data = Sdf.Layer.FindOrOpen(str(tmp_path / "out/sh010/sh010_Character_gaze.usda")) \
+        .customLayerData["usdgaze"]
+    assert (data["emotion"], data["seed"], data["frameStart"], data["shot"]) == ("sad", 1, 1001,
+                                                                                "sh010")
+    summary = json.loads((tmp_path / "out" / "batch_summary.json").read_text())
+    assert [s["status"] for s in summary["shots"]] == ["generated", "generated"]
+    assert all(len(s["sha256"]) == 64 and s["seconds"] >= 0 for s in summary["shots"])
+
+
+def test_a_rerun_changes_nothing_and_skips_every_shot(run_usdgaze, tmp_path):
+    manifest = a_manifest(tmp_path)
+    assert run_usdgaze("batch", manifest).code == 0
+    before = {p: (tmp_path / "out" / p).read_bytes() for p in outputs(tmp_path / "out")}
+    mtimes = {p: os.stat(tmp_path / "out" / p).st_mtime_ns for p in before}
+    r = run_usdgaze("batch", manifest, "--json")
+    assert r.code == 0
+    assert [s["status"] for s in json.loads(r.out)["shots"]] == ["skipped", "skipped"]
+    for p, content in before.items():
+        assert (tmp_path / "out" / p).read_bytes() == content
+        assert os.stat(tmp_path / "out" / p).st_mtime_ns == mtimes[p]
+
+
+def test_a_changed_input_regenerates_only_that_shot(run_usdgaze, tmp_path):
+    assert run_usdgaze("batch", a_manifest(tmp_path)).code == 0
+    changed = json.loads(json.dumps(MINIMAL))
+    changed["shots"][1]["seed"] = 3
+    r = run_usdgaze("batch", a_manifest(tmp_path, changed), "--json")
+    assert [s["status"] for s in json.loads(r.out)["shots"]] == ["skipped", "generated"]
+
+
+def test_several_characters_and_a_template(run_usdgaze, tmp_path):
+    data = {"version": 1, "output_root": "out", "seed": 99, "output": "{shot}_{character}.usdc",
+            "defaults": {"fps": "24000/1001", "emotion": "listening", "frames": "1-24"},
+            "shots": [{"name": "sh010", "characters": [{"name": "Ann"}, {"name": "Bob"}]}]}
+    r = run_usdgaze("batch", a_manifest(tmp_path, data))
+    assert r.code == 0, r.err
+    assert outputs(tmp_path / "out") == ["sh010_Ann.usdc", "sh010_Bob.usdc"]
+    seed = Sdf.Layer.FindOrOpen(str(tmp_path / "out/sh010_Ann.usdc")).customLayerData[
+        "usdgaze"]["seed"]
+    assert seed == derived_seed(99, "sh010")
+
+
+def test_a_manifest_seed_derives_stable_distinct_shot_seeds():
+    assert derived_seed(5, "sh010") == derived_seed(5, "sh010")
+    assert derived_seed(5, "sh010") != derived_seed(5, "sh020")
+    assert 0 <= derived_seed(2**31 - 1, "x") <= 2**31 - 1
+
+
+def test_yaml_and_csv_manifests(run_usdgaze, tmp_path):
+    (tmp_path / "shots.yaml").write_text(
+        "version: 1\noutput_root: out\ndefaults: {fps: 25, frames: 1-10, emotion: angry}\n"
+        "shots:\n  - {name: sh030, seed: 4}\n")
+    assert run_usdgaze("batch", tmp_path / "shots.yaml").code == 0
+    (tmp_path / "shots.csv").write_text("name,seed,emotion,frames,fps\nsh040,5,sad,1-10,30\n")
+    assert run_usdgaze("batch", tmp_path / "shots.csv").code == 0
+    assert "sh030/sh030_Character_gaze.usda" in outputs(tmp_path / "out")
+    assert "sh040/sh040_Character_gaze.usda" in outputs(tmp_path)
+
+
+def test_yaml_is_read_with_a_safe_loader(tmp_path):
+    (tmp_path / "evil.yaml").write_text("!!python/object/apply:os.system ['echo hacked']\n")
+    with pytest.raises(Exception) as info:
+        load_manifest(tmp_path / "evil.yaml")
+    assert "not valid YAML" in str(info.value)
+
+
+BAD = {
+    "unknown emotion": {"shots": [{"name": "a", "seed": 1, "emotion": "gleeful"}]},
+    "bad frames": {"shots": [{"name": "a", "seed": 1, "frames": "1048-1001"}]},
+    "bad fps": {"shots": [{"name": "a", "seed": 1, "fps": 0}]},
+    "duplicate names": {"shots": [{"name": "a", "seed": 1}, {"name": "a", "seed": 2}]},
+    "unknown field": {"shots": [{"name": "a", "seed": 1, "colour": "red"}]},
+    "dotdot escape": {"shots": [{"name": "a", "seed": 1, "output": "../a.usda"}]},
+    "absolute escape": {"shots": [{"name": "a", "seed": 1, "output": "/tmp/a.usda"}]},
+    "root escape": {"output_root": "../elsewhere", "shots": [{"name": "a", "seed": 1}]},
+    "path in a name": {"shots": [{"name": "a/b", "seed": 1}]},
+    "negative seed": {"shots": [{"name": "a", "seed": -1}]},
+    "future version": {"version": 2, "shots": [{"name": "a", "seed": 1}]},
+    "no seed": {"shots": [{"name": "a"}]},
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_manifest_exits_2_and_writes_nothing(case, run_usdgaze, tmp_path):
+    data = {"version": 1, "output_root": "out",
+            "defaults": {"fps": 24, "emotion": "happy", "frames": "1001-1010"}, **BAD[case]}
+    (tmp_path / "work").mkdir()
+    r = run_usdgaze("batch", a_manifest(tmp_path / "work", data))
+    assert r.code == 2, (r.out, r.err)
+    assert len(r.err.strip().splitlines()) == 1 and "Traceback" not in r.err
+    assert outputs(tmp_path) == [] and not (tmp_path / "work" / "out").exists()
+
+
+def test_a_symlink_out_of_the_root_is_refused(run_usdgaze, tmp_path):
+    (tmp_path / "work" / "out").mkdir(parents=True)
+    (tmp_path / "elsewhere").mkdir()
+    os.symlink(tmp_path / "elsewhere", tmp_path / "work" / "out" / "sh010")
+    r = run_usdgaze("batch", a_manifest(tmp_path / "work"))
+    assert r.code == 2 and "leaves output_root" in r.err
+    assert list((tmp_path / "elsewhere").iterdir()) == []
+
+
+def test_a_failing_shot_does_not_stop_the_others(run_usdgaze, tmp_path):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "sh010").write_text("a file where the shot's folder should be")
+    r = run_usdgaze("batch", a_manifest(tmp_path), "--jobs", "2")
+    assert r.code == 3
+    summary = json.loads((tmp_path / "out" / "batch_summary.json").read_text())
+    status = {s["shot"]: s["status"] for s in summary["shots"]}
+    assert status == {"sh010": "failed", "sh020": "generated"}
+    assert outputs(tmp_path / "out") == ["sh020/sh020_Character_gaze.usda"]
+
+
+def test_sigterm_stops_the_batch_and_leaves_no_temporaries(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from tests.conftest import installed_script
+
+    data = {"version": 1, "output_root": "out",
+            "defaults": {"fps": 24, "emotion": "happy", "frames": "1-200000"},
+            "shots": [{"name": f"sh{k:03d}", "seed": k} for k in range(4)]}
+    proc = subprocess.Popen([installed_script(), "batch", str(a_manifest(tmp_path, data)),
+                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    leftovers = [p.name for p in tmp_path.rglob("*") if ".tmp" in p.name]
+    assert leftovers == []
+    for p in (tmp_path / "out").rglob("*.usda"):
+        assert Sdf.Layer.FindOrOpen(str(p)) is not None  # whatever finished is whole
