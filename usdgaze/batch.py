@@ -161,8 +161,11 @@ def _inside(root: Path, candidate: Path) -> bool:
     return True
 
 
-def load_manifest(path: str | os.PathLike) -> Manifest:
-    """Read and check a whole manifest; every problem is a one-line InputError (exit 2)."""
+def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Manifest:
+    """Read and check a whole manifest; every problem is a one-line InputError (exit 2).
+
+    ``output_root`` (an operator's choice, e.g. a farm job parameter) replaces the manifest's
+    own; outputs must still stay inside it."""
     from usdgaze.model.builtin import BUILTIN_NAMES
     from usdgaze.shot import FrameRate, check_prim_name, parse_frames
 
@@ -178,12 +181,15 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
         raise InputError(f"{path}: {problems[0]}" + (f" (and {len(problems) - 1} more)"
                                                       if len(problems) > 1 else ""))
     base = path.parent
-    root_text = data.get("output_root", ".")
-    if os.path.isabs(root_text):
-        raise InputError(f"{path}: output_root '{root_text}' must be relative to the manifest")
-    root = (base / root_text)
-    if not _inside(base, root):
-        raise InputError(f"{path}: output_root '{root_text}' leaves the manifest's folder")
+    if output_root:
+        root = Path(output_root)
+    else:
+        root_text = data.get("output_root", ".")
+        if os.path.isabs(root_text):
+            raise InputError(f"{path}: output_root '{root_text}' must be relative to the manifest")
+        root = (base / root_text)
+        if not _inside(base, root):
+            raise InputError(f"{path}: output_root '{root_text}' leaves the manifest's folder")
     defaults = data.get("defaults", {})
     template = data.get("output", DEFAULT_TEMPLATE)
     manifest = Manifest(path, root)

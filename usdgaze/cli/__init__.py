@@ -14,8 +14,8 @@ from typing import Sequence
 from usdgaze import __version__
 from usdgaze.errors import UsageError, UsdgazeError
 
-COMMANDS = ("generate", "validate", "render", "audit", "batch", "models", "analyze", "fit",
-            "inspect", "evaluate")
+COMMANDS = ("generate", "validate", "render", "audit", "batch", "farm", "task", "models",
+            "analyze", "fit", "inspect", "evaluate")
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -40,6 +40,7 @@ def build_parser() -> ArgumentParser:
         audit,
         batch,
         evaluate,
+        farm,
         fit,
         generate,
         inspect,
@@ -48,7 +49,7 @@ def build_parser() -> ArgumentParser:
         validate,
     )
 
-    for module in (generate, validate, render, audit, batch, models, analyze, fit, inspect,
+    for module in (generate, validate, render, audit, batch, farm, models, analyze, fit, inspect,
                    evaluate):
         module.register(sub)
     return parser

@@ -1,0 +1,53 @@
+"""usdgaze farm: write an Open Job Description job bundle for a manifest.
+
+example:
+  usdgaze farm shots.json -o bundle/
+  deadline bundle submit bundle/            # AWS Deadline Cloud
+  openjd run bundle/template.yaml -p file://bundle/parameter_values.yaml   # locally
+
+The bundle holds template.yaml (steps Generate -> Validate -> Render, one task per shot)
+and parameter_values.yaml (the manifest, the shot range, this environment's usdgaze).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub) -> None:
+    p = sub.add_parser("farm", help="write a render-farm job bundle for a manifest",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("manifest", metavar="MANIFEST")
+    p.add_argument("-o", "--output", required=True, metavar="BUNDLE")
+    p.add_argument("--usdgaze", metavar="COMMAND", help="the usdgaze command on the workers "
+                   "(default: this environment's)")
+    p.add_argument("--output-root", default="", metavar="DIR",
+                   help="outputs there instead of the manifest's output_root")
+    p.set_defaults(run=run)
+
+    t = sub.add_parser("task", help="one farm task: a step of one shot (used by job templates)",
+                       description="usdgaze task STEP MANIFEST --index N: run one step "
+                       "(generate, validate, render) for every character of shot N; prints "
+                       "openjd_status / openjd_progress lines.")
+    t.add_argument("step", choices=("generate", "validate", "render"))
+    t.add_argument("manifest", metavar="MANIFEST")
+    t.add_argument("--index", type=int, required=True, help="the shot's index in the manifest")
+    t.add_argument("--output-root", default="", metavar="DIR")
+    t.add_argument("--size", default="960x540", help="render size WxH")
+    t.add_argument("--step", dest="render_step", type=int, default=1, help="render every N-th frame")
+    t.set_defaults(run=run_task)
+
+
+def run(args) -> int:
+    from usdgaze.farm import write_bundle
+
+    folder = write_bundle(args.manifest, args.output, args.usdgaze, args.output_root)
+    print(f"wrote {folder / 'template.yaml'} and {folder / 'parameter_values.yaml'}")
+    return 0
+
+
+def run_task(args) -> int:
+    from usdgaze.farm import run_task as task
+
+    return task(args.step, args.manifest, args.index, args.output_root, args.size,
+                args.render_step)
