@@ -353,8 +353,11 @@ def run_batch(manifest: Manifest, jobs: int = 1, only: list[str] | None = None,
                 progress(k + 1, len(selected), results[-1])
     else:
         import multiprocessing as mp
+        import sys
 
-        ctx = mp.get_context("spawn")
+        # fork starts workers at once; it is safe while this process has not started USD's
+        # thread pools (it only read the manifest); otherwise spawn.
+        ctx = mp.get_context("fork" if "pxr" not in sys.modules else "spawn")
         pool = ctx.Pool(jobs, initializer=_ignore_signals)
         try:
             for k, res in enumerate(pool.imap_unordered(run_job, selected)):

@@ -1,0 +1,65 @@
+"""Batch throughput with 2 workers against 1, and peak memory per shot.
+
+Runs `usdgaze batch` on a manifest of N shots twice, with --jobs 1 and --jobs 2 (fresh
+outputs each time), and reports the throughput ratio (target >= 1.7x on 2 cores), then the
+peak resident memory of one shot's `usdgaze generate` process (target <= 200 MiB).
+
+usage: python benchmarks/bench_batch.py [--shots N] [--frames N] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sysconfig
+import tempfile
+import time
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shots", type=int, default=8)
+    parser.add_argument("--frames", type=int, default=12000)
+    parser.add_argument("--json", metavar="OUT")
+    args = parser.parse_args(argv)
+    script = str(Path(sysconfig.get_path("scripts")) / "usdgaze")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        times = {}
+        for jobs in (1, 2):
+            manifest = tmp / f"shots_{jobs}.json"
+            manifest.write_text(json.dumps({
+                "version": 1, "output_root": f"out_{jobs}",
+                "defaults": {"fps": 24, "emotion": "happy", "frames": f"1001-{1000 + args.frames}"},
+                "shots": [{"name": f"sh{k:03d}", "seed": k} for k in range(args.shots)]}))
+            t0 = time.perf_counter()
+            subprocess.run([script, "batch", str(manifest), "--jobs", str(jobs), "--quiet"],
+                           check=True)
+            times[jobs] = time.perf_counter() - t0
+        ratio = times[1] / times[2]
+        rows.append({"stage": "batch 2 workers vs 1", "work": f"{args.shots} shots x "
+                     f"{args.frames} frames", "usdgaze_s": times[2], "floor": "batch --jobs 1",
+                     "floor_s": times[1], "ratio": ratio, "target": ">= 1.7",
+                     "meets": ratio >= 1.7})
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        subprocess.run([script, "generate", "--emotion", "happy", "--seed", "1", "--frames",
+                        f"1001-{1000 + args.frames}", "--fps", "24", "-o", str(tmp / "one.usdc"),
+                        "--quiet"], check=True)
+        peak_mib = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
+        rows.append({"stage": "peak memory per shot", "work": f"{args.frames} frames",
+                     "usdgaze_s": None, "floor": "", "floor_s": None, "ratio": peak_mib,
+                     "target": "<= 200 MiB", "meets": peak_mib <= 200})
+    for r in rows:
+        print(f"{r['stage']:<22} {r['work']:<22} ratio/value {r['ratio']:7.2f}  target "
+              f"{r['target']:<11} {'yes' if r['meets'] else 'NO'}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
