@@ -41,6 +41,24 @@ def main(argv=None) -> int:
                            check=True)
             times[jobs] = time.perf_counter() - t0
         ratio = times[1] / times[2]
+        # The machine's own ceiling: the same shots as independent `generate` processes,
+        # one after another and two at a time.
+        gen = [script, "generate", "--emotion", "happy", "--frames",
+               f"1001-{1000 + args.frames}", "--fps", "24", "--quiet"]
+        t0 = time.perf_counter()
+        for k in range(args.shots):
+            subprocess.run([*gen, "--seed", str(k), "-o", str(tmp / f"seq{k}.usdc")], check=True)
+        t_seq = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for k in range(0, args.shots, 2):
+            procs = [subprocess.Popen([*gen, "--seed", str(j), "-o", str(tmp / f"par{j}.usdc")])
+                     for j in range(k, min(k + 2, args.shots))]
+            for p in procs:
+                p.wait()
+        t_par = time.perf_counter() - t0
+        rows.append({"stage": "machine ceiling", "work": "independent processes, 2 vs 1",
+                     "usdgaze_s": t_par, "floor": "sequential", "floor_s": t_seq,
+                     "ratio": t_seq / t_par, "target": "(reference)", "meets": True})
         rows.append({"stage": "batch 2 workers vs 1", "work": f"{args.shots} shots x "
                      f"{args.frames} frames", "usdgaze_s": times[2], "floor": "batch --jobs 1",
                      "floor_s": times[1], "ratio": ratio, "target": ">= 1.7",

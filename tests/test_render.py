@@ -91,6 +91,21 @@ def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
     assert luminance(open_[:5, :5, :3]).mean() == pytest.approx(0.18, abs=1e-6)  # background
 
 
+def test_lids_follow_pitch_only_when_the_layer_says_so():
+    from usdgaze.render.eyes import SKIN
+
+    r = EyeRenderer(320, 180)
+    look = ({"left": 0, "right": 0}, {"left": -20, "right": -20}, {"left": 0, "right": 0})
+    plain, follow = r.render(*look), r.render(*look, lids_follow_pitch=True)
+
+    def skin_rows(img):  # rows of lid skin above the eye's centre in the left eye's column
+        g = r.eyes["left"]
+        col = img[: g.y0 + g.size // 2, g.x0 + g.size // 2, :3]
+        return int((np.abs(col - SKIN).sum(axis=1) < 0.02).sum())
+
+    assert skin_rows(follow) > skin_rows(plain) + 3  # looking down, the upper lid comes down
+
+
 def test_a_small_golden_image_is_reproduced_within_tolerance():
     img = EyeRenderer(160, 90).render({"left": 12, "right": 14}, {"left": -6, "right": -6},
                                       {"left": 0.35, "right": 0.35})

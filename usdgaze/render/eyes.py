@@ -102,16 +102,22 @@ class EyeRenderer:
                            (0.18 * u * u).astype(f32))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
-               blink: dict[str, float]) -> np.ndarray:
-        """Linear RGBA float32 (height, width, 4) for one frame."""
+               blink: dict[str, float], lids_follow_pitch: bool = False) -> np.ndarray:
+        """Linear RGBA float32 (height, width, 4) for one frame.
+
+        With ``lids_follow_pitch`` (the layer says its upper lid follows the eye), the open
+        upper lid rides up and down with the pitch, as real lids do.
+        """
         img = self.base.copy()
         for side, g in self.eyes.items():
             img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = self._eye(
-                g, yaw_deg[side], pitch_deg[side], float(np.clip(blink[side], 0.0, 1.0)))
+                g, yaw_deg[side], pitch_deg[side], float(np.clip(blink[side], 0.0, 1.0)),
+                lids_follow_pitch)
         return img
 
     @staticmethod
-    def _eye(g: EyeGeometry, yaw: float, pitch: float, b: float) -> np.ndarray:
+    def _eye(g: EyeGeometry, yaw: float, pitch: float, b: float,
+             follow: bool = False) -> np.ndarray:
         y, p = math.radians(yaw), math.radians(pitch)
         gx, gy, gz = math.sin(y) * math.cos(p), math.sin(p), math.cos(y) * math.cos(p)
         cos_a = g.nx * gx + g.ny * gy + g.nz * gz
@@ -127,7 +133,8 @@ class EyeRenderer:
         out = g.base + (colour - g.base) * g.ball[..., None]
         # lids: upper edge from v = +0.78 (open) to -0.22 (closed), lower from -0.86 to -0.22
         px = g.radius
-        above = (g.v + g.curve * (1 - b) - (0.78 - b)) * px
+        lift = 0.8 * math.sin(p) * (1 - b) if follow else 0.0  # the lid rides with the gaze
+        above = (g.v + g.curve * (1 - b) - (0.78 - b + lift)) * px
         below = ((-0.86 + 0.64 * b) - (g.v - g.curve * (1 - b))) * px
         lid = np.maximum(_step(above), _step(below)) * g.socket
         edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))

@@ -50,6 +50,7 @@ class RenderJob:
     burn_in: str  # shot, emotion and seed; frame and state are added per frame
     warning: str
     font: str
+    lids_follow_pitch: bool = False
 
 
 def _value_at(times: np.ndarray, values, frame: float):
@@ -166,7 +167,7 @@ def _renderer(job: RenderJob):
 
 
 def render_one(job: RenderJob, samples: FrameSamples, fps: tuple[int, int]) -> str:
-    rgba = _renderer(job).render(samples.yaw, samples.pitch, samples.blink)
+    rgba = _renderer(job).render(samples.yaw, samples.pitch, samples.blink, job.lids_follow_pitch)
     lines = [f"{job.burn_in}  frame {samples.frame}  {samples.state}"]
     if job.warning:
         lines.append(job.warning)
@@ -230,9 +231,11 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
     shot = str(prov.get("shot") or Path(path).stem)
     header = header_attributes(data)
+    options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
-                    warning, font or default_font())
+                    warning, font or default_font(),
+                    lids_follow_pitch=options.get("lidFollowsPitch") is True)
     fps = _fps_rational(data.fps)
     written: list[str] = []
     tasks = [(job, s, fps) for s in samples]
@@ -282,7 +285,8 @@ def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: Render
     sheet = np.full((rows * tile_h, cols * tile_w, 4), 0.1, dtype=np.float32)
     sheet[..., 3] = 1.0
     for k, smp in enumerate(pick):
-        tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink), [str(smp.frame)], job.font)
+        tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink, job.lids_follow_pitch),
+                       [str(smp.frame)], job.font)
         r, c = divmod(k, columns)
         sheet[r * tile_h : (r + 1) * tile_h, c * tile_w : (c + 1) * tile_w] = tile
     h, w, _ = sheet.shape
