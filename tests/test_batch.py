@@ -164,3 +164,28 @@ def test_sigterm_stops_the_batch_and_leaves_no_temporaries(tmp_path):
     assert leftovers == []
     for p in (tmp_path / "out").rglob("*.usda"):
         assert Sdf.Layer.FindOrOpen(str(p)) is not None  # whatever finished is whole
+
+
+def test_two_batches_on_one_manifest_at_once_leave_complete_outputs(tmp_path):
+    import subprocess
+
+    from tests.conftest import installed_script
+    from usdgaze.validate.data import read_gaze
+    from usdgaze.validate.rules import apply_rules
+
+    data = {"version": 1, "output_root": "out",
+            "defaults": {"fps": 24, "emotion": "happy", "frames": "1-2000"},
+            "shots": [{"name": f"sh{k:03d}", "seed": k} for k in range(4)]}
+    manifest = a_manifest(tmp_path, data)
+    procs = [subprocess.Popen([installed_script(), "batch", str(manifest), "--quiet",
+                               "--summary", str(tmp_path / f"summary{k}.json")],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for k in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    layers = sorted((tmp_path / "out").rglob("*.usda"))
+    assert len(layers) == 4
+    for layer in layers:
+        assert apply_rules(read_gaze(layer)) == []
+    assert [p.name for p in tmp_path.rglob("*") if ".tmp" in p.name] == []
