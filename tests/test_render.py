@@ -83,8 +83,9 @@ def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
     r = EyeRenderer(320, 180)
     closed = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 1, "right": 1})
     assert pupil_centroids(closed) == {"left": None, "right": None}
-    half = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 0.5, "right": 0})
-    assert pupil_centroids(half)["left"] is not None
+    # the pupil is covered exactly while closure >= 0.5, as the blink model says
+    half = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 0.5, "right": 0.3})
+    assert pupil_centroids(half)["left"] is None and pupil_centroids(half)["right"] is not None
     open_ = r.render({"left": 5, "right": 5}, {"left": -5, "right": -5}, {"left": 0, "right": 0})
     dark = luminance(open_[..., :3]) < 0.05
     assert 0 < dark.sum() < 0.05 * dark.size
@@ -149,3 +150,28 @@ if __name__ == "__main__":
     np.save(BASELINE, EyeRenderer(160, 90).render({"left": 12, "right": 14},
                                                   {"left": -6, "right": -6},
                                                   {"left": 0.35, "right": 0.35}))
+
+
+def test_a_composed_shot_renders_in_shot_time(tmp_path):
+    a_layer(tmp_path / "gaze.usda", frames=(1001, 1004))
+    shot = Sdf.Layer.CreateNew(str(tmp_path / "shot.usda"))
+    shot.subLayerPaths.append("gaze.usda")
+    shot.subLayerOffsets[0] = Sdf.LayerOffset(10.0)
+    shot.timeCodesPerSecond = 24
+    shot.startTimeCode, shot.endTimeCode = 1011, 1014
+    shot.Save()
+    result = render_layer(tmp_path / "shot.usda", tmp_path / "r", size=(160, 90))
+    assert [p.rsplit(".", 2)[-2] for p in result["frames"]] == ["1011", "1012", "1013", "1014"]
+    assert (tmp_path / "r" / "sh010.curves.png").exists()
+
+
+def test_a_recorded_shot_name_cannot_write_outside_the_output_folder(tmp_path):
+    path = a_layer(tmp_path / "g.usda", frames=(1001, 1001))
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    data = dict(layer.customLayerData)
+    data["usdgaze"] = {**dict(data["usdgaze"]), "shot": "../../escaped"}
+    layer.customLayerData = data
+    layer.Save()
+    render_layer(path, tmp_path / "a" / "r", size=(160, 90))
+    assert not list(tmp_path.glob("escaped*")) and not list((tmp_path / "a").glob("escaped*"))
+    assert list((tmp_path / "a" / "r").glob("*.1001.exr"))

@@ -133,9 +133,12 @@ class EyeRenderer:
         out = g.base + (colour - g.base) * g.ball[..., None]
         # lids: upper edge from v = +0.78 (open) to -0.22 (closed), lower from -0.86 to -0.22
         px = g.radius
-        lift = 0.8 * math.sin(p) * (1 - b) if follow else 0.0  # the lid rides with the gaze
-        above = (g.v + g.curve * (1 - b) - (0.78 - b + lift)) * px
-        below = ((-0.86 + 0.64 * b) - (g.v - g.curve * (1 - b))) * px
+        # The lids meet (and cover the pupil) at closure 0.5 and stay shut beyond it, so the
+        # time the pupil is covered is the time closure >= 0.5 (synth.timeline's contract).
+        c = min(1.0, 2.0 * b)
+        lift = 0.8 * math.sin(p) * (1 - c) if follow else 0.0  # the lid rides with the gaze
+        above = (g.v + g.curve * (1 - c) - (0.78 - c + lift)) * px
+        below = ((-0.86 + 0.64 * c) - (g.v - g.curve * (1 - c))) * px
         lid = np.maximum(_step(above), _step(below)) * g.socket
         edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))
         skin = SKIN + (LID_EDGE - SKIN) * (edge_band * g.socket)[..., None]

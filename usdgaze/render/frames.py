@@ -10,6 +10,7 @@ set empty), so the same layer renders to the same bytes.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,7 +133,7 @@ def write_exr(path: Path, rgba: np.ndarray, samples: FrameSamples, job: RenderJo
         if out is None or not out.open(str(tmp), spec):
             raise WriteError(f"{path}: cannot write ({oiio.geterror() or 'OpenImageIO'})")
         ok = out.write_image(data)
-        out.close()
+        ok = out.close() and ok
         if not ok:
             raise WriteError(f"{path}: cannot write ({out.geterror() or 'disk full?'})")
 
@@ -182,6 +183,12 @@ def _worker(args):
     return render_one(job, samples, fps)
 
 
+def safe_stem(name: str) -> str:
+    """A file-name stem that stays in the output folder whatever the recorded shot says."""
+    stem = re.sub(r"[^A-Za-z0-9_.-]", "_", name).lstrip(".") or "shot"
+    return stem[:120]
+
+
 def default_font() -> str:
     return "DroidSans"
 
@@ -209,9 +216,17 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         raise InputError(f"{path}: no {' or '.join(missing)} eye prim (usdgaze:side); not a "
                          "gaze layer or shot stage")
     prov = data.provenance or {}
-    first = prov.get("frameStart", data.start)
-    last = prov.get("frameEnd", data.end)
-    lo, hi = (int(first), int(last)) if frames is None else frames
+    meta = data.layer_meta or {}
+    if data.mode == "stage" and meta.get("startTimeCode") is not None \
+            and meta.get("endTimeCode") is not None:
+        first, last = meta["startTimeCode"], meta["endTimeCode"]  # the shot places the layer
+    else:
+        first, last = prov.get("frameStart", data.start), prov.get("frameEnd", data.end)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+               for v in (first, last)):
+        raise InputError(f"{path}: the recorded frame range {first!r}-{last!r} is not numbers")
+    first, last = int(first), int(last)
+    lo, hi = (first, last) if frames is None else frames
     if lo < first or hi > last or hi < lo:
         raise UsageError(f"--frames: {lo}-{hi} is outside the layer's range {first}-{last}")
     wanted = list(range(lo, hi + 1, step))
@@ -229,7 +244,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     if edited:
         warning = "WARNING: samples differ from the recorded samplesSha256 (edited by hand?)"
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
-    shot = str(prov.get("shot") or Path(path).stem)
+    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
     header = header_attributes(data)
     options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
@@ -248,11 +263,20 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         import multiprocessing as mp
 
         # spawn, not fork: OpenImageIO and USD keep thread pools that a fork would deadlock
-        with mp.get_context("spawn").Pool(jobs) as pool:
+        pool = mp.get_context("spawn").Pool(jobs)
+        try:
             for k, name in enumerate(pool.imap(_worker, tasks, chunksize=2)):
                 written.append(name)
                 if progress:
                     progress(k + 1, len(tasks))
+            pool.close()
+        except BaseException:
+            pool.terminate()
+            pool.join()
+            for tmp in out.glob(f".{shot}.*.tmp*"):  # writes the stopped workers left
+                tmp.unlink(missing_ok=True)
+            raise
+        pool.join()
     sheet = contact_sheet(samples, out, shot, job)
     from usdgaze.render.plot import plot_gaze_layer
 
@@ -306,7 +330,6 @@ def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: Render
         with atomic_path(target) as tmp:
             writer = oiio.ImageOutput.create(str(tmp))
             if writer is None or not writer.open(str(tmp), image_spec) or not writer.write_image(
-                    pixels):
+                    pixels) or not writer.close():
                 raise WriteError(f"{target}: cannot write ({oiio.geterror() or 'disk full?'})")
-            writer.close()
     return [str(exr), str(png)]

@@ -102,13 +102,25 @@ def state_bands(times: np.ndarray, tokens: Sequence[str], end: float):
 
 def plot_gaze_layer(path: str | Path, out_png: str | Path, title: str | None = None) -> None:
     """Plot a gaze layer's curves (read back from the file) to a PNG."""
+    from usdgaze.errors import InputError, WriteError
     from usdgaze.usd.contract import BLINK, PITCH, STATE, YAW
-    from usdgaze.usd.reader import read_gaze_layer
+    from usdgaze.usd.gaze_data import read_gaze
 
-    layer = read_gaze_layer(path)
-    left, right = layer.channels["left"], layer.channels["right"]
+    data = read_gaze(path)  # a gaze layer or a composed shot, as the frames were read
+
+    def channels(side):
+        eye = data.eye(side)
+        if eye is None or any(n not in eye.attributes for n in (YAW, PITCH, BLINK)):
+            raise InputError(f"{path}: no {side} eye with yaw, pitch and blink")
+        out = {n: (eye.attributes[n].times, eye.attributes[n].values) for n in (YAW, PITCH, BLINK)}
+        st = eye.attributes.get(STATE)
+        out[STATE] = (st.times, st.values) if st is not None else (np.array([out[YAW][0][0]]),
+                                                                    ["fixation"])
+        return out
+
+    left, right = channels("left"), channels("right")
     t = left[YAW][0]
-    prov = layer.provenance
+    prov = data.provenance or {}
     yaw_all = np.concatenate([left[YAW][1], right[YAW][1]])
     pitch_all = np.concatenate([left[PITCH][1], right[PITCH][1]])
     ylim = max(5.0, float(np.ceil(np.abs(yaw_all).max() / 5) * 5))
@@ -127,4 +139,5 @@ def plot_gaze_layer(path: str | Path, out_png: str | Path, title: str | None = N
                  f"  frames {prov.get('frameStart', '')}-{prov.get('frameEnd', '')} at "
                  f"{prov.get('fps', '')} fps   bands: saccade orange, fixation green, blink grey")
     buf = plot_panels(panels, (float(t[0]), float(t[-1])), bands, title)
-    buf.write(str(out_png))
+    if not buf.write(str(out_png)):
+        raise WriteError(f"{out_png}: cannot write ({buf.geterror() or 'disk full?'})")
