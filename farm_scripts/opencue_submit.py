@@ -35,10 +35,10 @@ def main(argv=None) -> int:
     job = outline.Outline(f"usdgaze_{len(shots)}_shots", shot=args.shot, show=args.show)
     previous = None
     for step in ("generate", "validate", "render"):
-        # OpenCue frames are 1-based; #IFRAME# is the frame number
+        # OpenCue frames are 1-based; #IFRAME# is the frame number, which --frame takes
         layer = outline.modules.shell.Shell(
-            step, command=[args.usdgaze, "task", step, str(manifest.path.resolve()), "--index",
-                           "#IFRAME#-1"], range=f"1-{len(shots)}")
+            step, command=[args.usdgaze, "task", step, str(manifest.path.resolve()), "--frame",
+                           "#IFRAME#"], range=f"1-{len(shots)}")
         if previous is not None:
             layer.depend_on(previous)
         job.add_layer(layer)

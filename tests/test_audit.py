@@ -102,3 +102,24 @@ def test_a_layer_without_provenance_is_unverifiable(a_fresh_layer):
         layer.GetPrimAtPath(f"/Character/Head/{eye}").ClearInfo("customData")
     layer.Save()
     assert audit_layer(a_fresh_layer).verdict == "unverifiable"
+
+
+def test_removing_the_provenance_digest_makes_the_layer_unverifiable(a_fresh_layer):
+    layer = Sdf.Layer.FindOrOpen(str(a_fresh_layer))
+    data = dict(layer.customLayerData)
+    prov = dict(data["usdgaze"])
+    del prov["provenanceSha256"]
+    prov["emotion"] = "happy"
+    data["usdgaze"] = prov
+    layer.customLayerData = data
+    layer.Save()
+    assert audit_layer(a_fresh_layer).verdict == "unverifiable"
+
+
+def test_the_first_difference_is_the_earliest_not_the_largest(a_fresh_layer):
+    layer = Sdf.Layer.FindOrOpen(str(a_fresh_layer))
+    attr = Sdf.Path(EYE_L).AppendProperty("usdgaze:yaw")
+    for t, delta in ((1010.0, 0.01), (1020.0, 5.0)):
+        layer.SetTimeSample(attr, t, layer.QueryTimeSample(attr, t) + delta)
+    layer.Save()
+    assert audit_layer(a_fresh_layer).first_difference["time"] == 1010.0

@@ -189,3 +189,36 @@ def test_two_batches_on_one_manifest_at_once_leave_complete_outputs(tmp_path):
     for layer in layers:
         assert apply_rules(read_gaze(layer)) == []
     assert [p.name for p in tmp_path.rglob("*") if ".tmp" in p.name] == []
+
+
+def test_yaml_aliases_are_refused_before_they_can_expand(tmp_path):
+    from usdgaze.errors import InputError
+
+    (tmp_path / "bomb.yaml").write_text(
+        "version: 1\na: &a [x, x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a]\n"
+        "shots: [{name: s, seed: 1}]\n")
+    with pytest.raises(InputError, match="aliases"):
+        load_manifest(tmp_path / "bomb.yaml")
+
+
+@pytest.mark.parametrize("template", ["{shot!r}.usda", "{shot.__class__}.usda", "{0}.usda",
+                                      "{shot:>300}.usda", "{shot}/.hidden.usda"])
+def test_output_templates_may_use_only_shot_and_character(template, tmp_path):
+    from usdgaze.errors import InputError
+
+    data = json.loads(json.dumps(MINIMAL))
+    data["output"] = template
+    with pytest.raises(InputError):
+        load_manifest(a_manifest(tmp_path, data))
+
+
+def test_a_hand_edited_output_is_regenerated_not_skipped(run_usdgaze, tmp_path):
+    manifest = a_manifest(tmp_path)
+    assert run_usdgaze("batch", manifest).code == 0
+    path = tmp_path / "out/sh010/sh010_Character_gaze.usda"
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    layer.SetTimeSample("/Character/Head/Eye_L.usdgaze:yaw", 1010.0, 20.0)
+    layer.Save()
+    r = run_usdgaze("batch", manifest, "--json")
+    status = {s["shot"]: s["status"] for s in json.loads(r.out)["shots"]}
+    assert status == {"sh010": "generated", "sh020": "skipped"}

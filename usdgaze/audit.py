@@ -69,6 +69,8 @@ def find_models(dirs: list[str | os.PathLike] = ()) -> dict[str, Any]:
         if not folder.is_dir():
             raise UsageError(f"--models: '{folder}' is not a folder")
         for path in sorted(folder.glob("*.json")):
+            if not path.is_file():  # a FIFO or a folder named .json: never opened
+                continue
             try:
                 model = read_model(path)
             except InputError:
@@ -162,8 +164,9 @@ def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
                 identical = False
                 diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
                 diff[~np.isfinite(diff)] = np.inf
-                k = int(np.argmax(diff))
-                worst = max(worst, float(diff[k]))
+                beyond = np.flatnonzero(diff > TOLERANCE_DEG)
+                k = int(beyond[0]) if beyond.size else int(np.argmax(diff))  # the first one
+                worst = max(worst, float(diff.max()))
                 if diff[k] > TOLERANCE_DEG:
                     return AuditResult("different", f"{name} differs by {diff[k]:.6g}",
                                        {**where, "time": float(t_got[k]), "file": float(a[k]),
@@ -181,12 +184,17 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
     from usdgaze.usd.gaze_data import read_gaze
 
     data = read_gaze(path)
+    if data.mode == "stage" and data.provenance_layer:
+        data = read_gaze(data.provenance_layer)  # the delivered gaze layer, not its placement
     prov = data.provenance
     if not isinstance(prov, dict):
         return AuditResult("unverifiable", "the layer records no provenance (customLayerData or "
                            "the eye prims' customData)")
     file_eyes = _channels_of(data)
-    if "provenanceSha256" in prov and provenance_sha256(prov) != prov["provenanceSha256"]:
+    if not isinstance(prov.get("provenanceSha256"), str):
+        return AuditResult("unverifiable", "the provenance has no provenanceSha256, so edits to "
+                           "it cannot be ruled out", recorded_version=str(prov.get("version", "")))
+    if provenance_sha256(prov) != prov["provenanceSha256"]:
         return AuditResult("unverifiable", "the provenance was edited after generation (its "
                            "provenanceSha256 does not match)",
                            recorded_version=str(prov.get("version", "")))
@@ -206,6 +214,6 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
                             f"{__version__}")
     if result.ok and not digest_ok:
         result.verdict, result.reason = "unverifiable", (
-            "the samples match a regeneration but not their recorded samplesSha256: the "
-            "metadata was edited")
+            "the samples are within tolerance of a regeneration but do not match their "
+            "recorded samplesSha256: the samples or the digest were edited")
     return result

@@ -94,6 +94,10 @@ def _load(path: Path) -> Any:
         import yaml
 
         try:
+            # Aliases can expand a kilobyte into gigabytes ("billion laughs"): refuse them.
+            for event in yaml.parse(text, Loader=yaml.SafeLoader):
+                if isinstance(event, yaml.AliasEvent):
+                    raise InputError(f"{path}: YAML aliases (*name) are not allowed in a manifest")
             return yaml.safe_load(text)  # never yaml.load: no object construction from input
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
@@ -123,7 +127,7 @@ def _csv_manifest(path: Path, text: str) -> dict:
             if value is None or value == "":
                 continue
             if key == "seed":
-                if not value.strip().isdigit():
+                if not re.fullmatch(r"[0-9]+", value.strip()):
                     raise InputError(f"{path}: line {k}: seed '{value}' is not a whole number")
                 shot[key] = int(value)
             elif key == "intensity":
@@ -182,7 +186,7 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
                                                       if len(problems) > 1 else ""))
     base = path.parent
     if output_root:
-        root = Path(output_root)
+        root = base / output_root  # a relative override is relative to the manifest too
     else:
         root_text = data.get("output_root", ".")
         if os.path.isabs(root_text):
@@ -241,11 +245,16 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
                     raise InputError(f"{where}: characters[].{unsupported} needs rig profiles, "
                                      "which this usdgaze does not have yet")
             tmpl = shot.get("output", template)
-            try:
-                rel = tmpl.format(shot=name, character=cname)
-            except (KeyError, IndexError, ValueError):
+            fields = re.findall(r"\{[^{}]*\}", tmpl)
+            if any(f not in ("{shot}", "{character}") for f in fields) or \
+                    re.sub(r"\{(shot|character)\}", "", tmpl).count("{") or \
+                    re.sub(r"\{(shot|character)\}", "", tmpl).count("}"):
                 raise InputError(f"{where}: output template '{tmpl}' may use only {{shot}} "
-                                 "and {character}") from None
+                                 "and {character}")
+            rel = tmpl.replace("{shot}", name).replace("{character}", cname)
+            if any(len(part) > 200 for part in Path(rel).parts) or \
+                    any(part.startswith(".") for part in Path(rel).parts):
+                raise InputError(f"{where}: output '{rel}' has a name too long or hidden")
             if os.path.isabs(rel) or ".." in Path(rel).parts:
                 raise InputError(f"{where}: output '{rel}' must stay inside output_root")
             out = root / rel
@@ -300,7 +309,20 @@ def up_to_date(job: ShotJob) -> bool:
         return False
     prov = dict(layer.customLayerData.get("usdgaze", {})) if layer else {}
     want = _expected_inputs(job)
-    return all(prov.get(k) == v for k, v in want.items())
+    if not all(prov.get(k) == v for k, v in want.items()):
+        return False
+    # and the samples are still the ones generated (not edited by hand since)
+    from usdgaze.usd.contract import samples_sha256
+    from usdgaze.usd.gaze_data import read_gaze
+
+    try:
+        data = read_gaze(job.output)
+        eyes = [{n: (e.attributes[n].times, e.attributes[n].values)
+                 for n in ("usdgaze:yaw", "usdgaze:pitch", "usdgaze:blink", "usdgaze:state")}
+                for e in (data.eye("left"), data.eye("right"))]
+    except (UsdgazeError, KeyError, AttributeError):
+        return False
+    return samples_sha256(eyes) == prov.get("samplesSha256")
 
 
 def run_job(job: ShotJob) -> dict[str, Any]:
@@ -332,9 +354,11 @@ def run_job(job: ShotJob) -> dict[str, Any]:
 
 def _remove_temporaries(jobs: list[ShotJob]) -> None:
     """Temporaries of writes a stopped worker left: ``.<stem>.<pid>-<n>.tmp<suffix>``."""
-    for folder in {Path(j.output).parent for j in jobs}:
-        if folder.is_dir():
-            for p in folder.glob(".*.tmp.usd?"):
+    for job in jobs:
+        out = Path(job.output)
+        if out.parent.is_dir():
+            # ours (.<stem>.<pid>-<n>.tmp.usda) and USD's own (.<stem>...tmp.XXXXXX)
+            for p in out.parent.glob(f".{out.stem}.*tmp*"):
                 p.unlink(missing_ok=True)
 
 
@@ -354,23 +378,37 @@ def run_batch(manifest: Manifest, jobs: int = 1, only: list[str] | None = None,
     else:
         import multiprocessing as mp
         import sys
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures.process import BrokenProcessPool
 
         # fork starts workers at once; it is safe while this process has not started USD's
         # thread pools (it only read the manifest); otherwise spawn.
         ctx = mp.get_context("fork" if "pxr" not in sys.modules else "spawn")
-        pool = ctx.Pool(jobs, initializer=_ignore_signals)
+        pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_ignore_signals)
         try:
-            for k, res in enumerate(pool.imap_unordered(run_job, selected)):
+            futures = {pool.submit(run_job, job): job for job in selected}
+            for k, future in enumerate(as_completed(futures)):
+                job = futures[future]
+                try:
+                    res = future.result()
+                except BrokenProcessPool:
+                    # a worker died (killed, out of memory): its shot, and those it took with
+                    # it, fail; the batch still ends
+                    res = {"shot": job.shot, "character": job.character, "status": "failed",
+                           "error": "the worker process died", "exit_code": 3, "outputs": [],
+                           "seconds": 0.0}
                 results.append(res)
                 if progress:
                     progress(k + 1, len(selected), res)
-            pool.close()
+            pool.shutdown(wait=True)
         except BaseException:
-            pool.terminate()
-            pool.join()
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
             _remove_temporaries(selected)
             raise
-        pool.join()
+        failed = {(r["shot"], r["character"]) for r in results if r["status"] == "failed"}
+        _remove_temporaries([j for j in selected if (j.shot, j.character) in failed])
     order = {(j.shot, j.character): i for i, j in enumerate(selected)}
     results.sort(key=lambda r: order[(r["shot"], r["character"])])
     return {"manifest": str(manifest.path), "output_root": str(manifest.output_root),

@@ -124,7 +124,8 @@ def shot_jobs(manifest, index: int):
 
 def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
              size: str = "960x540", render_step: int = 1) -> int:
-    """One farm task: a step for every character of one shot; returns the exit code."""
+    """One farm task; ``output_root`` relative paths resolve against the manifest's folder."""
+
     from usdgaze.batch import load_manifest, run_job
 
     if step not in STEPS:
@@ -164,7 +165,12 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             from usdgaze.render.frames import render_layer
 
             out_dir = Path(job.output).parent / f"renders_{job.character}"
-            render_layer(job.output, out_dir, step=render_step, size=_size(size))
+
+            def frame_progress(done: int, total: int) -> None:
+                say("progress", f"{round(100 * (k + done / total) / len(jobs))}")
+
+            render_layer(job.output, out_dir, step=render_step, size=_size(size),
+                         progress=frame_progress)
             say("status", f"{job.character}: renders in {out_dir}")
         say("progress", f"{round(100 * (k + 1) / len(jobs))}")
     if worst:

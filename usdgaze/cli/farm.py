@@ -3,7 +3,8 @@
 example:
   usdgaze farm shots.json -o bundle/
   deadline bundle submit bundle/            # AWS Deadline Cloud
-  openjd run bundle/template.yaml -p file://bundle/parameter_values.yaml   # locally
+  openjd run bundle/template.yaml -p file://bundle/openjd_parameters.yaml \
+      --step Render --run-dependencies      # locally
 
 The bundle holds template.yaml (steps Generate -> Validate -> Render, one task per shot)
 and parameter_values.yaml (the manifest, the shot range, this environment's usdgaze).
@@ -31,7 +32,10 @@ def register(sub) -> None:
                        "openjd_status / openjd_progress lines.")
     t.add_argument("step", choices=("generate", "validate", "render"))
     t.add_argument("manifest", metavar="MANIFEST")
-    t.add_argument("--index", type=int, required=True, help="the shot's index in the manifest")
+    which = t.add_mutually_exclusive_group(required=True)
+    which.add_argument("--index", type=int, help="the shot's index in the manifest (from 0)")
+    which.add_argument("--frame", type=int, help="the same from 1 (for schedulers such as "
+                       "OpenCue whose frame numbers start at 1)")
     t.add_argument("--output-root", default="", metavar="DIR")
     t.add_argument("--size", default="960x540", help="render size WxH")
     t.add_argument("--step", dest="render_step", type=int, default=1, help="render every N-th frame")
@@ -49,5 +53,5 @@ def run(args) -> int:
 def run_task(args) -> int:
     from usdgaze.farm import run_task as task
 
-    return task(args.step, args.manifest, args.index, args.output_root, args.size,
-                args.render_step)
+    index = args.index if args.index is not None else args.frame - 1
+    return task(args.step, args.manifest, index, args.output_root, args.size, args.render_step)
