@@ -29,6 +29,8 @@ SOCKET = SKIN * 0.8
 LID_EDGE = np.array([0.36, 0.22, 0.18], dtype=np.float32)
 IRIS_RADIUS = math.radians(26.0)  # angular radius on the eyeball, seen from its centre
 PUPIL_RADIUS = math.radians(10.0)
+_COS_IRIS, _SIN_IRIS = math.cos(IRIS_RADIUS), math.sin(IRIS_RADIUS)
+_COS_PUPIL, _SIN_PUPIL = math.cos(PUPIL_RADIUS), math.sin(PUPIL_RADIUS)
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -123,10 +125,10 @@ class EyeRenderer:
         cos_a = g.nx * gx + g.ny * gy + g.nz * gz
         # angular distance from the gaze axis, in pixels on the image (about radius per radian
         # near the centre of the visible disc)
-        angle = np.arccos(np.clip(cos_a, -1.0, 1.0))
+        # distance to a circle of angular radius R, to first order: (cos a - cos R) / sin R
         scale = g.radius * np.maximum(g.nz, 0.25)
-        iris = _step((IRIS_RADIUS - angle) * scale)[..., None]
-        pupil = _step((PUPIL_RADIUS - angle) * scale)[..., None]
+        iris = _step((cos_a - _COS_IRIS) * (scale / _SIN_IRIS))[..., None]
+        pupil = _step((cos_a - _COS_PUPIL) * (scale / _SIN_PUPIL))[..., None]
         colour = SCLERA + (IRIS - SCLERA) * iris
         colour = colour + (PUPIL - colour) * pupil
         colour *= g.shade[..., None]
