@@ -91,7 +91,9 @@ def _check_nesting(path: Path) -> None:
         raise ReadError(f"{path}: nested more than {MAX_NESTING} levels deep; not a gaze layer")
 
 
-def _open_layer(path: Path) -> Sdf.Layer:
+def check_before_open(path: Path) -> None:
+    """What must hold before USD may parse a file: it exists, is a readable regular file,
+    and (text layers) is not nested deep enough to crash USD's parser."""
     if not path.exists():
         raise ReadError(f"{path}: file not found")
     if path.is_dir():
@@ -101,13 +103,12 @@ def _open_layer(path: Path) -> Sdf.Layer:
     if not os.access(path, os.R_OK):
         raise ReadError(f"{path}: no permission to read")
     _check_nesting(path)
-    try:
-        layer = Sdf.Layer.FindOrOpen(str(path))
-    except Tf.ErrorException as exc:
-        raise ReadError(f"{path}: not a readable USD layer ({tf_message(exc)})") from None
-    if layer is None:
-        raise ReadError(f"{path}: not a readable USD layer")
-    return layer
+
+
+def _open_layer(path: Path) -> Sdf.Layer:
+    from usdgaze.usd.reader import open_layer
+
+    return open_layer(path)
 
 
 def _plain(value: Any) -> Any:

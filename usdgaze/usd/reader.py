@@ -30,9 +30,11 @@ class GazeLayer:
 
 
 def open_layer(path: str | os.PathLike) -> Sdf.Layer:
+    """Open a layer for reading; every failure is one ReadError line (exit 4)."""
+    from usdgaze.usd.gaze_data import check_before_open
+
     path = Path(path)
-    if not path.exists():
-        raise ReadError(f"{path}: file not found")
+    check_before_open(path)
     try:
         layer = Sdf.Layer.FindOrOpen(str(path))
     except Tf.ErrorException as exc:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+from collections import deque
 from dataclasses import dataclass
+from itertools import repeat
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -136,19 +138,17 @@ def _write_eye_samples(layer: Sdf.Layer, eye: Sdf.PrimSpec, side: str, samples: 
     state = _attr(eye, STATE, Sdf.ValueTypeNames.Token)
     times = samples[YAW][0].tolist()
     set_sample = layer.SetTimeSample
+    n = len(times)
+    # map() drives the C++ setter without a Python loop body per sample
     for name, spec in specs.items():
-        path = spec.path
-        for t, v in zip(times, samples[name][1].tolist()):
-            set_sample(path, t, v)
+        deque(map(set_sample, repeat(spec.path, n), times, samples[name][1].tolist()), maxlen=0)
     # The rig applies exactly yaw and pitch with zero torsion: rotate X by -pitch (up), then
     # Y by yaw (toward +X, the character's left); rotateXYZ applies X first.
-    path = rotate.path
-    for t, y, p in zip(times, samples[YAW][1].tolist(), samples[PITCH][1].tolist()):
-        set_sample(path, t, (-p, y, 0.0))
-    path = state.path
+    rotations = zip((-samples[PITCH][1]).tolist(), samples[YAW][1].tolist(), repeat(0.0, n))
+    deque(map(set_sample, repeat(rotate.path, n), times, rotations), maxlen=0)
     state_times, tokens = samples[STATE]
-    for t, token in zip(state_times.tolist(), tokens):
-        set_sample(path, t, token)
+    deque(map(set_sample, repeat(state.path, len(tokens)), state_times.tolist(), tokens),
+          maxlen=0)
 
 
 def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
