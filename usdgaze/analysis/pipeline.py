@@ -151,20 +151,24 @@ def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     interpolation of slower ones."""
     t0 = rec.t[0]
     n = int(math.floor(rec.duration_s * rate_hz + 1e-9)) + 1
-    yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     centres = t0 + (np.arange(n) + 0.5) / rate_hz
     if rec.rate_hz >= rate_hz * 0.999:
-        k = ((rec.t - t0) * rate_hz + 1e-9).astype(np.int64)
+        k = rec.t - t0
+        k *= rate_hz
+        k += 1e-9
+        k = k.astype(np.intp)
         np.minimum(k, n - 1, out=k)
         total = np.bincount(k, minlength=n).astype(float)
         v = rec.valid
         good = np.bincount(k, weights=v, minlength=n)
-        sy = np.bincount(k, weights=np.where(v, yaw, 0.0), minlength=n)
-        sp = np.bincount(k, weights=np.where(v, pitch, 0.0), minlength=n)
+        # the recording's own x is NaN where invalid: zero it once, then flip to yaw
+        sy = -np.bincount(k, weights=np.nan_to_num(rec.x, nan=0.0), minlength=n)
+        sp = np.bincount(k, weights=np.nan_to_num(rec.y, nan=0.0), minlength=n)
         with np.errstate(invalid="ignore", divide="ignore"):
             out_y, out_p = sy / good, sp / good
         valid = (total > 0) & (good >= 0.5 * total) & (good > 0)
     else:
+        yaw, pitch = to_yaw_pitch(rec.x, rec.y)
         idx = np.clip(np.searchsorted(rec.t, centres), 1, rec.t.size - 1)
         nearest = np.where(centres - rec.t[idx - 1] < rec.t[idx] - centres, idx - 1, idx)
         valid = rec.valid[nearest].copy()

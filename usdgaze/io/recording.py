@@ -63,8 +63,8 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
     for formats without lines (numpy files).
     """
     t = np.asarray(t, dtype=np.float64)
-    x = np.array(x, dtype=np.float64)  # copies: invalid samples are set to NaN below
-    y = np.array(y, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
     valid = np.asarray(valid, dtype=bool)
 
     def where(i: int) -> str:
@@ -77,10 +77,13 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
     bad = ~np.isfinite(t)
     if bad.any():
         raise InputError(f"{source}: {where(int(np.argmax(bad)))}: time is not a finite number")
+    finite = {}
     for name, values in (("x", x), ("y", y)):
-        inf = np.isinf(values)
-        if inf.any():
-            raise InputError(f"{source}: {where(int(np.argmax(inf)))}: {name} is infinite")
+        finite[name] = np.isfinite(values)
+        if not finite[name].all():  # NaN marks an invalid sample; infinity is an error
+            inf = np.isinf(values)
+            if inf.any():
+                raise InputError(f"{source}: {where(int(np.argmax(inf)))}: {name} is infinite")
     step = np.diff(t)
     back = step <= 0
     if back.any():
@@ -88,7 +91,7 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
         raise InputError(
             f"{source}: {where(i)}: time {t[i]:.6g} s does not increase (previous {t[i-1]:.6g} s)"
         )
-    valid = valid & np.isfinite(x) & np.isfinite(y)
+    valid = valid & finite["x"] & finite["y"]
     # The median step of at most ~100k evenly spread intervals: the rate to well within 1 %.
     rate = 1.0 / float(np.median(step[:: max(1, step.size // 100_000)]))
     if check_rate and rate < MIN_RATE_HZ:
@@ -99,8 +102,9 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
         raise InputError(f"{source}: no valid samples (the tracker never saw the eye)")
     if not math.isfinite(rate):
         raise InputError(f"{source}: time stamps do not advance")
-    x[~valid] = np.nan
-    y[~valid] = np.nan
+    # one pass each, into new contiguous arrays (the inputs may be strided table columns)
+    x = np.where(valid, x, np.nan)
+    y = np.where(valid, y, np.nan)
     return Recording(source=source, format=fmt, t=t, x=x, y=y, valid=valid,
                      sample_rate_hz=rate, **kw)
 
