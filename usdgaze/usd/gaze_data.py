@@ -19,7 +19,7 @@ from pxr import Sdf, Tf, Usd
 import usdgaze.usd.schema  # noqa: F401 - registers GazeAPI
 from usdgaze.errors import ReadError
 from usdgaze.usd.contract import FLOAT_CHANNELS, NAMESPACE, SIDE, SIDES, STATE, tf_message
-from usdgaze.usd.reader import all_eye_prims, find_eye_prims
+from usdgaze.usd.reader import all_eye_prims, find_eye_prims, open_layer
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE)
 MAX_SAMPLES = 50_000_000  # per attribute: beyond any shot, and beyond what memory holds
@@ -103,12 +103,6 @@ def check_before_open(path: Path) -> None:
     if not os.access(path, os.R_OK):
         raise ReadError(f"{path}: no permission to read")
     _check_nesting(path)
-
-
-def _open_layer(path: Path) -> Sdf.Layer:
-    from usdgaze.usd.reader import open_layer
-
-    return open_layer(path)
 
 
 def _plain(value: Any) -> Any:
@@ -265,7 +259,7 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
 def read_gaze(path: str | os.PathLike) -> GazeData:
     """A gaze layer (read in bulk) or a composed shot stage (read through Usd)."""
     path = Path(path)
-    layer = _open_layer(path)
+    layer = open_layer(path)
     eyes = find_eye_prims(layer)
     if len(eyes) == len(SIDES):
         return read_layer(path, layer)

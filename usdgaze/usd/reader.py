@@ -44,14 +44,6 @@ def open_layer(path: str | os.PathLike) -> Sdf.Layer:
     return layer
 
 
-def time_samples(layer: Sdf.Layer, attr_path: Sdf.Path) -> tuple[np.ndarray, list]:
-    """All samples of one attribute in one call (no per-time queries)."""
-    spec = layer.GetAttributeAtPath(attr_path)
-    samples = spec.GetInfo("timeSamples") if spec is not None else {}
-    times = sorted(samples)
-    return np.asarray(times, dtype=np.float64), [samples[t] for t in times]
-
-
 def all_eye_prims(layer: Sdf.Layer) -> list[tuple[str, str]]:
     """(side, prim path) of every prim carrying ``usdgaze:side``, in path order; a side
     that is not left / right is reported as given."""
@@ -77,28 +69,33 @@ def find_eye_prims(layer: Sdf.Layer) -> dict[str, str]:
 
 
 def read_gaze_layer(path: str | os.PathLike) -> GazeLayer:
-    layer = open_layer(path)
-    eyes = find_eye_prims(layer)
-    missing = [side for side in SIDES if side not in eyes]
+    """The contract's view of a gaze layer: each eye's channels, float32 as written.
+
+    A thin view over :func:`usdgaze.usd.gaze_data.read_gaze`, the one bulk reader.
+    """
+    from usdgaze.usd.gaze_data import read_gaze
+
+    data = read_gaze(path)
+    missing = [side for side in SIDES if data.eye(side) is None]
     if missing:
         raise InputError(f"{path}: no {' or '.join(missing)} eye prim (an attribute {SIDE})")
     channels: dict[str, dict] = {}
-    for side, prim_path in eyes.items():
-        prim = Sdf.Path(prim_path)
+    for side in SIDES:
+        eye = data.eye(side)
         per = {}
         for name in FLOAT_CHANNELS:
-            times, values = time_samples(layer, prim.AppendProperty(name))
-            per[name] = (times, np.asarray(values, dtype=np.float32))
-        times, tokens = time_samples(layer, prim.AppendProperty(STATE))
-        per[STATE] = (times, [str(t) for t in tokens])
+            attr = eye.attributes.get(name)
+            per[name] = ((attr.times, np.asarray(attr.values, dtype=np.float32)) if attr else
+                         (np.empty(0), np.empty(0, dtype=np.float32)))
+        state = eye.attributes.get(STATE)
+        per[STATE] = (state.times, [str(t) for t in state.values]) if state else (np.empty(0), [])
         channels[side] = per
-    data = layer.customLayerData.get("usdgaze", {})
     return GazeLayer(
         path=str(path),
-        provenance=dict(data) if isinstance(data, dict) else {},
-        eye_paths=eyes,
+        provenance=dict(data.provenance or {}),
+        eye_paths={side: data.eye(side).path for side in SIDES},
         channels=channels,
-        time_codes_per_second=layer.timeCodesPerSecond,
-        start_time_code=layer.startTimeCode,
-        end_time_code=layer.endTimeCode,
+        time_codes_per_second=data.fps,
+        start_time_code=data.start,
+        end_time_code=data.end,
     )
