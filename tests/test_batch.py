@@ -378,11 +378,22 @@ def test_what_generate_would_refuse_is_refused_before_any_shot_runs(shot, expect
 
 
 def test_a_failed_shot_leaves_other_processes_temporaries_alone(run_usdgaze, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from usdgaze.io.atomic import temporary_name
+
     shot_dir = tmp_path / "out" / "sh010"
     (shot_dir / "sh010_Character_gaze.usda").mkdir(parents=True)  # a folder: the shot fails
-    foreign = shot_dir / ".sh010_Character_gaze.999999-0.tmp.usda"  # another batch's write
-    foreign.write_text("#usda 1.0\n")
-    r = run_usdgaze("batch", a_manifest(tmp_path), "--jobs", "8")
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    try:  # another batch's write in progress: its process is alive
+        foreign = shot_dir / temporary_name(Path("sh010_Character_gaze.usda"), 0, other.pid)
+        foreign.write_text("#usda 1.0\n")
+        r = run_usdgaze("batch", a_manifest(tmp_path), "--jobs", "8")
+    finally:
+        other.kill()
+        other.wait()
     assert r.code == 3
     assert foreign.exists()
     status = {s["shot"]: s["status"] for s in _summary(tmp_path)["shots"]}

@@ -545,8 +545,129 @@ def cli_cases() -> list[Case]:
     return out
 
 
+# --- outputs over inputs: no command ever destroys an input (usdgaze/io/paths.py) ---------------
+
+
+def _link(name: str, target: str, hard: bool = False) -> Callable[[Path], None]:
+    def make(d: Path) -> None:
+        (d / name).parent.mkdir(parents=True, exist_ok=True)
+        if hard:
+            os.link(d / target, d / name)
+        else:
+            os.symlink(target, d / name)
+    return make
+
+
+def _yaml_manifest(**change) -> bytes:
+    import yaml
+
+    return yaml.safe_dump(json.loads(manifest(**change))).encode()
+
+
+def data_loss_cases() -> list[Case]:
+    rec = {"rec.csv": text_file("generic")}
+    alice_shot = {"name": "alice", "seed": 1, "emotion": "happy", "frames": "1-10", "fps": 24,
+                  "characters": [{"name": "Alice", "asset": "alice.usda", "rig": "xform"}]}
+    twins = [dict(GOOD_SHOT, name="a", output="x.usda"),
+             dict(GOOD_SHOT, name="b", output="alias/x.usda")]
+    batch = lambda m: ["batch", "{d}/" + m, "--summary", "{d}/out/summary.json"]
+    cases = [
+        Case("outputs over inputs", "analyze --events-csv the recording", rec,
+             ["analyze", "{d}/rec.csv", "--events-csv", "{d}/rec.csv"], says="the recording"),
+        Case("outputs over inputs", "analyze --nodes-csv the recording", rec,
+             ["analyze", "{d}/rec.csv", "--nodes-csv", "{d}/rec.csv"], says="the recording"),
+        Case("outputs over inputs", "analyze --nodes-csv through a symlinked folder",
+             {**rec, "sub/alias": _link("sub/alias", "..")},
+             ["analyze", "{d}/rec.csv", "--nodes-csv", "{d}/sub/alias/rec.csv"],
+             says="the recording"),
+        Case("outputs over inputs", "analyze --events-csv a hard link of the recording",
+             {**rec, "hard.csv": _link("hard.csv", "rec.csv", hard=True)},
+             ["analyze", "{d}/rec.csv", "--events-csv", "{d}/hard.csv"], says="the recording"),
+        Case("outputs over inputs", "analyze: both tables into one file", rec,
+             ["analyze", "{d}/rec.csv", "--events-csv", "{d}/out/t.csv", "--nodes-csv",
+              "{d}/out/./t.csv"], says="the same file", names="t.csv"),
+        Case("outputs over inputs", "fit -o the --classes file", {**rec, "c.json": b"{}"},
+             ["fit", "{d}/rec.csv", "--emotion", "sad", "--classes", "{d}/c.json", "-o",
+              "{d}/c.json"], says="the --classes file", names="c.json"),
+        Case("outputs over inputs", "batch: a shot's output is a character's asset",
+             {"m.json": manifest(output_root=".", output="{shot}.usda", shots=[alice_shot]),
+              "alice.usda": make_asset},
+             batch("m.json"), says="alice.usda", names="m.json"),
+        Case("outputs over inputs", "batch: two outputs, one file through a symlink",
+             {"m.json": manifest(output_root=".", shots=twins), "alias": _link("alias", ".")},
+             batch("m.json"), says="the same file", names="x.usda"),
+        Case("outputs over inputs", "batch: the summary is the manifest",
+             {"m.json": manifest()}, ["batch", "{d}/m.json", "--summary", "{d}/m.json"],
+             says="the manifest", names="--summary"),
+        Case("outputs over inputs", "farm: the bundle's template is the manifest",
+             {"template.yaml": _yaml_manifest()}, ["farm", "{d}/template.yaml", "-o", "{d}"],
+             says="the manifest", names="template.yaml"),
+        Case("outputs over inputs", "farm: the manifest in the bundle folder",
+             {"b": lambda d: (d / "b").mkdir() or (
+                 d / "b" / "openjd_parameters.yaml").write_bytes(_yaml_manifest())},
+             ["farm", "{d}/b/openjd_parameters.yaml", "-o", "{d}/b/"], says="the manifest",
+             names="openjd_parameters.yaml"),
+        Case("outputs over inputs", "generate -o the asset", {"alice.usda": make_asset},
+             ["generate", "--emotion", "happy", "--seed", "1", "--frames", "1-24", "--fps", "24",
+              "--asset",
+              "{d}/alice.usda", "--rig", "xform", "-o", "{d}/out/../alice.usda"],
+             says="the --asset file", names="alice.usda"),
+    ]
+    return cases
+
+
+def name_cases() -> list[Case]:
+    """Names and paths a file system or a line-based tool cannot take (issue 18, class 4)."""
+    gen = ["generate", "--emotion", "happy", "--seed", "1", "--frames", "1-24", "--fps", "24",
+           "-o"]
+    batch = lambda: ["batch", "{d}/m.json", "--summary", "{d}/out/summary.json"]
+    wide = "\u00e9" * 150  # 150 letters, 300 bytes in UTF-8
+    shot = lambda **change: dict(GOOD_SHOT, **change)
+    return [
+        Case("names and paths", "generate -o with a newline", {}, [*gen, "{d}/out/a\nb.usda"],
+             says="control character", names="a\\nb.usda"),
+        Case("names and paths", "generate -o with a tab", {}, [*gen, "{d}/out/a\tb.usda"],
+             says="control character", names="a\\tb.usda"),
+        Case("names and paths", "generate -o a name of 300 bytes", {},
+             [*gen, "{d}/out/" + wide + ".usda"], says="305 bytes", names="-o"),
+        Case("names and paths", "generate -o inside a file", {"f": b"x"}, [*gen, "{d}/f/x.usda"],
+             code=4, says="is not a folder", names="f"),
+        Case("names and paths", "validate a layer whose name has a newline",
+             {"a\nb.usda": lambda d: good_layer(d).rename(d / "a\nb.usda")},
+             ["validate", "{d}/a\nb.usda"],
+             says="control character", names="a\\nb.usda"),
+        Case("names and paths", "validate a path of an over-long name", {},
+             ["validate", "{d}/" + "a" * 300 + ".usda"], code=4, names="aaaa"),
+        Case("names and paths", "render -o a folder name of 300 bytes",
+             {"g.usda": lambda d: good_layer(d)},
+             ["render", "{d}/g.usda", "-o", "{d}/out/" + wide, "--size", "64x36"],
+             says="bytes", names="-o"),
+        Case("names and paths", "farm -o a folder name of 300 bytes", {"m.json": manifest()},
+             ["farm", "{d}/m.json", "-o", "{d}/out/" + wide], says="bytes", names="-o"),
+        Case("names and paths", "a shot name with a trailing newline",
+             {"m.json": manifest(shots=[shot(name="sh010\n")])}, batch(), says="prim name",
+             names="m.json"),
+        Case("names and paths", "a character name with a trailing newline",
+             {"m.json": manifest(shots=[shot(characters=[{"name": "Bob\n"}])])}, batch(),
+             says="prim name", names="m.json"),
+        Case("names and paths", "shot names that differ only in case",
+             {"m.json": manifest(shots=[shot(), shot(name="SH010")])}, batch(),
+             says="case-insensitive", names="SH010"),
+        Case("names and paths", "a NUL byte in an output template",
+             {"m.json": manifest(output="{shot}\u0000x.usda")}, batch(),
+             says="control character", names="\\x00"),
+        Case("names and paths", "an output template of 300 bytes in one name",
+             {"m.json": manifest(output=wide + "{shot}.usda")}, batch(), says="bytes",
+             names="m.json"),
+        Case("names and paths", "outputs that differ only in case",
+             {"m.json": manifest(shots=[shot(output="a.usda"), shot(name="b", output="A.usda")])},
+             batch(), says="case-insensitive", names="A.usda"),
+    ]
+
+
 CASES = [*(c for fmt in HEADERS for c in recording_cases(fmt)), *irf_cases(), *model_cases(),
-         *manifest_cases(), *rig_cases(), *layer_cases(), *cli_cases()]
+         *manifest_cases(), *rig_cases(), *layer_cases(), *cli_cases(), *data_loss_cases(),
+         *name_cases()]
 
 
 def _materialise(case: Case, d: Path) -> None:
@@ -558,8 +679,23 @@ def _materialise(case: Case, d: Path) -> None:
             (d / name).write_bytes(data)
 
 
-def _tree(d: Path) -> set[str]:
-    return {str(p.relative_to(d)) for p in d.rglob("*")}
+def _tree(d: Path) -> dict[str, str]:
+    """Every path under ``d`` with what it holds (a file's bytes' digest, a link's target):
+    an input overwritten in place shows as well as a file added."""
+    import hashlib
+
+    tree = {}
+    for folder, dirs, files in os.walk(d):  # symlinked folders are listed, not followed
+        for name in dirs + files:
+            p = Path(folder) / name
+            rel = str(p.relative_to(d))
+            if p.is_symlink():
+                tree[rel] = "-> " + os.readlink(p)
+            elif p.is_file():
+                tree[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+            else:
+                tree[rel] = "folder"
+    return tree
 
 
 @pytest.mark.filterwarnings("error::RuntimeWarning")  # a warning on stderr breaks "one line"
@@ -585,7 +721,8 @@ def test_a_bad_input_gets_its_code_one_line_and_writes_nothing(case, tmp_path, c
     assert case.says in lines[0], lines[0]
     assert len(lines[0]) < 600, lines[0][:600]
     assert "pxrInternal" not in lines[0]  # USD's own prefix is stripped: the message stays
-    assert _tree(d) == before, sorted(_tree(d) - before)
+    after = _tree(d)
+    assert after == before, sorted(set(after.items()) ^ set(before.items()))
     assert list((d / "out").iterdir()) == []
 
 
@@ -594,7 +731,8 @@ def test_the_catalogue_has_at_least_ten_variants_of_every_input_kind():
     for c in CASES:
         kind = c.kind.split(" (")[0]
         kinds[kind] = kinds.get(kind, 0) + 1
-    assert set(kinds) >= {*HEADERS, "irf", "model", "manifest", "rig", "layer", "command line"}
+    assert set(kinds) >= {*HEADERS, "irf", "model", "manifest", "rig", "layer", "command line",
+                          "outputs over inputs", "names and paths"}
     assert min(kinds.values()) >= 10, kinds
 
 

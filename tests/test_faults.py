@@ -97,6 +97,80 @@ def test_sigint_mid_batch_keeps_finished_shots_and_a_rerun_does_only_the_rest(tm
     assert temporaries(tmp_path) == []
 
 
+def _children(pid: int) -> list[int]:
+    """Every process whose parent is ``pid`` (read from /proc)."""
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(entry.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to find workers")
+def test_a_killed_batch_parent_leaves_no_worker_and_no_partial_output(tmp_path):
+    manifest = a_manifest(tmp_path, [{"name": f"sh{k:03d}", "seed": k} for k in range(4)],
+                          frames="1-30000")
+    proc = subprocess.Popen([installed_script(), "batch", str(manifest), "--jobs", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    workers: list[int] = []
+    while time.monotonic() < deadline and not temporaries(tmp_path):  # a worker is writing
+        workers = _children(proc.pid) or workers
+        time.sleep(0.005)
+    workers = [w for w in _children(proc.pid) or workers]
+    assert proc.poll() is None and len(workers) >= 2, "the batch ended before it could be killed"
+    proc.kill()
+    proc.wait()
+    gone_by = time.monotonic() + 10
+    while any(map(_alive, workers)) and time.monotonic() < gone_by:
+        time.sleep(0.05)
+    assert not any(map(_alive, workers)), "pool workers outlived their killed parent"
+    assert temporaries(tmp_path) == []  # the writes they were making are gone
+    assert all(map(valid_layer, layers(tmp_path)))  # every layer there is whole
+
+
+def test_a_later_run_removes_the_temporaries_a_killed_generate_left(tmp_path):
+    out = tmp_path / "long.usda"
+    proc = subprocess.Popen(gen_args(out, frames="1-40000"), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(temporaries(tmp_path)) < 2:  # USD's own too
+        time.sleep(0.002)
+    proc.kill()
+    proc.wait()
+    stale = temporaries(tmp_path)
+    assert len(stale) >= 2, stale  # the reservation and USD's temporary stay after SIGKILL
+    # a temporary of the same output whose writer is alive stays
+    sleeper = subprocess.Popen(["sleep", "120"])
+    try:
+        from usdgaze.io.atomic import temporary_name
+
+        busy = tmp_path / temporary_name(out, 0, sleeper.pid)
+        busy.write_bytes(b"")
+        other = tmp_path / ".other.999999-0.tmp.usda"  # another output's: not this run's
+        other.write_bytes(b"")
+        rerun = subprocess.run(gen_args(out), capture_output=True, text=True, timeout=300)
+        assert rerun.returncode == 0, rerun.stderr
+        assert sorted(temporaries(tmp_path)) == sorted([busy.name, other.name])
+        assert valid_layer(out)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_sigint_mid_render_leaves_only_whole_exrs_and_a_rerun_completes(jobs, tmp_path):
     import OpenImageIO as oiio

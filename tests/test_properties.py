@@ -166,6 +166,28 @@ def test_sampling_never_takes_a_zero_probability_transition(model, seed, duratio
                for b in extra)
 
 
+@examples(100)
+@given(model=random_models(), seed=st.integers(0, 2**31 - 1),
+       window=st.floats(0.0, 30.0), initial=st.sampled_from([None, *STATES]),
+       data=st.data())
+def test_a_min_blinks_request_within_the_capacity_is_always_met(model, seed, window, initial,
+                                                                data):
+    from usdgaze.synth.rng import Streams
+    from usdgaze.synth.timeline import blink_capacity, sample_timeline
+
+    room = blink_capacity(model, window, initial)
+    wanted = data.draw(st.integers(1, max(1, room)), label="wanted")
+    assume(wanted <= room)
+    timeline = sample_timeline(model, window + 1.0, Streams(seed, "sh", "C"),
+                               initial_state=initial, min_blinks=wanted, blink_window_s=window)
+    onsets = sorted(b.t_onset for b in timeline.blinks)
+    assert sum(0.0 <= t <= window for t in onsets) >= wanted
+    # the lids never overlap: each blink ends (plus the open gap) before the next begins
+    ordered = sorted(timeline.blinks, key=lambda b: b.t_onset)
+    for a, b in zip(ordered, ordered[1:]):
+        assert a.t_onset + a.lid_duration_s <= b.t_onset + 1e-9
+
+
 # --- curves stay inside their limits -----------------------------------------------------------------
 
 
@@ -184,14 +206,14 @@ def test_curves_stay_within_the_limits_for_any_valid_model(model, seed, frames, 
 
     options = replace(SynthOptions(), initial_state=initial, saccade_scale=saccade_scale,
                       micro_scale=micro_scale, blink_scale=blink_scale, min_blinks=min_blinks)
-    spec = ShotSpec(shot="sh", character="C", seed=seed, emotion="random", model=model,
-                    frame_start=1001, frame_end=1000 + frames, fps=FrameRate.parse(fps),
-                    options=options)
     try:
-        curves = synthesize_shot(spec).curves
+        spec = ShotSpec(shot="sh", character="C", seed=seed, emotion="random", model=model,
+                        frame_start=1001, frame_end=1000 + frames, fps=FrameRate.parse(fps),
+                        options=options)
     except UsageError as exc:  # more blinks asked for than the shot holds: refused, one line
         assert str(exc).startswith("--min-blinks:") and "\n" not in str(exc)
         return
+    curves = synthesize_shot(spec).curves  # a request the spec took is never refused later
     eps = 1e-6
     for a in (curves.yaw_deg, curves.pitch_deg, curves.blink):
         assert np.all(np.isfinite(a))

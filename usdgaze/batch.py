@@ -79,6 +79,22 @@ class Manifest:
     jobs: list[ShotJob] = field(default_factory=list)
     inputs: list[str] = field(default_factory=list)  # files it references (model files)
     absolute_references: list[str] = field(default_factory=list)  # written as absolute paths
+    #: where each job's output came from, for messages (same order as ``jobs``)
+    output_labels: list[str] = field(default_factory=list)
+
+    def reads(self) -> list[tuple[str, str]]:
+        """Every file the manifest's shots read: the manifest, models, assets, rigs, stages."""
+        return [("the manifest", str(self.path)),
+                *((f"'{Path(f).name}', a file the manifest names", f) for f in self.inputs)]
+
+    def writes(self) -> list[tuple[str, str]]:
+        return list(zip(self.output_labels, (j.output for j in self.jobs)))
+
+    def check_writes(self, extra: list[tuple[str, str]] = ()) -> None:
+        """Refuse, before any shot runs, an output that is an input or another output."""
+        from usdgaze.io.paths import check_writes
+
+        check_writes([*self.writes(), *extra], self.reads())
 
 
 def derived_seed(manifest_seed: int, shot: str) -> int:
@@ -122,6 +138,7 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     own; outputs must still stay inside it."""
     from usdgaze.io.manifest_file import read_manifest_data
     from usdgaze.model.builtin import BUILTIN_NAMES
+    from usdgaze.io.paths import check_output_name, shown as echo
     from usdgaze.shot import FrameRate, check_prim_name, parse_frames
 
     path = Path(path)
@@ -150,14 +167,18 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     template = data.get("output", DEFAULT_TEMPLATE)
     manifest = Manifest(path, root)
     seen_shots: set[str] = set()
-    outputs: set[Path] = set()
+    outputs: set[str] = set()
     for k, shot in enumerate(data["shots"]):
-        shown = str(shot.get("name", "?"))
-        where = f"{path}: shots[{k}] ({shown if len(shown) <= 60 else shown[:60] + '...'})"
+        where = f"{path}: shots[{k}] ({echo(shot.get('name', '?'), 60)})"
         name = shot["name"]
-        if name in seen_shots:
-            raise InputError(f"{where}: duplicate shot name '{name}'")
-        seen_shots.add(name)
+        try:
+            check_prim_name(name, "shot")  # the schema's pattern lets "sh010\n" through
+        except UsageError as exc:
+            raise InputError(f"{where}: {str(exc).replace('--shot: ', 'name: ')}") from None
+        if name.casefold() in seen_shots:
+            raise InputError(f"{where}: duplicate shot name '{name}' (shot names that differ "
+                             "only in case are one folder on case-insensitive storage)")
+        seen_shots.add(name.casefold())
         merged = {**defaults, **shot}
         try:
             frames = parse_frames(str(merged.get("frames", "")))
@@ -199,9 +220,13 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
                 raise InputError(f"{where}: output template '{tmpl}' may use only {{shot}} "
                                  "and {character}")
             rel = tmpl.replace("{shot}", name).replace("{character}", cname)
-            if any(len(part) > 200 for part in Path(rel).parts) or \
-                    any(part.startswith(".") for part in Path(rel).parts):
-                raise InputError(f"{where}: output '{rel[:80]}' has a name too long or hidden")
+            try:
+                check_output_name(f"{where}: output", rel)
+            except UsageError as exc:
+                raise InputError(str(exc)) from None
+            if any(part.startswith(".") for part in Path(rel).parts):
+                raise InputError(f"{where}: output '{echo(rel, 80)}' is hidden (a name "
+                                 "starting with '.')")
             if os.path.isabs(rel) or ".." in Path(rel).parts:
                 raise InputError(f"{where}: output '{rel}' must stay inside output_root")
             out = root / rel
@@ -209,9 +234,12 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
                 raise InputError(f"{where}: output '{rel}' leaves output_root (a symlink?)")
             if out.suffix not in (".usda", ".usdc"):
                 raise InputError(f"{where}: output '{rel}' must end in .usda or .usdc")
-            if out in outputs:
-                raise InputError(f"{where}: output '{rel}' is written by two shots")
-            outputs.add(out)
+            folded = str(out).casefold()
+            if folded in outputs:
+                raise InputError(f"{where}: output '{rel}' is written by two shots (names "
+                                 "that differ only in case are one file on case-insensitive "
+                                 "storage)")
+            outputs.add(folded)
             # a shot's own timeline replaces the emotion and intensity it would inherit
             inherited = {"intensity"} if "emotion_timeline" in shot else set()
             if "emotion_timeline" in merged and "emotion" not in shot and "model" not in shot:
@@ -229,6 +257,11 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
                           target, stage if target else None)
             _check_job(job, where)
             manifest.jobs.append(job)
+            manifest.output_labels.append(f"{where}: output")
+    try:
+        manifest.check_writes()
+    except UsageError as exc:
+        raise InputError(str(exc)) from None
     return manifest
 
 
@@ -374,12 +407,11 @@ def run_job(job: ShotJob) -> dict[str, Any]:
             from usdgaze.cli.generate import build_spec
             from usdgaze.generate import generate_to_file
 
-            try:
-                Path(job.output).parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise WriteError(f"{Path(job.output).parent}: cannot create the shot's folder "
-                                 f"({exc.strerror})") from None
-            generate_to_file(build_spec(_namespace(job)), job.output, **job.rig_args)
+            from usdgaze.io.atomic import new_folder
+
+            # a shot that fails leaves no empty folder of its own behind
+            with new_folder(Path(job.output).parent, "the shot's folder"):
+                generate_to_file(build_spec(_namespace(job)), job.output, **job.rig_args)
             status = "generated"
         try:
             digest = hashlib.sha256(Path(job.output).read_bytes()).hexdigest()
@@ -399,7 +431,8 @@ def run_job(job: ShotJob) -> dict[str, Any]:
 
 
 def _remove_temporaries(jobs: list[ShotJob], pids: set[int]) -> None:
-    """Temporaries the given processes left (``.<stem>.<pid>-<n>.tmp<suffix>``); those of
+    """Temporaries the given processes left (``.<stem>.<pid>-<n>@<host>.tmp<suffix>``,
+    usdgaze/io/atomic.py); those of
     another batch writing the same shots at the same time are not ours to remove."""
     for job in jobs:
         out = Path(job.output)
@@ -445,11 +478,12 @@ def _run_pool(selected: list[ShotJob], workers: int,
     # fork starts workers at once; it is safe while this process has not started USD's
     # thread pools (it only read the manifest); otherwise spawn.
     ctx = mp.get_context("fork" if "pxr" not in sys.modules else "spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(os.getpid(),))
     results: list[dict] = []
     pids: set[int] = set()
     try:
-        futures = {pool.submit(run_job, job): job for job in selected}
+        futures = {pool.submit(_run_job_in_worker, job): job for job in selected}
         pids = set(getattr(pool, "_processes", {}) or {})
         for k, future in enumerate(as_completed(futures)):
             job = futures[future]
@@ -484,12 +518,73 @@ def summarize(manifest: Manifest, results: list[dict]) -> dict[str, Any]:
             "skipped": sum(r["status"] == "skipped" for r in results)}
 
 
-def _worker_init() -> None:
-    """Workers leave SIGINT / SIGTERM to the parent, which stops the pool and cleans up."""
+class ParentGone(BaseException):
+    """Raised in a worker whose batch process died: the shot stops, its temporary goes."""
+
+
+_IN_JOB = False
+
+
+def _worker_init(parent: int) -> None:
+    """Workers leave SIGINT to the parent, which stops the pool and cleans up, and end
+    when the parent ends, however it ended: a ``SIGKILL``-ed batch leaves no worker behind.
+
+    SIGTERM -- from the parent stopping the pool, or sent by the kernel when the parent dies
+    (Linux's parent-death signal; elsewhere a thread watching the parent's pid) -- stops the
+    shot being written (its temporary is removed on the way out) and ends the worker."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, _worker_terminated)
+    if not _die_with_parent(signal.SIGTERM):
+        import threading
+
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    if os.getppid() != parent:  # died before the signal was armed
+        os._exit(143)
+
+
+def _worker_terminated(signum, frame) -> None:
+    if _IN_JOB:
+        raise ParentGone()  # unwinds through the atomic write, which removes the temporary
+    os._exit(143)
+
+
+def _die_with_parent(signum: int) -> bool:
+    """Ask Linux to send ``signum`` when the parent dies (prctl PR_SET_PDEATHSIG)."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(1, int(signum), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    import signal
+
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _run_job_in_worker(job: ShotJob) -> dict[str, Any]:
+    global _IN_JOB
+    _IN_JOB = True
+    try:
+        return run_job(job)
+    except ParentGone:
+        from usdgaze.io.atomic import remove_live_temporaries
+
+        remove_live_temporaries()
+        os._exit(143)
+    finally:
+        _IN_JOB = False
 
 
 def merge_summaries(new: dict, old: Any, manifest: Manifest) -> dict:

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from usdgaze.errors import InputError, UsageError, WriteError
+from usdgaze.errors import InputError, UsageError
 
 STEPS = ("generate", "validate", "render")
 
@@ -90,25 +90,39 @@ def template_yaml() -> str:
     return header + yaml.safe_dump(job_template(), sort_keys=False, width=100)
 
 
+BUNDLE_FILES = ("template.yaml", "parameter_values.yaml", "asset_references.yaml",
+                "openjd_parameters.yaml")
+
+
 def write_bundle(manifest_path: str | os.PathLike, bundle: str | os.PathLike,
-                 usdgaze_command: str | None = None, output_root: str = "") -> Path:
+                 usdgaze_command: str | None = None, output_root: str = ""):
     """A Deadline Cloud job bundle: ``template.yaml``, ``parameter_values.yaml`` and
     ``asset_references.yaml`` (plus ``openjd_parameters.yaml``, the same values for
-    ``openjd run``)."""
-    import yaml
-
+    ``openjd run``). Returns the manifest as read (with ``output_root`` in force)."""
     from usdgaze.batch import load_manifest
-    from usdgaze.io.atomic import write_text_atomic
+    from usdgaze.io.atomic import new_folder
+    from usdgaze.io.paths import check_output_name, check_writes
 
     manifest = load_manifest(manifest_path, output_root or None)  # checked whole first
     shots = list(dict.fromkeys(j.shot for j in manifest.jobs))
+    check_output_name("-o", bundle)
     folder = Path(bundle)
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"-o: '{folder}' exists and is not a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise WriteError(f"-o: cannot create '{folder}' ({exc.strerror})") from None
+    check_writes([(f"-o: {name}", folder / name) for name in BUNDLE_FILES],
+                 [("the manifest", manifest.path),
+                  *(("a file the manifest names", f) for f in manifest.inputs)])
+    with new_folder(folder, "-o"):
+        _write_bundle_files(folder, manifest, shots, usdgaze_command)
+    return manifest
+
+
+def _write_bundle_files(folder: Path, manifest, shots: list[str],
+                        usdgaze_command: str | None) -> None:
+    import yaml
+
+    from usdgaze.io.atomic import write_text_atomic
+
     command = usdgaze_command or _usdgaze_command()
     manifest_file = str(Path(os.path.abspath(manifest.path)))
     values = {"parameterValues": [
@@ -122,13 +136,18 @@ def write_bundle(manifest_path: str | os.PathLike, bundle: str | os.PathLike,
         "outputs": {"directories": [str(manifest.output_root)]},
     }}
     dump = lambda data: yaml.safe_dump(data, sort_keys=False, width=100)
-    write_text_atomic(folder / "template.yaml", template_yaml())
-    write_text_atomic(folder / "parameter_values.yaml", dump(values))
-    write_text_atomic(folder / "asset_references.yaml", dump(references))
-    # the same values as the plain mapping `openjd run -p file://...` reads
-    write_text_atomic(folder / "openjd_parameters.yaml",
-                      dump({v["name"]: v["value"] for v in values["parameterValues"]}))
-    return folder
+    written = [folder / name for name in BUNDLE_FILES]
+    try:
+        write_text_atomic(written[0], template_yaml())
+        write_text_atomic(written[1], dump(values))
+        write_text_atomic(written[2], dump(references))
+        # the same values as the plain mapping `openjd run -p file://...` reads
+        write_text_atomic(written[3],
+                          dump({v["name"]: v["value"] for v in values["parameterValues"]}))
+    except BaseException:
+        for path in written:  # no half bundle: all four files or none of them
+            path.unlink(missing_ok=True)
+        raise
 
 
 def _usdgaze_command() -> str:

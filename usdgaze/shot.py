@@ -13,6 +13,7 @@ from usdgaze.model.markov import MarkovModel
 from usdgaze.model.control import EmotionControl, ModelSchedule
 from usdgaze.synth.curves import EyeCurves, Motion, SynthOptions, sorted_unique, synthesize
 from usdgaze.synth.rng import Streams
+from usdgaze.synth.timeline import blink_capacity, longest_lid_s
 
 MAX_FRAMES = 1_000_000  # about 11.5 h at 24 fps: more is a typo, not a shot
 MAX_SHOT_S = 24 * 3600.0
@@ -24,7 +25,7 @@ NTSC_RATES = {"23.976": Fraction(24000, 1001), "29.97": Fraction(30000, 1001),
               "119.88": Fraction(120000, 1001)}
 MAX_SEED = 2**31 - 1  # stored as a USD ``int``
 SUBFRAME_DIGITS = 3  # sub-frame time codes are rounded to 1/1000 of a frame
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # used with fullmatch: "a\n" is no name
 _FRAMES = re.compile(r"^\s*(-?\d+)\s*-\s*(-?\d+)\s*$")
 
 
@@ -81,9 +82,11 @@ def check_seed(seed: int) -> int:
 
 
 def check_prim_name(value: str, what: str) -> str:
-    if not _NAME.match(value or ""):
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
+        from usdgaze.io.paths import shown
+
         raise UsageError(
-            f"--{what}: '{value}' must be a USD prim name (letters, digits, _; not starting "
+            f"--{what}: '{shown(value, 80)}' must be a USD prim name (letters, digits, _; not starting "
             "with a digit)"
         )
     return value
@@ -111,6 +114,26 @@ class ShotSpec:
                 f"--frames: {self.frame_end - self.frame_start + 1} frames at {self.fps.text} fps "
                 f"last {self.duration_s / 3600:.1f} h, more than a shot may ({MAX_SHOT_S / 3600:g} h)"
             )
+        if self.options.min_blinks:
+            self._check_min_blinks()
+
+    def _check_min_blinks(self) -> None:
+        model = self.model_in_time()
+        room = blink_capacity(model, self.duration_s, self.options.initial_state)
+        if self.options.min_blinks > room:
+            raise UsageError(
+                f"--min-blinks: a {self.duration_s:.3g} s shot has room for {room} blink"
+                f"{'' if room == 1 else 's'} of this model (each up to "
+                f"{longest_lid_s(model):.2g} s of lid movement), not "
+                f"{self.options.min_blinks}"
+            )
+
+    def model_in_time(self):
+        """The model synthesis samples: ``model``, or the schedule its control makes."""
+        if self.control is not None and not self.control.is_plain:
+            return ModelSchedule.for_shot(self.control, self.character, float(self.fps.value),
+                                          self.frame_start)
+        return self.model
 
     @property
     def duration_s(self) -> float:
@@ -147,10 +170,7 @@ def synthesize_shot(spec: ShotSpec, target=None) -> ShotCurves:
     ``track(time_codes, spec)`` returning a :class:`usdgaze.synth.reference.ReferenceTrack`)
     moves the reference onto a look-at target, sample by sample."""
     streams = Streams(spec.seed, spec.shot, spec.character)
-    model = spec.model
-    if spec.control is not None and not spec.control.is_plain:
-        model = ModelSchedule.for_shot(spec.control, spec.character, float(spec.fps.value),
-                                       spec.frame_start)
+    model = spec.model_in_time()
     # Sample a little past the last frame so the final sequence does not end on it.
     motion = synthesize(model, spec.duration_s + 1.0, streams, spec.options,
                         shot_s=spec.duration_s)

@@ -92,9 +92,11 @@ def _run(args_in: list[str]) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
+        _remove_live_temporaries()
         print("usdgaze: interrupted", file=sys.stderr)
         return 130
     except Terminated:
+        _remove_live_temporaries()
         print("usdgaze: terminated", file=sys.stderr)
         return 143
     except BrokenPipeError:
@@ -104,7 +106,20 @@ def _run(args_in: list[str]) -> int:
             print(f"usdgaze: error: cannot write to standard output ({exc.strerror})",
                   file=sys.stderr)
             return 4
+        if exc.filename is not None:  # a path the file system refused (too long, a loop)
+            from usdgaze.io.paths import shown
+
+            print(f"usdgaze: error: {shown(os.fsdecode(exc.filename))}: "
+                  f"{exc.strerror or 'cannot use this path'}", file=sys.stderr)
+            return 4
         raise
+
+
+def _remove_live_temporaries() -> None:
+    """A signal may land where a ``with`` block's cleanup would have run: finish it here."""
+    atomic = sys.modules.get("usdgaze.io.atomic")
+    if atomic is not None:
+        atomic.remove_live_temporaries()
 
 
 def console_main() -> None:

@@ -40,6 +40,10 @@ def run(args) -> int:
     from usdgaze.io.tables import write_csv
     from usdgaze.model.markov import STATES
 
+    from usdgaze.io.paths import check_writes
+
+    check_writes([("--events-csv", args.events_csv), ("--nodes-csv", args.nodes_csv)],
+                 [("the recording", args.recording)])
     opts = pipeline_from(args)
     recordings = read_all([args.recording], args)
     analyses = analyze_all(recordings, opts)

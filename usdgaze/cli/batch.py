@@ -45,6 +45,8 @@ def run(args) -> int:
     manifest = load_manifest(args.manifest)
     target = Path(args.summary) if args.summary else manifest.output_root / "batch_summary.json"
     check_summary_target(target)
+    manifest.check_writes([("--summary" if args.summary else "the batch summary",
+                            str(target))])
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, result: dict) -> None:

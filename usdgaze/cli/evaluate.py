@@ -41,6 +41,15 @@ def run(args) -> int:
         raise ReadError(f"{data}: data folder not found")
     if not 0 < args.hours <= 100:
         raise UsageError("--hours: give a length from 0 to 100 hours")
+    if args.json:
+        import os
+
+        from usdgaze.io.paths import check_writes
+
+        shared = [("a recording of --data", os.path.join(folder, name))
+                  for folder, _, names in os.walk(data) for name in names]
+        model = [("the --model file", args.model)] if Path(args.model).is_file() else []
+        check_writes([("--json", args.json)], [*model, *shared])
     kinds = KINDS[:-1] if args.kind == "all" else (args.kind,)
     results = {}
     for kind in kinds:

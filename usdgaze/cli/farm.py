@@ -48,11 +48,11 @@ def register(sub) -> None:
 def run(args) -> int:
     import sys
 
-    from usdgaze.batch import load_manifest
     from usdgaze.farm import write_bundle
 
-    folder = write_bundle(args.manifest, args.output, args.usdgaze, args.output_root)
-    for ref in load_manifest(args.manifest).absolute_references:
+    manifest = write_bundle(args.manifest, args.output, args.usdgaze, args.output_root)
+    folder = args.output.rstrip("/") or "/"
+    for ref in manifest.absolute_references:
         print(f"usdgaze: note: {args.manifest} names '{ref}' by an absolute path; without a "
               "shared file system the workers will not find it (make it relative to the "
               "manifest)", file=sys.stderr)

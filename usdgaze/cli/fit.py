@@ -47,6 +47,12 @@ def run(args) -> int:
     for flag, value in (("--emotion", args.emotion), ("--name", args.name)):
         if value is not None and not value.strip():
             raise UsageError(f"{flag}: the label is empty")
+    from usdgaze.io.paths import check_writes
+
+    check_writes([("-o", args.output)],
+                 [*(("the recording", r) for r in args.recordings),
+                  ("the --classes file", args.classes), ("the --blinks-from model",
+                                                          args.blinks_from)])
     opts = pipeline_from(args)
     classes = read_classes(args.classes) if args.classes else DEFAULT_CLASSES
     blinks_from = None

@@ -268,13 +268,12 @@ def _check_inputs_are_not_the_output(args) -> None:
     import os
 
     from usdgaze.errors import UsageError
+    from usdgaze.io.paths import check_writes
 
-    out = os.path.realpath(args.output)
-    for flag, value in (("--asset", args.asset), ("--target-stage", args.target_stage),
-                        ("--model", args.model)):
-        if value and os.path.realpath(value) == out:
-            raise UsageError(f"-o: '{args.output}' is the {flag} file; writing it would "
-                             "replace that input")
+    rig_file = args.rig if args.rig and os.path.isfile(args.rig) else None
+    check_writes([("-o", args.output)],
+                 [("the --asset file", args.asset), ("the --target-stage file", args.target_stage),
+                  ("the --model file", args.model), ("the --rig profile", rig_file)])
     from usdgaze.model.builtin import BUILTIN_NAMES
 
     if args.base is not None and args.base not in BUILTIN_NAMES:

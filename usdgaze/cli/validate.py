@@ -45,7 +45,7 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    from usdgaze.errors import ReadError
+    from usdgaze.errors import ReadError, UsageError
 
     path = Path(args.path)
     if not path.exists():
@@ -59,6 +59,12 @@ def _run(args) -> int:
 
         kind, findings = validate_manifest_file(path)
     else:
+        from usdgaze.io.paths import has_control_character, shown
+
+        if not args.no_usd_validators and has_control_character(str(path)):
+            raise UsageError(f"{shown(str(path))}: the name has a control character (newline, "
+                             "tab ...), which USD's validators cannot take as an asset path; "
+                             "rename the file, or give --no-usd-validators")
         kind, findings = _validate_usd(path, not args.no_usd_validators)
     errors = sum(f.severity == "error" for f in findings)
     warnings = sum(f.severity == "warning" for f in findings)

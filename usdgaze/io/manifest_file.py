@@ -27,7 +27,7 @@ CONTROL_FLOATS = ("intensity", "blend", "individuality", "saccade_scale", "micro
 CSV_FIELDS = ("name", "seed", "emotion", "frames", "fps", "model", "initial_state",
               "character", "output", "mode", "emotion_timeline", "min_blinks", "lids",
               "target_stage", *CONTROL_FLOATS)
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # fullmatch
 _DECIMAL_INT = re.compile(r"^[-+]?(0|[1-9][0-9_]*)$")
 # Fields that hold numbers: there, 010 or 0x10 would silently become another number. Where
 # text belongs, the schema refuses any number and describe_schema_error says to quote it.
@@ -246,7 +246,7 @@ def describe_schema_error(err, locate: Locator | None) -> str:
             raw = found[0] if found else json.dumps(value, default=str)
             if field == "frames":
                 hint = 'give the range as text, e.g. "1001-1048"'
-            elif field == "name" and not _NAME.match(raw):
+            elif field == "name" and not _NAME.fullmatch(raw):
                 hint = ('a name must be text starting with a letter or _: quote it and fix it, '
                         'e.g. "sh010"')
             else:

@@ -257,7 +257,6 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
                  font: str | None = None) -> dict[str, Any]:
     """Render a layer's frames, its contact sheet and its curve plot into ``out_dir``."""
     from usdgaze.usd.gaze_data import read_gaze
-    from usdgaze.validate.rules import check_samples_sha256
 
     if step < 1:
         raise UsageError("--step: must be a whole number of at least 1")
@@ -288,20 +287,32 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         raise UsageError(f"--frames: {lo}-{hi} is outside the layer's range {first}-{last}")
     wanted = list(range(lo, hi + 1, step))
     samples = frame_samples(data, wanted)
+    from usdgaze.io.paths import check_output_name
+
+    check_output_name("-o", out_dir)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise WriteError(f"{out}: cannot write renders: not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise WriteError(f"{out}: cannot create the folder ({exc.strerror})") from None
+    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
+    _check_render_writes(data, path, out, shot, wanted)
+    from usdgaze.io.atomic import new_folder
+
+    with new_folder(out, "-o"):  # a render that fails before any frame leaves no folder
+        return _render_into(data, path, out, shot, samples, size, jobs, pixel_type,
+                            compression, progress, font)
+
+
+def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pixel_type: str,
+                 compression: str, progress, font) -> dict[str, Any]:
+    from usdgaze.validate.rules import check_samples_sha256
+
+    prov = data.provenance or {}
     edited = check_samples_sha256(data, {"id": "GZ011", "severity": "warning"},
                                   {"provenance": prov})
     warning = ""
     if edited:
         warning = "WARNING: samples differ from the recorded samplesSha256 (edited by hand?)"
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
-    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
     header = header_attributes(data)
     options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
@@ -348,6 +359,19 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     with atomic_path(curves) as tmp:
         plot_gaze_layer(path, tmp)
     return {"frames": written, "contact_sheet": sheet, "curves": str(curves), "edited": bool(edited)}
+
+
+def _check_render_writes(data, path, out: Path, shot: str, frames: list[int]) -> None:
+    """No render output may be a file the layer or its stage reads (io/paths.py)."""
+    from usdgaze.io.paths import check_writes
+
+    names = [f"{shot}.{f:04d}.exr" for f in frames] + [
+        f"{shot}.contact.exr", f"{shot}.contact.png", f"{shot}.curves.png"]
+    layers = [("the layer", path)]
+    if data.stage is not None:
+        layers += [("a layer the stage reads", layer.realPath)
+                   for layer in data.stage.GetUsedLayers() if layer.realPath]
+    check_writes([(f"-o: {name}", out / name) for name in names], layers)
 
 
 def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: RenderJob,

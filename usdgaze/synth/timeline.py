@@ -137,7 +137,9 @@ def sample_timeline(
     min_blinks:
         at least this many blinks start inside ``[0, blink_window_s]`` (default the whole
         duration): a short shot may otherwise hold none; missing ones go into the longest
-        open stretches, drawn from their own stream.
+        open stretches, drawn from their own stream. Always met when within
+        :func:`blink_capacity` (a shot checks that before synthesis); beyond it, as many as
+        fit. Sampling never refuses a request.
     """
     from usdgaze.model.control import ModelSchedule
 
@@ -222,29 +224,87 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     return blinks
 
 
+def _as_schedule(model):
+    from usdgaze.model.control import ModelSchedule
+
+    return model if isinstance(model, ModelSchedule) else ModelSchedule.constant(model)
+
+
+def longest_lid_s(model) -> float:
+    """The longest lid movement a blink of ``model`` (or a schedule's models) can have, in
+    seconds: the top of the blink duration classes over the share the pupil is covered."""
+    return max(float(m.element("blink", "duration_s").edges[-1])
+               for m in _as_schedule(model).models) / OCCLUDED_FRACTION
+
+
+def _may_start_closed(schedule, initial_state: str | None) -> bool:
+    if initial_state is not None:
+        return initial_state == "blink"
+    return bool(schedule.at(0.0).initial[BLINK] > 0)
+
+
+def blink_capacity(model, window_s: float, initial_state: str | None = None) -> int:
+    """How many blinks ``min_blinks`` may ask for in a window of ``window_s`` seconds.
+
+    The count is one the timeline always holds, whatever the random draws: blinks of the
+    longest duration the model can draw, set one after another with the lids open
+    ``MIN_BLINK_GAP_S`` between them, after a blink the shot may start in. A request within
+    it is always met (:func:`sample_timeline`); check a request against it before
+    synthesis."""
+    schedule = _as_schedule(model)
+    lid = longest_lid_s(schedule)
+    first = (1.0 - CLOSING_FRACTION) * lid + MIN_BLINK_GAP_S \
+        if _may_start_closed(schedule, initial_state) else 0.0
+    if window_s < first:
+        return 0
+    return int(math.floor((window_s - first) / (lid + MIN_BLINK_GAP_S))) + 1
+
+
 def _guarantee_blinks(blinks: list[Blink], wanted: int, window_s: float, schedule,
                       streams: Streams) -> list[Blink]:
-    """Add blinks in the middle of the longest stretches without one until ``wanted`` start
-    inside ``[0, window_s]`` (or no stretch is long enough for another)."""
+    """Add blinks until ``wanted`` start inside ``[0, window_s]``; never fails.
+
+    Missing blinks go into the middle of the longest stretches without one. If no stretch
+    has room left before ``wanted`` is reached, every blink from the shot's start on is
+    replaced by ``wanted`` blinks set one after another from the start (after a blink the
+    shot starts in), which the window holds whenever ``wanted`` is within
+    :func:`blink_capacity` -- requests beyond it are refused before synthesis (the shot's
+    checks); here they get as many as fit. Durations come from the ``blink.extra`` stream."""
     extra = streams["blink.extra"]
+    chain = schedule.at(0.0).element("blink", "duration_s")
+
+    def draw() -> Blink:
+        k = extra.choice(chain.initial / chain.initial.sum())
+        return Blink(0.0, chain.value_in_class(k, extra.uniform()),
+                     {"duration_s": k, "interval_s": -1})
+
     blinks = sorted(blinks, key=lambda b: b.t_onset)
     while sum(0.0 <= b.t_onset <= window_s for b in blinks) < wanted:
-        chain = schedule.at(0.0).element("blink", "duration_s")
-        k = extra.choice(chain.initial / chain.initial.sum())
-        duration = chain.value_in_class(k, extra.uniform())
-        lid = Blink(0.0, duration).lid_duration_s
+        new = draw()
+        lid = new.lid_duration_s
         # open stretches: from each blink's end (or the shot's start) to the next onset
         ends = [0.0] + [b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S for b in blinks]
         onsets = [b.t_onset - MIN_BLINK_GAP_S for b in blinks] + [window_s + lid]
         gaps = [(b - a, a) for a, b in zip(ends, onsets)]
         room, start = max(gaps)
         if room < lid:
-            from usdgaze.errors import UsageError
-
-            have = sum(0.0 <= b.t_onset <= window_s for b in blinks)
-            raise UsageError(f"--min-blinks: a {window_s:.3g} s shot has room for {have} of "
-                             f"the {wanted} blinks asked for")
+            return _blinks_in_a_row(blinks, wanted, window_s, schedule, draw)
         onset = min(start + 0.5 * (room - lid), window_s)
-        blinks.append(Blink(onset, duration, {"duration_s": k, "interval_s": -1}))
+        blinks.append(Blink(onset, new.duration_s, new.classes))
         blinks.sort(key=lambda b: b.t_onset)
     return blinks
+
+
+def _blinks_in_a_row(blinks: list[Blink], wanted: int, window_s: float, schedule,
+                     draw) -> list[Blink]:
+    """The blinks before the shot's start, then ``wanted`` blinks one after another."""
+    kept = [b for b in blinks if b.t_onset < 0.0]
+    step = longest_lid_s(schedule) + MIN_BLINK_GAP_S
+    first = max([0.0] + [b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S for b in kept])
+    for i in range(wanted):
+        onset = first + i * step
+        if onset > window_s + 1e-9:  # beyond blink_capacity: refused before synthesis
+            break
+        new = draw()
+        kept.append(Blink(min(onset, window_s), new.duration_s, new.classes))
+    return kept

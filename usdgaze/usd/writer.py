@@ -36,6 +36,9 @@ def usd_version() -> str:
 
 def check_output_path(path: str | os.PathLike) -> Path:
     """The output must be ``.usda`` or ``.usdc``; its folder must exist."""
+    from usdgaze.io.paths import check_output_name
+
+    check_output_name("-o", path)
     path = Path(path)
     if path.suffix.lower() not in EXTENSIONS:
         raise UsageError(
@@ -43,9 +46,9 @@ def check_output_path(path: str | os.PathLike) -> Path:
         )
     if path.suffix not in EXTENSIONS:
         raise UsageError(f"-o: '{path}': write the extension in lower case ({path.suffix.lower()})")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise WriteError(f"{path}: cannot write: folder '{folder}' does not exist")
+    from usdgaze.io.atomic import output_folder
+
+    output_folder(path)
     if path.is_dir():
         raise WriteError(f"{path}: cannot write: it is a folder")
     return path
