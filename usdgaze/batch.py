@@ -19,9 +19,12 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError, WriteError
+
+if TYPE_CHECKING:
+    from usdgaze.request import ShotRequest
 
 DEFAULT_TEMPLATE = "{shot}/{shot}_{character}_gaze.usda"
 #: manifest settings that are ``generate`` options of the same name
@@ -48,6 +51,17 @@ class ShotJob:
     controls: tuple[tuple[str, Any], ...] = ()
     target: str | None = None  # look-at target prim
     target_stage: str | None = None  # absolute path of the stage holding it
+
+    def request(self) -> "ShotRequest":
+        """The shot request this job makes, as the command line would make it."""
+        from usdgaze.request import ShotRequest
+
+        return ShotRequest(seed=self.seed, frames=f"{self.frames[0]}-{self.frames[1]}",
+                           fps=self.fps, output=self.output, shot=self.shot,
+                           character=self.character, emotion=self.emotion or None,
+                           model=self.model_path, initial_state=self.initial_state,
+                           asset=self.asset, rig=self.rig, eyes=self.eyes, target=self.target,
+                           target_stage=self.target_stage, **dict(self.controls))
 
     def generate_args(self) -> list[str]:
         args = ["generate", "--seed", str(self.seed), "--frames",
@@ -303,11 +317,11 @@ def _check_job(job: ShotJob, where: str) -> None:
     """What ``generate`` would refuse for this job (a model file that is no model, a shot
     longer than a shot may be, a missing eye prim or joint), refused now; built-in models load
     into this process's cache, which forked workers inherit."""
-    from usdgaze.cli.generate import build_spec
     from usdgaze.generate import prepare_rig
+    from usdgaze.request import build_spec
 
     try:
-        build_spec(_namespace(job))
+        build_spec(job.request())
         target = prepare_rig(job.asset, job.rig, job.eyes)
         if job.target is not None:
             from usdgaze.usd.target import prepare_target
@@ -329,12 +343,10 @@ INPUT_KEYS = ("shot", "character", "seed", "frameStart", "frameEnd", "fps", "opt
 def _expected_inputs(job: ShotJob) -> dict[str, Any]:
     """What the job's output would record about its inputs (samples aside)."""
     from usdgaze import __version__
-    from usdgaze.cli.generate import build_spec
-    from usdgaze.generate import provenance
+    from usdgaze.generate import prepare_rig, provenance
+    from usdgaze.request import build_spec
 
-    from usdgaze.generate import prepare_rig
-
-    spec = build_spec(_namespace(job))
+    spec = build_spec(job.request())
     target = prepare_rig(job.asset, job.rig, job.eyes)
     if target is not None:
         spec = target.constrain(spec)
@@ -346,15 +358,6 @@ def _expected_inputs(job: ShotJob) -> dict[str, Any]:
     prov = provenance(spec, "", "", None if target is None else target.provenance(), look)
     prov["version"] = __version__
     return {k: prov.get(k) for k in INPUT_KEYS}
-
-
-def _namespace(job: ShotJob):
-    from argparse import Namespace
-
-    return Namespace(seed=job.seed, frames=f"{job.frames[0]}-{job.frames[1]}", fps=job.fps,
-                     character=job.character, shot=job.shot, output=job.output,
-                     model=job.model_path, emotion=job.emotion or None,
-                     initial_state=job.initial_state, **dict(job.controls))
 
 
 def up_to_date(job: ShotJob) -> bool:
@@ -404,14 +407,14 @@ def run_job(job: ShotJob) -> dict[str, Any]:
         if up_to_date(job):
             status = "skipped"
         else:
-            from usdgaze.cli.generate import build_spec
             from usdgaze.generate import generate_to_file
+            from usdgaze.request import build_spec
 
             from usdgaze.io.atomic import new_folder
 
             # a shot that fails leaves no empty folder of its own behind
             with new_folder(Path(job.output).parent, "the shot's folder"):
-                generate_to_file(build_spec(_namespace(job)), job.output, **job.rig_args)
+                generate_to_file(build_spec(job.request()), job.output, **job.rig_args)
             status = "generated"
         try:
             digest = hashlib.sha256(Path(job.output).read_bytes()).hexdigest()

@@ -203,7 +203,7 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
                 worst = max(worst, 3)
             say("status", f"{job.character}: {len(errors)} error(s)")
         else:
-            from usdgaze.cli.render import _size
+            from usdgaze.render.frames import parse_size
             from usdgaze.render.frames import render_layer
 
             out_dir = Path(job.output).parent / f"renders_{job.character}"
@@ -211,7 +211,7 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             def frame_progress(done: int, total: int) -> None:
                 say("progress", f"{round(100 * (k + done / total) / len(jobs))}")
 
-            render_layer(job.output, out_dir, step=render_step, size=_size(size),
+            render_layer(job.output, out_dir, step=render_step, size=parse_size(size),
                          progress=frame_progress)
             say("status", f"{job.character}: renders in {out_dir}")
         say("progress", f"{round(100 * (k + 1) / len(jobs))}")

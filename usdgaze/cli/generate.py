@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 STATE_CHOICES = ("saccade", "fixation", "blink")
 
@@ -135,170 +134,13 @@ def _number(flag: str):
     return parse
 
 
-STYLE_LIMITS = {"saccade_scale": 3.0, "micro_scale": 3.0, "blink_scale": 1.0}
-MAX_MIN_BLINKS = 1000
-
-
-def build_control(args, emotion: str, model, start: int):
-    """The shot's EmotionControl from the arguments (None: the model as it is)."""
-    from usdgaze.errors import UsageError
-    from usdgaze.model.builtin import load_builtin
-    from usdgaze.model.control import (
-        MAX_INDIVIDUALITY,
-        MODE_REFERENCE,
-        EmotionControl,
-        EmotionKey,
-        check_intensity,
-        parse_timeline,
-    )
-
-    intensity = check_intensity(getattr(args, "intensity", 1.0))
-    timeline = getattr(args, "emotion_timeline", None)
-    mode = getattr(args, "mode", None)
-    sigma = getattr(args, "individuality", 0.0)
-    if not 0.0 <= sigma <= MAX_INDIVIDUALITY:
-        raise UsageError(f"--individuality: '{sigma:g}' must be from 0 to {MAX_INDIVIDUALITY:g}")
-    blend = getattr(args, "blend", None)
-    blend = 0.5 if blend is None else blend
-    if not 0.0 <= blend <= 60.0:
-        raise UsageError(f"--blend: '{blend:g}' must be from 0 to 60 seconds")
-    from usdgaze.model.builtin import BUILTIN_NAMES
-
-    base_name = getattr(args, "base", None) or "neutral"
-    if base_name not in BUILTIN_NAMES:
-        raise UsageError(f"--base: unknown model '{base_name}'; built-in models are: "
-                         f"{', '.join(BUILTIN_NAMES)}")
-    if timeline:
-        if getattr(args, "intensity", 1.0) != 1.0:
-            raise UsageError("--intensity: give intensities inside --emotion-timeline "
-                             "(FRAME:EMOTION@ALPHA)")
-        keys = parse_timeline(timeline, load_builtin)
-        if keys[0].frame > start:
-            keys = (EmotionKey(start, keys[0].emotion, keys[0].model, keys[0].intensity),
-                    *keys)
-    else:
-        keys = (EmotionKey(start, emotion, model, intensity),)
-    needs_base = any(k.intensity != 1.0 for k in keys)
-    if not (timeline or needs_base or mode or sigma):
-        return None
-    return EmotionControl(
-        keys=keys, base=load_builtin(base_name) if needs_base else None,
-        mode=load_builtin(mode) if mode else None,
-        reference=load_builtin(MODE_REFERENCE) if mode else None,
-        blend_s=blend, individuality=sigma,
-        individuality_seed=getattr(args, "individuality_seed", None) or 0)
-
-
-def build_spec(args):
-    """Turn parsed arguments into a checked ShotSpec (all checks before any work)."""
-    from dataclasses import replace
-
-    from usdgaze.errors import UsageError
-    from usdgaze.shot import (
-        FrameRate,
-        ShotSpec,
-        SynthOptions,
-        check_prim_name,
-        check_seed,
-        parse_frames,
-    )
-
-    seed = check_seed(args.seed)
-    start, end = parse_frames(args.frames)
-    fps = FrameRate.parse(args.fps)
-    character = check_prim_name(args.character, "character")
-    shot = args.shot if args.shot is not None else Path(args.output).stem
-    if not shot:
-        raise UsageError("--shot: the shot name is empty")
-    if getattr(args, "emotion_timeline", None) and (args.model or args.emotion):
-        raise UsageError("--emotion-timeline: names the shot's emotions itself; leave out "
-                         f"--{'model' if args.model else 'emotion'}")
-    if args.model:
-        from usdgaze.io.model_file import read_model
-
-        model = read_model(args.model)
-        emotion = args.emotion or model.emotion
-    else:
-        from usdgaze.model.builtin import load_builtin
-
-        if not args.emotion and getattr(args, "emotion_timeline", None):
-            from usdgaze.model.control import parse_timeline
-
-            args.emotion = parse_timeline(args.emotion_timeline, load_builtin)[0].model.name
-        if not args.emotion:
-            raise UsageError("--emotion: give an emotion (or a model file with --model)")
-        model = load_builtin(args.emotion.strip())
-        emotion = args.emotion.strip()
-    style = {}
-    for name, limit in STYLE_LIMITS.items():
-        value = getattr(args, name, 1.0)
-        if not 0.0 <= value <= limit:
-            raise UsageError(f"--{name.replace('_', '-')}: '{value:g}' must be from 0 to {limit:g}")
-        style[name] = float(value)
-    min_blinks = getattr(args, "min_blinks", 0)
-    if not 0 <= min_blinks <= MAX_MIN_BLINKS:
-        raise UsageError(f"--min-blinks: '{min_blinks}' must be from 0 to {MAX_MIN_BLINKS}")
-    options = replace(SynthOptions(), initial_state=args.initial_state, min_blinks=min_blinks,
-                      **style)
-    options = _lid_options(args, options)
-    control = build_control(args, emotion, model, start)
-    if control is not None and len(control.keys) > 1:
-        emotion = control.keys[0].emotion
-        model = control.keys[0].model
-    return ShotSpec(shot=shot, character=character, seed=seed, emotion=emotion, model=model,
-                    frame_start=start, frame_end=end, fps=fps, options=options, control=control)
-
-
-def _lid_options(args, options):
-    """--lids / --gaze-blink onto the options (docs/decisions/011)."""
-    import math
-    from dataclasses import replace
-
-    from usdgaze.errors import UsageError
-
-    gaze_blink = getattr(args, "gaze_blink", 0.0) or 0.0
-    if not math.isfinite(gaze_blink) or not 0.0 <= gaze_blink <= 180.0:
-        raise UsageError(f"--gaze-blink: {gaze_blink:g} must be 0 (off) or an angle up to 180 deg")
-    return replace(options, lids=getattr(args, "lids", "off") or "off",
-                   gaze_blink_deg=float(gaze_blink))
-
-
-def _check_inputs_are_not_the_output(args) -> None:
-    """Refuse what would overwrite an input, and options given without what they modify."""
-    import os
-
-    from usdgaze.errors import UsageError
-    from usdgaze.io.paths import check_writes
-
-    rig_file = args.rig if args.rig and os.path.isfile(args.rig) else None
-    check_writes([("-o", args.output)],
-                 [("the --asset file", args.asset), ("the --target-stage file", args.target_stage),
-                  ("the --model file", args.model), ("the --rig profile", rig_file)])
-    from usdgaze.model.builtin import BUILTIN_NAMES
-
-    if args.base is not None and args.base not in BUILTIN_NAMES:
-        raise UsageError(f"--base: unknown model '{args.base}'; built-in models are: "
-                         f"{', '.join(BUILTIN_NAMES)}")
-    if args.eyes is not None and args.asset is None:
-        raise UsageError("--eyes: name eye prims of an asset (--asset CHAR.usd --rig ...)")
-    unused = [(args.blend is not None and not args.emotion_timeline, "--blend",
-               "--emotion-timeline"),
-              (args.base is not None and args.intensity == 1.0 and not args.emotion_timeline,
-               "--base", "--intensity"),
-              (args.individuality_seed is not None and not args.individuality,
-               "--individuality-seed", "--individuality")]
-    for given, flag, needs in unused:
-        if given:
-            raise UsageError(f"{flag}: has no effect without {needs}")
-
-
 def run(args) -> int:
     from usdgaze.generate import generate_to_file
+    from usdgaze.request import ShotRequest, build_spec
     from usdgaze.usd.writer import check_output_path
 
     check_output_path(args.output)
-    _check_inputs_are_not_the_output(args)
-    spec = build_spec(args)
+    spec = build_spec(ShotRequest.from_values(args))
     result = generate_to_file(spec, args.output, asset=args.asset, rig=args.rig, eyes=args.eyes,
                               target=args.target, target_stage=args.target_stage)
     if not args.quiet:

@@ -11,7 +11,6 @@ header attributes, ZIP by default), <shot>.contact.exr / .png and <shot>.curves.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 
 
@@ -32,18 +31,6 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _size(text: str) -> tuple[int, int]:
-    from usdgaze.errors import UsageError
-
-    m = re.match(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$", text)
-    if not m:
-        raise UsageError(f"--size: '{text}' is not WxH such as 960x540")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (64 <= w <= 8192 and 36 <= h <= 8192):
-        raise UsageError(f"--size: {w}x{h} is outside 64x36 ... 8192x8192")
-    return w, h
-
-
 def run(args) -> int:
     from pathlib import Path
 
@@ -54,7 +41,9 @@ def run(args) -> int:
     if not Path(args.path).exists():
         raise ReadError(f"{args.path}: file not found")
     frames = parse_frames(args.frames) if args.frames else None
-    size = _size(args.size)
+    from usdgaze.render.frames import parse_size
+
+    size = parse_size(args.size)
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int) -> None:

@@ -238,6 +238,17 @@ def _worker(args):
     return render_one(job, samples, fps)
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """``"960x540"`` -> (960, 540), within 64x36 ... 8192x8192."""
+    m = re.match(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$", text)
+    if not m:
+        raise UsageError(f"--size: '{text}' is not WxH such as 960x540")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (64 <= w <= 8192 and 36 <= h <= 8192):
+        raise UsageError(f"--size: {w}x{h} is outside 64x36 ... 8192x8192")
+    return w, h
+
+
 def safe_stem(name: str) -> str:
     """A file-name stem that stays in the output folder whatever the recorded shot says."""
     # letters and digits of any script stay (a Japanese shot name keeps its frames apart

@@ -1,0 +1,223 @@
+"""A request for one shot, and the one place that checks it (below the command line).
+
+The command line (``usdgaze generate``) and a manifest row (``batch``, ``farm``, ``validate``
+of a manifest) both fill in a :class:`ShotRequest`; :func:`build_spec` holds every check of a
+request and turns it into a :class:`usdgaze.shot.ShotSpec`, so both refuse exactly the same
+requests (docs/decisions/023). Messages name the setting by its command-line flag, which is
+also how ``usdgaze generate --help`` and the manifest schema spell it (``--min-blinks`` is the
+manifest's ``min_blinks``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from usdgaze.errors import UsageError
+from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
+from usdgaze.model.control import (
+    MAX_INDIVIDUALITY,
+    MODE_REFERENCE,
+    EmotionControl,
+    EmotionKey,
+    check_intensity,
+    parse_timeline,
+)
+from usdgaze.shot import FrameRate, ShotSpec, SynthOptions, check_prim_name, check_seed, parse_frames
+
+#: stylisation settings and their upper limits (the lower is 0)
+STYLE_LIMITS = {"saccade_scale": 3.0, "micro_scale": 3.0, "blink_scale": 1.0}
+MAX_MIN_BLINKS = 1000
+MAX_BLEND_S = 60.0
+MAX_GAZE_BLINK_DEG = 180.0
+
+
+@dataclass(frozen=True)
+class ShotRequest:
+    """What was asked for one shot, as given (unchecked); every field has a flag of the same
+    name (``emotion_timeline`` is ``--emotion-timeline``)."""
+
+    seed: Any
+    frames: str
+    fps: str
+    output: str | None = None
+    shot: str | None = None  # None: the output file's stem
+    character: str = "Character"
+    emotion: str | None = None
+    model: str | None = None  # a model file
+    initial_state: str | None = None
+    # emotion control
+    intensity: float = 1.0
+    base: str | None = None
+    mode: str | None = None
+    emotion_timeline: str | None = None
+    blend: float | None = None
+    individuality: float = 0.0
+    individuality_seed: int | None = None
+    # stylisation and lids
+    saccade_scale: float = 1.0
+    micro_scale: float = 1.0
+    blink_scale: float = 1.0
+    min_blinks: int = 0
+    lids: str = "off"
+    gaze_blink: float = 0.0
+    # the character's asset and where it looks
+    asset: str | None = None
+    rig: str | None = None
+    eyes: tuple[str, str] | None = None
+    target: str | None = None
+    target_stage: str | None = None
+
+    @classmethod
+    def from_values(cls, values: Any) -> "ShotRequest":
+        """From anything with the fields as attributes (parsed arguments); absent ones keep
+        their defaults."""
+        return cls(**{f.name: getattr(values, f.name) for f in fields(cls)
+                      if hasattr(values, f.name)})
+
+
+def check_request(request: ShotRequest) -> None:
+    """The checks that need no model: options given without what they modify, an output
+    that would replace an input (``usdgaze/io/paths.py``)."""
+    from usdgaze.io.paths import check_writes
+
+    if request.output is not None:
+        rig_file = request.rig if request.rig and os.path.isfile(request.rig) else None
+        check_writes([("-o", request.output)],
+                     [("the --asset file", request.asset),
+                      ("the --target-stage file", request.target_stage),
+                      ("the --model file", request.model), ("the --rig profile", rig_file)])
+    if request.base is not None and request.base not in BUILTIN_NAMES:
+        raise UsageError(f"--base: unknown model '{request.base}'; built-in models are: "
+                         f"{', '.join(BUILTIN_NAMES)}")
+    if request.eyes is not None and request.asset is None:
+        raise UsageError("--eyes: name eye prims of an asset (--asset CHAR.usd --rig ...)")
+    unused = [(request.blend is not None and not request.emotion_timeline, "--blend",
+               "--emotion-timeline"),
+              (request.base is not None and request.intensity == 1.0
+               and not request.emotion_timeline, "--base", "--intensity"),
+              (request.individuality_seed is not None and not request.individuality,
+               "--individuality-seed", "--individuality")]
+    for given, flag, needs in unused:
+        if given:
+            raise UsageError(f"{flag}: has no effect without {needs}")
+
+
+def build_spec(request: ShotRequest) -> ShotSpec:
+    """Every check of a request, then the :class:`ShotSpec` it asks for (before any work)."""
+    check_request(request)
+    seed = check_seed(request.seed)
+    start, end = parse_frames(request.frames)
+    fps = FrameRate.parse(request.fps)
+    character = check_prim_name(request.character, "character")
+    shot = request.shot if request.shot is not None else Path(request.output or "").stem
+    if not shot:
+        raise UsageError("--shot: the shot name is empty")
+    emotion, model = _model(request)
+    options = replace(SynthOptions(), initial_state=request.initial_state,
+                      min_blinks=_min_blinks(request.min_blinks), **_style(request))
+    options = _lid_options(request, options)
+    control = build_control(request, emotion, model, start)
+    if control is not None and len(control.keys) > 1:
+        emotion = control.keys[0].emotion
+        model = control.keys[0].model
+    return ShotSpec(shot=shot, character=character, seed=seed, emotion=emotion, model=model,
+                    frame_start=start, frame_end=end, fps=fps, options=options, control=control)
+
+
+def _model(request: ShotRequest):
+    """(emotion, model) the request names: a model file, a built-in, or a timeline's first."""
+    if request.emotion_timeline and (request.model or request.emotion):
+        raise UsageError("--emotion-timeline: names the shot's emotions itself; leave out "
+                         f"--{'model' if request.model else 'emotion'}")
+    if request.model:
+        from usdgaze.io.model_file import read_model
+
+        model = read_model(request.model)
+        return request.emotion or model.emotion, model
+    emotion = request.emotion
+    if not emotion and request.emotion_timeline:
+        emotion = parse_timeline(request.emotion_timeline, load_builtin)[0].model.name
+    if not emotion:
+        raise UsageError("--emotion: give an emotion (or a model file with --model)")
+    return emotion.strip(), load_builtin(emotion.strip())
+
+
+def _style(request: ShotRequest) -> dict[str, float]:
+    style = {}
+    for name, limit in STYLE_LIMITS.items():
+        value = getattr(request, name)
+        if not _finite(value) or not 0.0 <= value <= limit:
+            raise UsageError(f"--{name.replace('_', '-')}: '{_g(value)}' must be from 0 to "
+                             f"{limit:g}")
+        style[name] = float(value)
+    return style
+
+
+def _min_blinks(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or \
+            not 0 <= value <= MAX_MIN_BLINKS:
+        raise UsageError(f"--min-blinks: '{value}' must be a whole number from 0 to "
+                         f"{MAX_MIN_BLINKS}")
+    return value
+
+
+def _lid_options(request: ShotRequest, options: SynthOptions) -> SynthOptions:
+    """--lids / --gaze-blink onto the options (docs/decisions/011)."""
+    gaze_blink = request.gaze_blink or 0.0
+    if not _finite(gaze_blink) or not 0.0 <= gaze_blink <= MAX_GAZE_BLINK_DEG:
+        raise UsageError(f"--gaze-blink: {_g(gaze_blink)} must be 0 (off) or an angle up to "
+                         f"{MAX_GAZE_BLINK_DEG:g} deg")
+    lids = request.lids or "off"
+    if lids not in ("follow", "off"):
+        raise UsageError(f"--lids: '{lids}' must be follow or off")
+    return replace(options, lids=lids, gaze_blink_deg=float(gaze_blink))
+
+
+def build_control(request: ShotRequest, emotion: str, model, start: int):
+    """The shot's EmotionControl from the request (None: the model as it is)."""
+    intensity = check_intensity(request.intensity)
+    timeline, mode, sigma = request.emotion_timeline, request.mode, request.individuality
+    if not _finite(sigma) or not 0.0 <= sigma <= MAX_INDIVIDUALITY:
+        raise UsageError(f"--individuality: '{_g(sigma)}' must be from 0 to "
+                         f"{MAX_INDIVIDUALITY:g}")
+    blend = 0.5 if request.blend is None else request.blend
+    if not _finite(blend) or not 0.0 <= blend <= MAX_BLEND_S:
+        raise UsageError(f"--blend: '{_g(blend)}' must be from 0 to {MAX_BLEND_S:g} seconds")
+    if mode is not None and mode not in ("talking", "listening"):
+        raise UsageError(f"--mode: '{mode}' must be talking or listening")
+    base_name = request.base or "neutral"
+    if timeline:
+        if request.intensity != 1.0:
+            raise UsageError("--intensity: give intensities inside --emotion-timeline "
+                             "(FRAME:EMOTION@ALPHA)")
+        keys = parse_timeline(timeline, load_builtin)
+        if keys[0].frame > start:
+            keys = (EmotionKey(start, keys[0].emotion, keys[0].model, keys[0].intensity),
+                    *keys)
+    else:
+        keys = (EmotionKey(start, emotion, model, intensity),)
+    needs_base = any(k.intensity != 1.0 for k in keys)
+    if not (timeline or needs_base or mode or sigma):
+        return None
+    return EmotionControl(
+        keys=keys, base=load_builtin(base_name) if needs_base else None,
+        mode=load_builtin(mode) if mode else None,
+        reference=load_builtin(MODE_REFERENCE) if mode else None,
+        blend_s=blend, individuality=sigma,
+        individuality_seed=request.individuality_seed or 0)
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(value)
+
+
+def _g(value) -> str:
+    return f"{value:g}" if isinstance(value, (int, float)) else str(value)[:40]
+
+
+__all__ = ["ShotRequest", "build_spec", "check_request", "STYLE_LIMITS", "MAX_MIN_BLINKS"]
