@@ -285,14 +285,25 @@ def _guarantee_blinks(blinks: list[Blink], wanted: int, window_s: float, schedul
         # open stretches: from each blink's end (or the shot's start) to the next onset
         ends = [0.0] + [b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S for b in blinks]
         onsets = [b.t_onset - MIN_BLINK_GAP_S for b in blinks] + [window_s + lid]
-        gaps = [(b - a, a) for a, b in zip(ends, onsets)]
-        room, start = max(gaps)
-        if room < lid:
+        onset = _onset_in_a_stretch(ends, onsets, lid, window_s)
+        if onset is None:
             return _blinks_in_a_row(blinks, wanted, window_s, schedule, draw)
-        onset = min(start + 0.5 * (room - lid), window_s)
         blinks.append(Blink(onset, new.duration_s, new.classes))
         blinks.sort(key=lambda b: b.t_onset)
     return blinks
+
+
+def _onset_in_a_stretch(ends: list[float], onsets: list[float], lid: float,
+                        window_s: float) -> float | None:
+    """The middle of the longest open stretch a blink of ``lid`` seconds fits in with its
+    onset inside the window (a stretch past the window's end holds none); None: no room."""
+    for room, start in sorted(((b - a, a) for a, b in zip(ends, onsets)), reverse=True):
+        if room < lid:
+            return None
+        onset = min(start + 0.5 * (room - lid), window_s)
+        if onset >= start and onset + lid <= start + room:
+            return onset
+    return None
 
 
 def _blinks_in_a_row(blinks: list[Blink], wanted: int, window_s: float, schedule,
