@@ -1,4 +1,4 @@
-"""Shared fixtures: built-in models, a CLI runner (in-process and installed script)."""
+"""Shared fixtures: built-in models, a CLI runner (in-process, or the installed script)."""
 
 from __future__ import annotations
 
@@ -30,9 +30,18 @@ def installed_script() -> str:
     return str(script)
 
 
-@pytest.fixture(params=["in-process", "script"])
+# Command-line tests run in-process: the script adds only a process start to the same code,
+# and tests/test_script.py runs every command once as a real process (decision 015).
+# USDGAZE_CLI_MODES=in-process,script runs every command-line test both ways again.
+CLI_MODES = [m for m in os.environ.get("USDGAZE_CLI_MODES", "in-process").split(",") if m]
+
+
+@pytest.fixture(params=CLI_MODES)
 def run_usdgaze(request, capsys):
-    """Run ``usdgaze ARGS`` in-process or through the installed console script."""
+    """Run ``usdgaze ARGS`` in-process (or, if USDGAZE_CLI_MODES asks, through the script)."""
+    if request.param not in ("in-process", "script"):
+        pytest.fail(f"USDGAZE_CLI_MODES: unknown mode {request.param!r} "
+                    "(expected in-process, script)")
 
     def run(*args: str, cwd: Path | None = None) -> Result:
         args = [str(a) for a in args]
