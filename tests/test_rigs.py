@@ -396,7 +396,8 @@ def test_validate_render_and_audit_work_unchanged(tmp_path, capsys, mode):
                  "--fps", "24", "--quiet", "--asset", str(asset), "--rig", mode,
                  "-o", str(out)]) == 0
     assert main(["validate", str(out)]) == 0
-    assert main(["render", str(out), "-o", str(tmp_path / "renders"), "--quiet"]) == 0
+    assert main(["render", str(out), "-o", str(tmp_path / "renders"), "--size", "160x90",
+                 "--quiet"]) == 0
     assert any((tmp_path / "renders").iterdir())
     capsys.readouterr()
     assert main(["audit", str(out)]) == 0
