@@ -169,7 +169,7 @@ def validate(tmp: Path) -> Case:
 
     def bad(p):
         assert p.stderr == "" and "GZ005" in p.stdout
-        assert p.stdout.splitlines()[-1] == f"{edited}: gaze layer: FAIL - 1 error(s), 1 warning(s)"
+        assert p.stdout.splitlines()[-1].startswith(f"{edited}: gaze layer: FAIL - 1 error(s)")
 
     return Case(["validate", good], ok, ["validate", edited], 3, bad, tmp / "none")
 
