@@ -228,6 +228,12 @@ def farm(tmp: Path) -> Case:
         names = sorted(q.name for q in (tmp / "bundle").iterdir())
         assert names == ["asset_references.yaml", "openjd_parameters.yaml",
                          "parameter_values.yaml", "template.yaml"]
+        import yaml
+
+        values = yaml.safe_load((tmp / "bundle" / "parameter_values.yaml").read_text())
+        values = {v["name"]: v["value"] for v in values["parameterValues"]}
+        # the workers run the script this process was started as
+        assert (values["Usdgaze"], values["ShotRange"]) == (installed_script(), "0-1")
 
     return Case(["farm", manifest, "-o", tmp / "bundle"], ok,
                 ["farm", tmp / "nope.json", "-o", tmp / "no"], 4,
