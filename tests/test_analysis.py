@@ -109,3 +109,39 @@ def test_event_matching_pairs_each_event_once():
     assert (score.tp, score.fp, score.fn) == (1, 2, 1)
     assert score.f1 == pytest.approx(2 / (2 + 2 + 1))
     assert math.isclose(match([], [], BLINK).f1, 1.0)
+
+
+def test_the_iou_rule_matches_only_events_whose_edges_agree():
+    from usdgaze.analysis.evaluate import Interval, iou, match
+
+    human = [Interval(SACCADE, 0.0, 0.04), Interval(SACCADE, 1.0, 1.04)]
+    # the first ends 20 ms late (IoU 40/60 = 0.67), the second ends 60 ms late (0.4)
+    detected = [Interval(SACCADE, 0.0, 0.06), Interval(SACCADE, 1.0, 1.1)]
+    assert iou(detected[0], human[0]) == pytest.approx(2 / 3)
+    assert iou(detected[1], human[1]) == pytest.approx(0.4)
+    assert iou(detected[0], human[1]) == 0.0
+    overlap, strict = match(detected, human, SACCADE), match(detected, human, SACCADE, "iou")
+    assert (overlap.tp, overlap.fp, overlap.fn) == (2, 0, 0)
+    assert (strict.tp, strict.fp, strict.fn) == (1, 1, 1)
+
+
+def test_the_iou_rule_pairs_each_event_once_by_the_best_agreement():
+    from usdgaze.analysis.evaluate import Interval, matched_pairs
+
+    human = [Interval(BLINK, 0.0, 0.2)]
+    detected = [Interval(BLINK, 0.0, 0.12), Interval(BLINK, 0.02, 0.2)]  # IoU 0.6 and 0.9
+    pairs = matched_pairs(detected, human, BLINK, "iou")
+    assert pairs == [(detected[1], human[0])]
+
+
+def test_the_detection_report_gives_onset_offset_errors_and_the_duration_ratio():
+    from usdgaze.analysis.evaluate import Interval, kind_report
+
+    human = [Interval(BLINK, 1.0, 1.3), Interval(BLINK, 5.0, 5.2), Interval(BLINK, 9.0, 9.4)]
+    detected = [Interval(BLINK, 1.05, 1.25), Interval(BLINK, 5.01, 5.19),
+                Interval(BLINK, 9.1, 9.3), Interval(BLINK, 20.0, 20.1)]
+    r = kind_report([(detected, human)], BLINK)
+    assert r["overlap"]["tp"] == 3 and r["overlap"]["fp"] == 1
+    assert r["median_abs_onset_error_ms"] == pytest.approx(50.0)
+    assert r["median_offset_error_ms"] == pytest.approx(-50.0)
+    assert r["duration_ratio"] == pytest.approx(0.2 / 0.3)

@@ -1,8 +1,12 @@
 """Scoring detection and models against real recordings (the evaluation the paper did not do).
 
-Event F1: a detected event matches a human one of the same kind when their intervals
-overlap; each is matched at most once (greedy in time order, largest overlap first); F1 is
-pooled over files: 2 TP / (2 TP + FP + FN).
+Event F1 against human labels, under two rules. *Any overlap*: a detected event matches a
+human one of the same kind when their intervals overlap; each is matched at most once
+(greedy in time order, largest overlap first). *IoU >= 0.5*: a match needs the
+intersection over union of the two intervals to be at least one half (Hooge et al. 2018;
+the rule that tells whether the edges are where the coder put them); pairs are taken by
+decreasing IoU, each event once. F1 = 2 TP / (2 TP + FP + FN), per file and pooled.
+Matched events also give the onset and offset errors (detected minus human).
 """
 
 from __future__ import annotations
@@ -17,6 +21,9 @@ from usdgaze.model.markov import BLINK, SACCADE
 
 # IRF human labels (Zemblys et al. 2018)
 IRF_FIXATION, IRF_SACCADE, IRF_PSO, IRF_PURSUIT, IRF_BLINK = 1, 2, 3, 4, 5
+PSO = 3  # an event kind of detection only: not a model state (its time belongs to fixations)
+IOU_MIN = 0.5
+RULES = ("overlap", "iou")
 
 
 @dataclass(frozen=True)
@@ -25,6 +32,10 @@ class Interval:
     t_start: float
     t_end: float
     amplitude_deg: float = math.nan
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end - self.t_start
 
 
 @dataclass
@@ -46,7 +57,8 @@ class Score:
 
 
 def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]:
-    """Human-labelled saccades (of at least ``min_saccade_deg``) and blinks of an IRF file."""
+    """Human-labelled saccades (of at least ``min_saccade_deg``), PSOs and blinks of an IRF
+    file."""
     from usdgaze.analysis.pipeline import theta_deg, to_yaw_pitch
 
     labels = rec.events
@@ -61,6 +73,8 @@ def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]
         kind = int(labels[a])
         if kind == IRF_BLINK:
             out.append(Interval(BLINK, float(rec.t[a]), float(rec.t[b - 1] + dt)))
+        elif kind == IRF_PSO:
+            out.append(Interval(PSO, float(rec.t[a]), float(rec.t[b - 1] + dt)))
         elif kind == IRF_SACCADE:
             i0, i1 = max(a - 1, 0), min(b, labels.size - 1)
             amp = float(theta_deg(yaw[i0], pitch[i0], yaw[i1], pitch[i1]))
@@ -69,31 +83,109 @@ def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]
     return out
 
 
-def match(detected: list[Interval], human: list[Interval], kind: int) -> Score:
+def _overlap(a: Interval, b: Interval) -> float:
+    return min(a.t_end, b.t_end) - max(a.t_start, b.t_start)
+
+
+def iou(a: Interval, b: Interval) -> float:
+    """Intersection over union of two intervals (0 when they do not overlap)."""
+    inter = _overlap(a, b)
+    if inter <= 0:
+        return 0.0
+    return inter / (max(a.t_end, b.t_end) - min(a.t_start, b.t_start))
+
+
+def matched_pairs(detected: list[Interval], human: list[Interval], kind: int,
+                  rule: str = "overlap") -> list[tuple[Interval, Interval]]:
+    """One-to-one (detected, human) pairs of one kind under ``rule`` (module docstring)."""
+    if rule not in RULES:
+        raise ValueError(f"rule '{rule}' is not one of {RULES}")
     d = sorted((e for e in detected if e.kind == kind), key=lambda e: e.t_start)
     h = sorted((e for e in human if e.kind == kind), key=lambda e: e.t_start)
-    used = [False] * len(h)
-    tp = 0
+    # candidate pairs: every overlapping (detected, human), found by a sweep in time order
+    candidates = []
     j0 = 0
-    for e in d:
+    for i, e in enumerate(d):
         while j0 < len(h) and h[j0].t_end <= e.t_start:
             j0 += 1
-        best, best_overlap = None, 0.0
         j = j0
         while j < len(h) and h[j].t_start < e.t_end:
-            overlap = min(e.t_end, h[j].t_end) - max(e.t_start, h[j].t_start)
-            if not used[j] and overlap > best_overlap:
-                best, best_overlap = j, overlap
+            ov = _overlap(e, h[j])
+            if ov > 0:
+                candidates.append((i, j, ov, iou(e, h[j])))
             j += 1
-        if best is not None:
-            used[best] = True
-            tp += 1
-    return Score(tp, len(d) - tp, len(h) - tp)
+    used_h = [False] * len(h)
+    pairs = []
+    if rule == "overlap":
+        # each detected event in time order takes its largest free overlap
+        best: dict[int, list] = {}
+        for i, j, ov, _ in candidates:
+            best.setdefault(i, []).append((j, ov))
+        for i in range(len(d)):
+            options = [(ov, -j, j) for j, ov in best.get(i, []) if not used_h[j]]
+            if options:
+                j = max(options)[2]
+                used_h[j] = True
+                pairs.append((d[i], h[j]))
+    else:
+        used_d = [False] * len(d)
+        for i, j, _, q in sorted(candidates, key=lambda c: (-c[3], c[0], c[1])):
+            if q >= IOU_MIN and not used_d[i] and not used_h[j]:
+                used_d[i] = used_h[j] = True
+                pairs.append((d[i], h[j]))
+        pairs.sort(key=lambda p: p[1].t_start)
+    return pairs
+
+
+def score_of(pairs, detected, human, kind) -> Score:
+    n_d = sum(e.kind == kind for e in detected)
+    n_h = sum(e.kind == kind for e in human)
+    return Score(len(pairs), n_d - len(pairs), n_h - len(pairs))
+
+
+def match(detected: list[Interval], human: list[Interval], kind: int,
+          rule: str = "overlap") -> Score:
+    return score_of(matched_pairs(detected, human, kind, rule), detected, human, kind)
+
+
+def _median_ms(values) -> float:
+    return float(np.median(values)) * 1000.0 if len(values) else math.nan
+
+
+def kind_report(files: list[tuple[list[Interval], list[Interval]]], kind: int) -> dict:
+    """Over (detected, human) event lists of one or more files: both F1 rules with TP / FP /
+    FN, and the timing of the events matched by any overlap: median |onset| and |offset|
+    errors (ms), median durations and their ratio (detected / human)."""
+    out = {}
+    for rule in RULES:
+        s = Score()
+        for det, hum in files:
+            s += match(det, hum, kind, rule)
+        out[rule] = vars(s) | {"f1": s.f1}
+    pairs = [p for det, hum in files for p in matched_pairs(det, hum, kind, "overlap")]
+    det_d = [p[0].duration_s for p in pairs]
+    hum_d = [p[1].duration_s for p in pairs]
+    out.update(
+        matched=len(pairs),
+        median_abs_onset_error_ms=_median_ms([abs(a.t_start - b.t_start) for a, b in pairs]),
+        median_abs_offset_error_ms=_median_ms([abs(a.t_end - b.t_end) for a, b in pairs]),
+        median_onset_error_ms=_median_ms([a.t_start - b.t_start for a, b in pairs]),
+        median_offset_error_ms=_median_ms([a.t_end - b.t_end for a, b in pairs]),
+        median_detected_duration_ms=_median_ms(det_d),
+        median_human_duration_ms=_median_ms(hum_d),
+        duration_ratio=(float(np.median(det_d) / np.median(hum_d)) if pairs else math.nan))
+    return out
+
+
+KINDS_SCORED = {"saccade": SACCADE, "pso": PSO, "blink": BLINK}
 
 
 def detected_events(analysis) -> list[Interval]:
-    return [Interval(s.state, s.t_start, s.t_end, s.magnitude_deg)
-            for s in analysis.sequences if s.state in (SACCADE, BLINK)]
+    """Saccades and blinks of the analysed sequences, plus the detector's PSOs."""
+    out = [Interval(s.state, s.t_start, s.t_end, s.magnitude_deg)
+           for s in analysis.sequences if s.state in (SACCADE, BLINK)]
+    out += [Interval(PSO, t0, t1) for t0, t1 in analysis.extra.get("pso", ())]
+    return out
 
 
 # --- detection against human labels ----------------------------------------------------------
@@ -102,25 +194,28 @@ IRF_FILES = [f"irf_lookAtPoint_EL/lookAtPoint_EL_S{k}.npy" for k in range(1, 7)]
 
 
 def evaluate_detection(data_dir, refine: bool = True) -> dict:
-    """Event F1 of the analysis (free viewing, previous-node reference) on the IRF files."""
+    """Detection (free viewing, previous-node reference) against the IRF human labels:
+    per file and pooled, per kind (saccades >= 2 deg, PSOs, blinks), F1 under both rules
+    and the timing of matched events (pooled: the counts and matched events of all files)."""
     from pathlib import Path
 
     from usdgaze.analysis.pipeline import AnalysisOptions, analyze
     from usdgaze.io.trackers import read_irf_npy
 
-    per_file = []
-    sacc, blink = Score(), Score()
+    per_file, files = [], []
     for rel in IRF_FILES:
         rec = read_irf_npy(Path(data_dir) / rel)
         a = analyze(rec, AnalysisOptions(reference="node", refine=refine))
-        det, hum = detected_events(a), human_events(rec)
-        s, b = match(det, hum, SACCADE), match(det, hum, BLINK)
-        sacc += s
-        blink += b
-        per_file.append({"file": Path(rel).name, "saccade": vars(s) | {"f1": s.f1},
-                         "blink": vars(b) | {"f1": b.f1}})
-    return {"refined": refine, "saccade_f1": sacc.f1, "blink_f1": blink.f1,
-            "saccade": vars(sacc), "blink": vars(blink), "files": per_file}
+        files.append((detected_events(a), human_events(rec)))
+        per_file.append({"file": Path(rel).name} | {
+            name: kind_report(files[-1:], kind) for name, kind in KINDS_SCORED.items()})
+    pooled = {name: kind_report(files, kind) for name, kind in KINDS_SCORED.items()}
+    return {"refined": refine, "rules": {"overlap": "any overlap", "iou": f"IoU >= {IOU_MIN}"},
+            "saccade_f1": pooled["saccade"]["overlap"]["f1"],
+            "blink_f1": pooled["blink"]["overlap"]["f1"],
+            "saccade_iou_f1": pooled["saccade"]["iou"]["f1"],
+            "blink_iou_f1": pooled["blink"]["iou"]["f1"],
+            "pooled": pooled, "files": per_file}
 
 
 # --- likelihood: first-order against order-0 ----------------------------------------------------

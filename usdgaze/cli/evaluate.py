@@ -4,7 +4,9 @@ example:
   usdgaze evaluate detection --data ../shared/data
   usdgaze evaluate all --data ../shared/data --json evaluation.json
 
-detection   event F1 against the human labels of the IRF recordings (saccades >= 2 deg, blinks)
+detection   against the human labels of the IRF recordings, per file and pooled: event F1
+            (any overlap; IoU >= 0.5) of saccades >= 2 deg, PSOs and blinks, the median
+            |onset| / |offset| error of matched events, the blink duration ratio
 coherency   held-out log-likelihood per event, first-order chains against order-0
 recovery    fit -> generate 10 h -> analyse -> refit: total-variation distance per row
 realism     synthetic against real participants: KS distances and time near the partner
@@ -32,6 +34,29 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+DETECTION_TARGETS = ("saccades >= 0.90, blinks >= 0.85; any overlap >= 0.95 / 0.97; "
+                     "|onset|, |offset| <= 4 ms; blink duration ratio 0.75-1.25")
+
+
+def _ms(v: float) -> str:
+    return "-" if v != v else f"{v:.0f}"
+
+
+def _detection_line(row: dict) -> str:
+    """One file (or the pool): per kind, F1 by both rules and the matched events' timing."""
+    parts = []
+    for name in ("saccade", "pso", "blink"):
+        k = row[name]
+        part = (f"{name} F1 {k['overlap']['f1']:.3f} / IoU {k['iou']['f1']:.3f} "
+                f"(onset {_ms(k['median_abs_onset_error_ms'])} ms, offset "
+                f"{_ms(k['median_abs_offset_error_ms'])} ms")
+        if name == "blink":
+            ratio = k["duration_ratio"]
+            part += f", duration ratio {'-' if ratio != ratio else f'{ratio:.2f}'}"
+        parts.append(part + ")")
+    return f"{row['file']}: " + "; ".join(parts)
+
+
 def run(args) -> int:
     from usdgaze.analysis import evaluate as ev
     from usdgaze.errors import ReadError, UsageError
@@ -48,9 +73,13 @@ def run(args) -> int:
             r = ev.evaluate_detection(data)
             plain = ev.evaluate_detection(data, refine=False)
             results[kind] = {"refined": r, "node_level": plain}
+            for row in r["files"] + [{"file": "pooled"} | r["pooled"]]:
+                print(_detection_line(row))
             print(f"detection: saccade F1 {r['saccade_f1']:.3f}, blink F1 {r['blink_f1']:.3f} "
-                  f"(node level without refinement: {plain['saccade_f1']:.3f} / "
-                  f"{plain['blink_f1']:.3f}); targets 0.92 / 0.97")
+                  f"(any overlap; IoU >= 0.5: {r['saccade_iou_f1']:.3f} / "
+                  f"{r['blink_iou_f1']:.3f}; node level without refinement: "
+                  f"{plain['saccade_f1']:.3f} / {plain['blink_f1']:.3f}); targets IoU "
+                  f"{DETECTION_TARGETS}")
         elif kind == "coherency":
             r = ev.evaluate_coherency(data)
             results[kind] = r
