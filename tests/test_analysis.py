@@ -96,7 +96,7 @@ def test_event_detection_meets_its_targets_on_the_hand_labelled_recordings():
     assert refined["saccade_f1"] >= 0.92 and refined["blink_f1"] >= 0.97
     assert plain["saccade_f1"] < refined["saccade_f1"]  # the edges are what the refinement buys
     for row in refined["files"]:
-        assert row["saccade"]["f1"] >= 0.9, row
+        assert row["saccade"]["overlap"]["f1"] >= 0.9, row
 
 
 def test_event_matching_pairs_each_event_once():
