@@ -89,14 +89,38 @@ def test_a_slow_tracker_is_analysed_at_node_level_only():
 
 @needs_data
 def test_event_detection_meets_its_targets_on_the_hand_labelled_recordings():
+    """Issue 16's targets, pooled over the six IRF files."""
     from usdgaze.analysis.evaluate import evaluate_detection
 
     refined = evaluate_detection(SHARED_DATA)
     plain = evaluate_detection(SHARED_DATA, refine=False)
-    assert refined["saccade_f1"] >= 0.92 and refined["blink_f1"] >= 0.97
+    pooled = refined["pooled"]
+    sacc, blink, pso = pooled["saccade"], pooled["blink"], pooled["pso"]
+    assert sacc["iou"]["f1"] >= 0.90 and blink["iou"]["f1"] >= 0.85
+    assert sacc["overlap"]["f1"] >= 0.95 and blink["overlap"]["f1"] >= 0.97
+    assert sacc["median_abs_onset_error_ms"] <= 4 and sacc["median_abs_offset_error_ms"] <= 4
+    assert 0.75 <= blink["duration_ratio"] <= 1.25
+    assert pso["overlap"]["f1"] >= 0.8 and pso["median_abs_offset_error_ms"] <= 4
     assert plain["saccade_f1"] < refined["saccade_f1"]  # the edges are what the refinement buys
     for row in refined["files"]:
         assert row["saccade"]["overlap"]["f1"] >= 0.9, row
+        assert row["saccade"]["iou"]["f1"] >= 0.85, row
+
+
+@needs_data
+def test_the_original_detector_misses_the_edges_the_new_one_finds():
+    from usdgaze.analysis import evaluate as ev
+    from usdgaze.analysis.pipeline import AnalysisOptions as Options
+    from usdgaze.io.trackers import read_irf_npy
+
+    files = []
+    for rel in ev.IRF_FILES:
+        rec = read_irf_npy(SHARED_DATA / rel)
+        a = analyze(rec, Options(reference="node", detector="ek2003"))
+        files.append((ev.detected_events(a), ev.human_events(rec)))
+    sacc, blink = ev.kind_report(files, SACCADE), ev.kind_report(files, BLINK)
+    assert sacc["iou"]["f1"] < 0.85 and sacc["median_offset_error_ms"] >= 10
+    assert blink["iou"]["f1"] < 0.7 and blink["duration_ratio"] < 0.6
 
 
 def test_event_matching_pairs_each_event_once():
@@ -145,3 +169,90 @@ def test_the_detection_report_gives_onset_offset_errors_and_the_duration_ratio()
     assert r["median_abs_onset_error_ms"] == pytest.approx(50.0)
     assert r["median_offset_error_ms"] == pytest.approx(-50.0)
     assert r["duration_ratio"] == pytest.approx(0.2 / 0.3)
+
+
+def a_saccade_with_pso_and_a_blink_with_lid_phases(rate=1000.0, seed=3):
+    """1000 Hz, fixation noise 0.01 deg: a 10 deg saccade to the subject's right (x > 0),
+    minimum-jerk over 40 ms to an overshoot of 0.6 deg, then a damped oscillation (the PSO)
+    back to the target; later a blink: 40 ms of the lid closing (gaze dips 6 deg, valid),
+    120 ms lost, 70 ms of reopening (gaze returns from 8 deg down, valid).
+    Returns the recording and the true times."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 3.0, 1 / rate)
+    x = rng.normal(0.0, 0.01, t.size)
+    y = rng.normal(0.0, 0.01, t.size)
+    valid = np.ones(t.size, bool)
+    s0, dur, over = 0.8, 0.04, 0.6
+    s = np.clip((t - s0) / dur, 0, 1)
+    x += (10.0 + over) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    after = t >= s0 + dur
+    u = t[after] - (s0 + dur)
+    x[after] += -over + over * np.exp(-u / 0.006) * np.cos(2 * np.pi * 45 * u)
+    b0, close, lost, reopen = 2.0, 0.04, 0.12, 0.07
+    closing = (t >= b0) & (t < b0 + close)
+    y[closing] -= 6.0 * ((t[closing] - b0) / close) ** 2
+    valid[(t >= b0 + close) & (t < b0 + close + lost)] = False
+    r0 = b0 + close + lost
+    opening = (t >= r0) & (t < r0 + reopen)
+    y[opening] -= 8.0 * (1 - (t[opening] - r0) / reopen) ** 2
+    rec = finish("lids", "generic", t, x, y, valid, first_line=None)
+    return rec, {"saccade": (s0, s0 + dur), "blink": (b0, r0 + reopen),
+                 "lost": (b0 + close, r0)}
+
+
+def test_the_saccade_ends_where_the_pso_starts_and_the_pso_is_an_event_of_its_own():
+    from usdgaze.analysis.events import PSO, sample_events
+
+    rec, truth = a_saccade_with_pso_and_a_blink_with_lid_phases()
+    events = sample_events(rec, AnalysisOptions(reference="node"))
+    saccades = [e for e in events if e.state == SACCADE]
+    psos = [e for e in events if e.state == PSO]
+    assert len(saccades) == 1 and len(psos) == 1, events
+    s0, s1 = truth["saccade"]
+    assert abs(saccades[0].t_start - s0) <= 0.004 and abs(saccades[0].t_end - s1) <= 0.004
+    assert saccades[0].amplitude_deg == pytest.approx(10.6, abs=0.3)
+    assert psos[0].t_start == saccades[0].t_end
+    assert 0.01 <= psos[0].t_end - psos[0].t_start <= 0.06
+    # the original detector absorbs the oscillation into the saccade
+    old = [e for e in sample_events(rec, AnalysisOptions(reference="node", detector="ek2003"))
+           if e.state == SACCADE]
+    assert old[0].t_end - s1 >= 0.006
+
+
+def test_a_blink_includes_the_lid_phases_around_the_lost_samples():
+    from usdgaze.analysis.events import sample_events
+
+    rec, truth = a_saccade_with_pso_and_a_blink_with_lid_phases()
+    a = analyze(rec, AnalysisOptions(reference="node"))
+    blinks = [s for s in a.sequences if s.state == BLINK]
+    assert len(blinks) == 1, a.sequences
+    b0, b1 = truth["blink"]
+    assert abs(blinks[0].t_start - b0) <= 0.008 and abs(blinks[0].t_end - b1) <= 0.01
+    # a model's blink duration stays the time the pupil was covered (decision 006)
+    lost = truth["lost"][1] - truth["lost"][0]
+    assert blinks[0].blink_duration_s == pytest.approx(lost, abs=0.002)
+    # the aversion timeline of a fixed reference cuts in the lost samples only
+    fixed = [s for s in analyze(rec, AnalysisOptions(reference="fixed")).sequences
+             if s.state == BLINK]
+    assert fixed[0].duration_s == pytest.approx(lost, abs=0.002)
+    old = [e for e in sample_events(rec, AnalysisOptions(reference="node", detector="ek2003"))
+           if e.state == BLINK]
+    assert old[0].t_start == pytest.approx(truth["lost"][0], abs=0.002)
+
+
+def test_the_events_csv_has_pso_rows_between_saccades_and_fixations(run_usdgaze, tmp_path):
+    rec, _ = a_saccade_with_pso_and_a_blink_with_lid_phases()
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{a:.4f},{b:.5f},{c:.5f},{int(v)}" for a, b, c, v in
+                     zip(rec.t, np.nan_to_num(rec.x), np.nan_to_num(rec.y), rec.valid))
+    path.write_text("t,x,y,valid\n" + rows + "\n")
+    out = tmp_path / "events.csv"
+    r = run_usdgaze("analyze", path, "--reference", "node", "--events-csv", out)
+    assert r.code == 0, r.err
+    lines = out.read_text().splitlines()
+    states = [line.split(",")[0] for line in lines[1:]]
+    k = states.index("pso")
+    assert states[k - 1:k + 2] == ["saccade", "pso", "fixation"]
+    ends = [float(line.split(",")[2]) for line in lines[1:]]
+    starts = [float(line.split(",")[1]) for line in lines[1:]]
+    assert all(abs(a - b) < 1e-9 for a, b in zip(ends, starts[1:]))  # rows tile the time

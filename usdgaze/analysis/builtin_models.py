@@ -51,6 +51,7 @@ DATA_CREDITS = [
     "Griffith, Lohr, Abdulin & Komogortsev 2021, GazeBase, Scientific Data 8 (CC BY 4.0)",
 ]
 
+LEGACY_DETECTOR = "ek2003"
 TALKING_BLINKS_PER_MIN = BLINKS_PER_MIN_CONVERSATION  # (V) Bentivoglio 1997
 LISTENING_BLINKS_PER_MIN = 0.5 * (BLINKS_PER_MIN_REST + BLINKS_PER_MIN_CONVERSATION)  # assumption
 
@@ -109,7 +110,9 @@ def _elements_with(model, state, **chains):
 def build_all(data: Path) -> list[MarkovModel]:
     data = Path(data)
     conv = data / CONVERSATION
-    free = AnalysisOptions(reference="node")
+    # The built-ins were fitted with the original detector; they keep it until they are
+    # refitted on purpose (decision 021), so the shipped files stay what this script builds.
+    free = AnalysisOptions(reference="node", detector=LEGACY_DETECTOR)
     blink_source = []
     for rel in BLINK_RECORDINGS:
         blink_source += read_recordings(data / rel)
@@ -120,7 +123,8 @@ def build_all(data: Path) -> list[MarkovModel]:
 
     def conversational(name, emotion, recordings, labels, rate, description, notes):
         chains, factor = _blink_chains(rate, blink_model)
-        model = fit_recordings(recordings, name, emotion, AnalysisOptions(reference="median"),
+        model = fit_recordings(recordings, name, emotion,
+                               AnalysisOptions(reference="median", detector=LEGACY_DETECTOR),
                                description=description, blinks_from=_with(
                                    blink_model, elements=_elements_with(blink_model, "blink",
                                                                         **chains)))

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from usdgaze.io.recording import Recording
+from usdgaze.analysis.events import PSO  # a detection-only event kind
 from usdgaze.model.markov import BLINK, SACCADE
 
 # IRF human labels (Zemblys et al. 2018)
 IRF_FIXATION, IRF_SACCADE, IRF_PSO, IRF_PURSUIT, IRF_BLINK = 1, 2, 3, 4, 5
-PSO = 3  # an event kind of detection only: not a model state (its time belongs to fixations)
 IOU_MIN = 0.5
 RULES = ("overlap", "iou")
 
@@ -57,8 +57,8 @@ class Score:
 
 
 def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]:
-    """Human-labelled saccades (of at least ``min_saccade_deg``), PSOs and blinks of an IRF
-    file."""
+    """Human-labelled saccades (of at least ``min_saccade_deg``), the PSOs right after them,
+    and blinks of an IRF file."""
     from usdgaze.analysis.pipeline import theta_deg, to_yaw_pitch
 
     labels = rec.events
@@ -69,17 +69,20 @@ def human_events(rec: Recording, min_saccade_deg: float = 2.0) -> list[Interval]
     bounds = np.concatenate([[0], cuts, [labels.size]])
     dt = 1.0 / rec.rate_hz
     out = []
+    kept_saccade_ends = set()  # the sample after each kept saccade
     for a, b in zip(bounds[:-1], bounds[1:]):
         kind = int(labels[a])
         if kind == IRF_BLINK:
             out.append(Interval(BLINK, float(rec.t[a]), float(rec.t[b - 1] + dt)))
         elif kind == IRF_PSO:
-            out.append(Interval(PSO, float(rec.t[a]), float(rec.t[b - 1] + dt)))
+            if a in kept_saccade_ends:
+                out.append(Interval(PSO, float(rec.t[a]), float(rec.t[b - 1] + dt)))
         elif kind == IRF_SACCADE:
             i0, i1 = max(a - 1, 0), min(b, labels.size - 1)
             amp = float(theta_deg(yaw[i0], pitch[i0], yaw[i1], pitch[i1]))
             if not math.isfinite(amp) or amp >= min_saccade_deg:
                 out.append(Interval(SACCADE, float(rec.t[a]), float(rec.t[b - 1] + dt), amp))
+                kept_saccade_ends.add(int(b))
     return out
 
 

@@ -1,11 +1,25 @@
-"""Sample-level event edges: velocity saccades, tracker-loss blinks, threshold crossings.
+"""Sample-level event edges: velocity saccades, PSOs, blinks with their lid phases.
 
 Nodes of 100 ms time events to within a node; trackers at hundreds of Hz can do far better.
-Blinks are runs of invalid samples (merged across short recoveries); saccades are runs where
-the angular velocity leaves the recording's own noise ellipse (Engbert & Kliegl 2003:
-λ times a median-based spread per axis), merged across post-saccadic oscillations. With a
-fixed or median reference, the node boundaries between aversion and fixation move to where
-the sample-level θ crosses the threshold.
+Two detectors (``AnalysisOptions.detector``):
+
+* ``pso`` (default): edges where human coders put them (Nystrom & Holmqvist 2010; scored
+  by ``usdgaze evaluate detection``). Saccade cores are runs where the angular velocity
+  leaves the recording's own noise ellipse (Engbert & Kliegl 2003: lambda times a
+  median-based spread per axis). A saccade starts with its core and ends where the eye
+  stops moving toward its target (the velocity along the saccade's direction reaches
+  zero): what follows, until the speed settles under the noise level (median + 3 MAD of
+  the recording's speed for 5 ms), is the post-saccadic oscillation (PSO, a glissade),
+  an event of its own whose time belongs to the fixation that follows. A blink is a run of
+  lost samples (merged across short recoveries) widened by the lid phases on either side,
+  where the signal is still valid but distorted: out to where the speed settles under
+  median + 8 MAD for 5 ms and, where the reader carries the pupil size, the pupil is
+  back above 80 % of its median.
+* ``ek2003``: the original detector (velocity runs merged across 15 ms, PSOs absorbed into
+  the saccades; blinks = the lost samples only). The built-in models were fitted with it.
+
+With a fixed or median reference, the node boundaries between aversion and fixation move to
+where the sample-level θ crosses the threshold, and the blinks are cut in with their edges.
 """
 
 from __future__ import annotations
@@ -25,6 +39,21 @@ BLINK_MERGE_GAP_S = 0.05
 MIN_BLINK_S = 0.03
 BLINK_GUARD_S = 0.03  # saccade-like lid artefacts this close to a blink belong to it
 
+PSO = 3  # an event of detection only, not a model state
+DETECTORS = ("pso", "ek2003")
+CORE_MERGE_GAP_S = 0.003  # a core's speed may dip for a sample or two at its peak
+PSO_NOISE_MADS = 3.0  # a PSO ends where the speed settles under median + 3 MAD ...
+SETTLE_S = 0.005  # ... for this long
+PSO_MIN_S = 0.003
+PSO_MAX_S = 0.06
+LID_NOISE_MADS = 8.0  # lid phases: the signal settles under median + 8 MAD
+LID_PUPIL_SHARE = 0.8  # and the pupil is back above 80 % of its median
+LID_BEFORE_MAX_S = 0.1
+LID_AFTER_MAX_S = 0.2
+NEW_GUARD_S = 0.01  # with the lid phases inside the blink, a short guard is enough
+MIN_NOISE_SPEED_DEG_S = 5.0  # floors under the settle thresholds (noise-free signals)
+MIN_LID_SPEED_DEG_S = 20.0
+
 
 @dataclass(frozen=True)
 class Event:
@@ -35,6 +64,7 @@ class Event:
     t_end: float
     amplitude_deg: float = math.nan
     direction_deg: float = math.nan
+    covered_s: float = math.nan  # blinks: the time the tracker lost the eye (lid phases not)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -131,19 +161,147 @@ def detect_saccades(t, yaw, pitch, valid, min_amplitude_deg: float,
     return events
 
 
+def speed_noise(speed: np.ndarray) -> tuple[float, float]:
+    """Median and median absolute deviation of the finite speeds (of at most ~1M evenly
+    spread samples: the level to well within a per cent)."""
+    v = speed[:: max(1, speed.size // 1_000_000)]
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0.0, 0.0
+    med = float(np.median(v))
+    return med, float(np.median(np.abs(v - med)))
+
+
+def _settled(calm: np.ndarray, n: int) -> np.ndarray:
+    """``out[i]``: samples i .. i + n - 1 are all calm (``out`` has ``calm.size - n + 1``)."""
+    c = np.concatenate([[0], np.cumsum(~calm)])
+    return (c[n:] - c[:-n]) == 0
+
+
+def lid_blinks(t, valid, speed, noise, dt, pupil=None) -> list[tuple[int, int, float]]:
+    """Blinks (first sample, one past the last, seconds lost) as runs of lost samples
+    widened by the lid phases."""
+    runs = blink_runs(t, valid, dt)
+    if not runs:
+        return []
+    med, mad = noise
+    calm = speed < max(med + LID_NOISE_MADS * mad, MIN_LID_SPEED_DEG_S)
+    if pupil is not None:
+        p = np.asarray(pupil, dtype=float)
+        ok = valid & np.isfinite(p) & (p > 0)
+        if ok.any():
+            level = float(np.median(p[ok][:: max(1, int(ok.sum()) // 1_000_000)]))
+            calm &= np.where(np.isfinite(p), p >= LID_PUPIL_SHARE * level, False)
+    n = max(2, int(round(SETTLE_S / dt)))
+    if calm.size < n:
+        return [(a, b, float(t[b - 1] - t[a]) + dt) for a, b in runs]
+    settled = _settled(calm, n)
+    before, after = int(round(LID_BEFORE_MAX_S / dt)), int(round(LID_AFTER_MAX_S / dt))
+    out: list[list] = []
+    for a, b in runs:
+        lost = float(t[b - 1] - t[a]) + dt
+        lo = max(0, a - before)
+        # the last settled window ending at or before the loss: the lid phase starts after it
+        starts = np.flatnonzero(settled[lo: max(lo, a - n + 1)])
+        i0 = lo + int(starts[-1]) + n if starts.size else lo
+        hi = min(settled.size, b + after + 1)
+        ends = np.flatnonzero(settled[b:hi]) if b < hi else np.empty(0, int)
+        i1 = b + int(ends[0]) if ends.size else min(hi, t.size)
+        i0, i1 = min(i0, a), max(i1, b)
+        if out and i0 <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], i1)
+            out[-1][2] += lost
+        else:
+            out.append([i0, i1, lost])
+    return [(a, b, c) for a, b, c in out]
+
+
+def detect_edges(t, yaw, pitch, valid, min_amplitude_deg: float, pupil=None
+                 ) -> tuple[list[Event], list[Event], list[Event]]:
+    """The ``pso`` detector (module docstring): (saccades, PSOs, blinks)."""
+    from usdgaze.analysis.pipeline import direction_deg, theta_deg
+
+    dt = _step(t)
+    filled_y = np.where(valid, yaw, np.nan)
+    filled_p = np.where(valid, pitch, np.nan)
+    vy, vp = velocity(t, filled_y, filled_p)
+    speed = np.hypot(vy, vp)
+    noise = speed_noise(speed)
+    blinks = [Event(BLINK, a, b, float(t[a]), float(t[b - 1] + dt), covered_s=lost)
+              for a, b, lost in lid_blinks(t, valid, speed, noise, dt, pupil)]
+    ok = np.isfinite(speed)
+    if ok.sum() < 10:
+        return [], [], blinks
+
+    def spread(v):
+        v = v[ok]
+        return max(math.sqrt(max(float(np.median(v * v) - np.median(v) ** 2), 0.0)), 1e-6)
+
+    sy, sp = spread(vy), spread(vp)
+    ellipse = (vy / (VELOCITY_LAMBDA * sy)) ** 2 + (vp / (VELOCITY_LAMBDA * sp)) ** 2
+    fast = ok & (ellipse > 1.0) & (speed > MIN_SPEED_DEG_S)
+    cores = _merge(_runs(fast), t, CORE_MERGE_GAP_S)
+    calm = speed < max(noise[0] + PSO_NOISE_MADS * noise[1], MIN_NOISE_SPEED_DEG_S)
+    n_settle = max(2, int(round(SETTLE_S / dt)))
+    settled = _settled(calm, n_settle) if calm.size >= n_settle else np.zeros(0, bool)
+    pso_max, pso_min = int(round(PSO_MAX_S / dt)), max(1, int(round(PSO_MIN_S / dt)))
+    guard = [(e.t_start - NEW_GUARD_S, e.t_end + NEW_GUARD_S) for e in blinks]
+    saccades, psos = [], []
+    busy_until = 0  # the samples of the last saccade and its PSO
+    n = t.size
+    for a, b in cores:
+        if a < busy_until or t[b - 1] - t[a] + dt < MIN_SACCADE_S:
+            continue
+        if any(lo <= t[b - 1] and t[a] <= hi for lo, hi in guard):
+            continue
+        i0 = max(a - 1, 0)
+        if not valid[i0] or b >= n or not valid[b]:
+            continue
+        d_yaw, d_pitch = yaw[b] - yaw[i0], pitch[b] - pitch[i0]
+        norm = math.hypot(d_yaw, d_pitch)
+        if norm == 0:
+            continue
+        along = (vy * d_yaw + vp * d_pitch) / norm  # the velocity toward the target
+        peak = a + int(np.argmax(speed[a:b]))
+        stop = np.flatnonzero(~(along[peak:] > 0))
+        c = peak + (int(stop[0]) if stop.size else n - peak)
+        c = min(max(c, peak + 1), n - 1)
+        end = c
+        if c < settled.size:
+            ends = np.flatnonzero(settled[c: c + pso_max])
+            end = c + (int(ends[0]) if ends.size else min(pso_max, settled.size - c))
+        busy_until = max(end, c)
+        if not valid[c]:
+            continue
+        amp = float(theta_deg(yaw[i0], pitch[i0], yaw[c], pitch[c]))
+        if not amp >= min_amplitude_deg:
+            continue
+        saccades.append(Event(SACCADE, a, c, float(t[a]), float(t[c]), amp,
+                              direction_deg(yaw[c] - yaw[i0], pitch[c] - pitch[i0])))
+        if end - c >= pso_min:
+            psos.append(Event(PSO, c, end, float(t[c]), float(t[end - 1] + dt)))
+    return saccades, psos, blinks
+
+
 def sample_events(rec, opts) -> list[Event]:
-    """Saccades (>= the threshold) and blinks at sample level, in time order."""
+    """Saccades (>= the threshold), PSOs (``pso`` detector) and blinks at sample level, in
+    time order."""
     from usdgaze.analysis.pipeline import to_yaw_pitch
 
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     dt = 1.0 / rec.rate_hz
-    blinks = blink_runs(rec.t, rec.valid, dt)
-    events = [Event(BLINK, a, b, float(rec.t[a]), float(rec.t[b - 1] + dt)) for a, b in blinks]
-    events += detect_saccades(rec.t, yaw, pitch, rec.valid, opts.threshold_deg, blinks)
-    return sorted(events, key=lambda e: e.t_start)
+    if opts.detector == "ek2003":
+        blinks = blink_runs(rec.t, rec.valid, dt)
+        events = [Event(BLINK, a, b, float(rec.t[a]), float(rec.t[b - 1] + dt))
+                  for a, b in blinks]
+        events += detect_saccades(rec.t, yaw, pitch, rec.valid, opts.threshold_deg, blinks)
+        return sorted(events, key=lambda e: e.t_start)
+    saccades, psos, blinks = detect_edges(rec.t, yaw, pitch, rec.valid, opts.threshold_deg,
+                                          getattr(rec, "pupil", None))
+    return sorted(blinks + saccades + psos, key=lambda e: e.t_start)
 
 
-def refine_sequences(rec, opts, nodes, sequences, ref):
+def refine_sequences(rec, opts, nodes, sequences, ref, extra: dict | None = None):
     """Sequences with sample-level edges (see the module docstring).
 
     With a fixed or median reference: the node-level gaze sequences (blinks taken out, a
@@ -154,7 +312,10 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
     from usdgaze.analysis.pipeline import Sequence, theta_deg, to_yaw_pitch
 
     if opts.reference == "node":
-        return _sequences_from_events(rec, sample_events(rec, opts))
+        events = sample_events(rec, opts)
+        if extra is not None:
+            extra["pso"] = [(e.t_start, e.t_end) for e in events if e.state == PSO]
+        return _sequences_from_events(rec, [e for e in events if e.state != PSO])
     yaw, pitch = to_yaw_pitch(rec.x, rec.y)
     t = rec.t
     dt = 1.0 / rec.rate_hz
@@ -184,6 +345,8 @@ def refine_sequences(rec, opts, nodes, sequences, ref):
                                                           g.direction_deg))
             continue
         timeline.append(Sequence(g.state, t0, t1, g.magnitude_deg, g.direction_deg))
+    # Lost samples only: the θ timeline is the fitting view, whose blink duration is the
+    # time the lid covers the pupil (decision 006); the lid phases stay in the gaze.
     blinks = [(float(t[a]), float(t[b - 1] + dt)) for a, b in blink_runs(t, rec.valid, dt)]
     return _fix_intervals(_cut_blinks(timeline, blinks))
 
@@ -255,7 +418,8 @@ def _fix_intervals(seqs):
     out, last = [], math.nan
     for s in seqs:
         if s.state == BLINK:
-            s = Sequence(s.state, s.t_start, s.t_end, interval_s=s.t_start - last)
+            s = Sequence(s.state, s.t_start, s.t_end, interval_s=s.t_start - last,
+                         covered_s=s.covered_s)
             last = s.t_start
         out.append(s)
     return out
@@ -286,7 +450,7 @@ def _sequences_from_events(rec, events):
         if e.state == SACCADE:
             out.append(Sequence(SACCADE, e.t_start, e.t_end, e.amplitude_deg, e.direction_deg))
         else:
-            out.append(Sequence(BLINK, e.t_start, e.t_end))
+            out.append(Sequence(BLINK, e.t_start, e.t_end, covered_s=e.covered_s))
         cursor_t, cursor_i = e.t_end, e.i_end
     dt = 1.0 / rec.rate_hz
     fixation(cursor_i, rec.t.size, cursor_t, float(rec.t[-1] + dt))

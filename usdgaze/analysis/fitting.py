@@ -17,7 +17,7 @@ from usdgaze.model.markov import BLINK, ELEMENTS, STATES, MarkovModel
 
 def sequence_values(seq) -> tuple[int, dict[str, float]]:
     """(state, element values) of an analysed sequence, in the model's element names."""
-    values = {"duration_s": seq.duration_s}
+    values = {"duration_s": seq.blink_duration_s if seq.state == BLINK else seq.duration_s}
     if STATES[seq.state] == "saccade":
         values.update(magnitude_deg=seq.magnitude_deg, direction_deg=seq.direction_deg)
     elif STATES[seq.state] == "fixation":
@@ -84,7 +84,7 @@ def split_at_losses(sequences) -> list[list]:
     """Runs of sequences between tracker losses longer than any blink."""
     runs, current = [], []
     for s in sequences:
-        if s.state == BLINK and s.duration_s > MAX_BLINK_S:
+        if s.state == BLINK and s.blink_duration_s > MAX_BLINK_S:
             if current:
                 runs.append(current)
             current = []
@@ -103,6 +103,16 @@ def segments_of(analyses: Sequence[Analysis]):
     for a in analyses:
         for run in split_at_losses(a.sequences):
             out.append(bridge_blinks(_fix_intervals(run)))
+    return out
+
+
+def analysis_provenance(opts: AnalysisOptions) -> dict:
+    """The analysis options a model records. The detector is named unless it is the original
+    ``ek2003``: models fitted before there was a choice (the built-ins) carry no such key,
+    and their files must not change (decision 021)."""
+    out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()}
+    if out.get("detector") == "ek2003":
+        del out["detector"]
     return out
 
 
@@ -137,7 +147,7 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
         "recordings": [{"file": Path(s).name, "sha256": d} if d else {"file": s}
                        for s, d in zip(sources, digests)],
         "filters": sorted({f"label={r.label}" for r in recordings if r.label}),
-        "analysis": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()},
+        "analysis": analysis_provenance(opts),
         "smoothing_alpha": alpha,
         "segments": len(analyses),
         "seconds": round(sum(r.duration_s for r in recordings), 3),

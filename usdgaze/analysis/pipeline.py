@@ -27,6 +27,7 @@ from usdgaze.io.recording import Recording
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 
 REFERENCES = ("fixed", "median", "node")
+DETECTORS = ("pso", "ek2003")  # as usdgaze.analysis.events.DETECTORS
 REFINE_MIN_RATE_HZ = 200.0
 
 
@@ -39,10 +40,15 @@ class AnalysisOptions:
     threshold_deg: float = 2.0
     blink_invalid_share: float = 0.5
     refine: bool = True
+    # Sample-level detector (usdgaze.analysis.events): "pso" places edges where coders do;
+    # "ek2003" is the original one, which the built-in models were fitted with.
+    detector: str = "pso"
 
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
             raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
+        if self.detector not in DETECTORS:
+            raise InputError(f"--detector: '{self.detector}' is not one of {', '.join(DETECTORS)}")
         for name in ("node_rate_hz", "node_ms", "threshold_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -81,10 +87,18 @@ class Sequence:
     magnitude_deg: float = math.nan
     direction_deg: float = math.nan
     interval_s: float = math.nan  # blinks: onset since the previous blink's onset
+    # blinks with their lid phases (detector "pso"): the part the tracker lost, the time the
+    # lid covers the pupil, which is the model's blink duration (decision 006)
+    covered_s: float = math.nan
 
     @property
     def duration_s(self) -> float:
         return self.t_end - self.t_start
+
+    @property
+    def blink_duration_s(self) -> float:
+        """A blink's duration as models count it: the time the pupil was covered."""
+        return self.covered_s if math.isfinite(self.covered_s) else self.duration_s
 
     @property
     def state_name(self) -> str:
@@ -265,12 +279,13 @@ def analyze(rec: Recording, opts: AnalysisOptions = AnalysisOptions(),
     nodes, ref = make_nodes(rec, opts, median_reference)
     sequences = node_sequences(nodes, ref)
     refined = False
+    extra: dict = {}
     if opts.refine and rec.rate_hz >= REFINE_MIN_RATE_HZ * 0.999:
         from usdgaze.analysis.events import refine_sequences
 
-        sequences = refine_sequences(rec, opts, nodes, sequences, ref)
+        sequences = refine_sequences(rec, opts, nodes, sequences, ref, extra)
         refined = True
-    return Analysis(rec, opts, nodes, sequences, ref, refined)
+    return Analysis(rec, opts, nodes, sequences, ref, refined, extra)
 
 
 def participant_medians(recordings: list[Recording]) -> dict[str, tuple[float, float]]:

@@ -6,7 +6,9 @@ example:
 
 The events CSV has one row per sequence: state,t_start,t_end,magnitude_deg,direction_deg
 (state saccade, fixation or blink; seconds from the recording's start; direction 0 = the
-subject's left, 90 = up). The nodes CSV: t_start,t_end,state,theta_deg. A file holding
+subject's left, 90 = up). With --reference node at sample level, the post-saccadic
+oscillations are rows of their own (state pso, between a saccade and the fixation after
+it); fitting counts their time in that fixation. The nodes CSV: t_start,t_end,state,theta_deg. A file holding
 several recordings (fixation lists) adds a column naming each row's recording.
 """
 
@@ -34,6 +36,26 @@ def _num(v: float) -> str:
     return "" if not math.isfinite(v) else f"{v:.6g}"
 
 
+def event_rows(analysis) -> list[tuple[str, float, float, float, float]]:
+    """The sequences in time order, with each PSO cut out of the start of the fixation
+    it opens."""
+    from usdgaze.model.markov import FIXATION, STATES
+
+    psos = sorted(analysis.extra.get("pso", ()))
+    out, k = [], 0
+    for s in analysis.sequences:
+        start = s.t_start
+        if s.state == FIXATION:
+            while k < len(psos) and psos[k][1] <= start:
+                k += 1
+            if k < len(psos) and abs(psos[k][0] - start) < 1e-9 and psos[k][1] < s.t_end:
+                out.append(("pso", psos[k][0], psos[k][1], math.nan, math.nan))
+                start = psos[k][1]
+                k += 1
+        out.append((STATES[s.state], start, s.t_end, s.magnitude_deg, s.direction_deg))
+    return out
+
+
 def run(args) -> int:
     from usdgaze.analysis.pipeline import analyze_all
     from usdgaze.cli.recording_args import pipeline_from, read_all
@@ -49,9 +71,8 @@ def run(args) -> int:
         rows = []
         for a in analyses:
             t0 = float(a.recording.t[0])
-            for s in a.sequences:
-                row = [STATES[s.state], _num(s.t_start - t0), _num(s.t_end - t0),
-                       _num(s.magnitude_deg), _num(s.direction_deg)]
+            for state, t_start, t_end, mag, direction in event_rows(a):
+                row = [state, _num(t_start - t0), _num(t_end - t0), _num(mag), _num(direction)]
                 rows.append(row + ([a.recording.name] if several else []))
         write_csv(args.events_csv,
                   ["state", "t_start", "t_end", "magnitude_deg", "direction_deg"] + extra, rows)

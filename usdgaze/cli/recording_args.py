@@ -37,6 +37,10 @@ def add_pipeline_options(p) -> None:
                    help="share of invalid samples that makes a blink node (default 0.5)")
     g.add_argument("--no-refine", action="store_true",
                    help="keep node-level edges even where the tracker rate allows refining")
+    g.add_argument("--detector", default="pso",
+                   help="sample-level detector: pso (edges where human coders put them, PSOs "
+                   "apart, blinks with their lid phases; the default) or ek2003 (the original, "
+                   "which the built-in models were fitted with)")
 
 
 def geometry_from(args):
@@ -66,7 +70,8 @@ def pipeline_from(args):
     return AnalysisOptions(node_rate_hz=args.node_rate, node_ms=args.node_ms,
                            reference=args.reference, reference_point=(x, y),
                            threshold_deg=args.threshold_deg,
-                           blink_invalid_share=args.blink_share, refine=not args.no_refine)
+                           blink_invalid_share=args.blink_share, refine=not args.no_refine,
+                           detector=args.detector)
 
 
 def read_all(paths, args):
