@@ -256,3 +256,28 @@ def test_the_events_csv_has_pso_rows_between_saccades_and_fixations(run_usdgaze,
     ends = [float(line.split(",")[2]) for line in lines[1:]]
     starts = [float(line.split(",")[1]) for line in lines[1:]]
     assert all(abs(a - b) < 1e-9 for a, b in zip(ends, starts[1:]))  # rows tile the time
+
+
+def test_where_the_reader_has_the_pupil_its_drop_widens_the_blink():
+    from dataclasses import replace
+
+    from usdgaze.analysis.events import sample_events
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 2.0, 0.001)
+    x, y = rng.normal(0, 0.01, t.size), rng.normal(0, 0.01, t.size)
+    valid = (t < 1.0) | (t >= 1.1)
+    # the pupil shrinks over 30 ms as the lid comes down and regrows over 60 ms after it;
+    # the gaze stays calm, so only the pupil shows the lid phases
+    pupil = np.full(t.size, 1000.0)
+    pupil[(t >= 0.97) & (t < 1.0)] = 500.0
+    pupil[(t >= 1.1) & (t < 1.16)] = 600.0
+    rec = finish("pupil", "generic", t, x, y, valid, first_line=None, pupil=pupil)
+    with_pupil = [e for e in sample_events(rec, AnalysisOptions(reference="node"))
+                  if e.state == BLINK]
+    without = [e for e in sample_events(replace(rec, pupil=None),
+                                        AnalysisOptions(reference="node")) if e.state == BLINK]
+    assert with_pupil[0].t_start == pytest.approx(0.97, abs=0.002)
+    assert with_pupil[0].t_end == pytest.approx(1.16, abs=0.002)
+    assert without[0].t_start > 0.99 and without[0].t_end < 1.11
+    assert with_pupil[0].covered_s == pytest.approx(0.1, abs=0.002)

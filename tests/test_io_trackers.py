@@ -216,3 +216,47 @@ def test_the_format_is_sniffed_from_the_header(tmp_path):
         path = tmp_path / "f.txt"
         path.write_text(header + "\n")
         assert sniff_format(path) == fmt
+
+
+def test_every_reader_codes_a_lost_eye_at_zero_pixels_or_pupil_zero_as_invalid(tmp_path):
+    # EyeLink (monocular) exports writing 0.0 for gaze and pupil while the eye is lost
+    lines = ["START 1000 LEFT SAMPLES EVENTS", "SAMPLES GAZE LEFT RATE 1000.00"]
+    for k in range(300):
+        lost = 100 <= k < 200
+        lines.append(f"{1000 + k}\t{'0.0' if lost else '950.0'}\t{'0.0' if lost else '540.0'}"
+                     f"\t{'0.0' if lost else str(900 + k)}\t...")
+    (tmp_path / "e.asc").write_text("\n".join(lines) + "\n")
+    rec = read_recordings(tmp_path / "e.asc", geometry=GEOMETRY)[0]
+    assert not rec.valid[100:200].any() and rec.valid[:100].all() and rec.valid[200:].all()
+    assert rec.pupil is not None and rec.pupil[0] == 900 and rec.pupil[299] == 1199
+    # pixel CSV: (0, 0) px without a valid column
+    rows = ["t,x_px,y_px"] + [f"{k / 500:.4f},{0 if 50 <= k < 80 else 960},"
+                              f"{0 if 50 <= k < 80 else 540}" for k in range(200)]
+    (tmp_path / "p.csv").write_text("\n".join(rows) + "\n")
+    rec = read_recordings(tmp_path / "p.csv", "pixels", GEOMETRY)[0]
+    assert not rec.valid[50:80].any() and rec.valid[:50].all() and rec.valid[80:].all()
+    # generic CSV with a pupil column: pupil 0 is a lost eye even where valid says 1
+    rows = ["t,x,y,valid,pupil"] + [f"{k / 500:.4f},1.0,2.0,1,{0 if 10 <= k < 20 else 4.5}"
+                                    for k in range(100)]
+    (tmp_path / "g.csv").write_text("\n".join(rows) + "\n")
+    rec = read_recordings(tmp_path / "g.csv")[0]
+    assert not rec.valid[10:20].any() and rec.valid[20:].all() and rec.pupil[0] == 4.5
+
+
+def test_tobii_keeps_the_pupil_size_and_treats_zero_pixels_as_lost(tmp_path):
+    head = ("Recording timestamp [ms]\tGaze point X\tGaze point Y\tPupil diameter left\t"
+            "Pupil diameter right")
+    rows = [head] + [f"{k * 4}\t{0 if 20 <= k < 30 else 960}\t{0 if 20 <= k < 30 else 540}\t"
+                     f"{'' if 20 <= k < 30 else 3.0}\t{'' if 20 <= k < 30 else 3.4}"
+                     for k in range(60)]
+    (tmp_path / "t.tsv").write_text("\n".join(rows) + "\n")
+    rec = read_recordings(tmp_path / "t.tsv", geometry=GEOMETRY)[0]
+    assert not rec.valid[20:30].any() and rec.valid[:20].all()
+    assert rec.pupil[0] == pytest.approx(3.2) and np.isnan(rec.pupil[25])
+
+
+@needs_data
+def test_gazebase_keeps_the_pupil_size():
+    gb = read_recordings(SHARED_DATA / "gazebase_vd1" / "S_1001_S1_VD1.csv")[0]
+    assert gb.pupil is not None and gb.pupil[0] == 3150
+    assert np.isnan(gb.pupil[~gb.valid]).all()

@@ -180,33 +180,44 @@ def _settled(calm: np.ndarray, n: int) -> np.ndarray:
 
 def lid_blinks(t, valid, speed, noise, dt, pupil=None) -> list[tuple[int, int, float]]:
     """Blinks (first sample, one past the last, seconds lost) as runs of lost samples
-    widened by the lid phases."""
+    widened by the lid phases: out to where the gaze speed has settled and, with a pupil
+    size, the pupil is back above ``LID_PUPIL_SHARE`` of its level just outside the blink
+    (pupil size drifts with the scene's light, so the level is local)."""
     runs = blink_runs(t, valid, dt)
     if not runs:
         return []
     med, mad = noise
     calm = speed < max(med + LID_NOISE_MADS * mad, MIN_LID_SPEED_DEG_S)
-    if pupil is not None:
-        p = np.asarray(pupil, dtype=float)
-        ok = valid & np.isfinite(p) & (p > 0)
-        if ok.any():
-            level = float(np.median(p[ok][:: max(1, int(ok.sum()) // 1_000_000)]))
-            calm &= np.where(np.isfinite(p), p >= LID_PUPIL_SHARE * level, False)
     n = max(2, int(round(SETTLE_S / dt)))
-    if calm.size < n:
-        return [(a, b, float(t[b - 1] - t[a]) + dt) for a, b in runs]
-    settled = _settled(calm, n)
     before, after = int(round(LID_BEFORE_MAX_S / dt)), int(round(LID_AFTER_MAX_S / dt))
+    level_span = int(round(0.2 / dt))
+    p = None if pupil is None else np.where(valid, np.asarray(pupil, dtype=float), np.nan)
+
+    def window_calm(lo: int, hi: int, level_lo: int, level_hi: int) -> np.ndarray:
+        c = calm[lo:hi]
+        if p is not None:
+            ref = p[max(0, level_lo): max(0, level_hi)]
+            ref = ref[np.isfinite(ref) & (ref > 0)]
+            if ref.size:
+                with np.errstate(invalid="ignore"):
+                    c = c & (p[lo:hi] >= LID_PUPIL_SHARE * float(np.median(ref)))
+        return c
+
     out: list[list] = []
     for a, b in runs:
         lost = float(t[b - 1] - t[a]) + dt
+        # before: the last settled stretch of n samples ending before the loss
         lo = max(0, a - before)
-        # the last settled window ending at or before the loss: the lid phase starts after it
-        starts = np.flatnonzero(settled[lo: max(lo, a - n + 1)])
+        c = window_calm(lo, a, lo - level_span, lo)
+        ok = _settled(c, n) if c.size >= n else np.zeros(0, bool)
+        starts = np.flatnonzero(ok)
         i0 = lo + int(starts[-1]) + n if starts.size else lo
-        hi = min(settled.size, b + after + 1)
-        ends = np.flatnonzero(settled[b:hi]) if b < hi else np.empty(0, int)
-        i1 = b + int(ends[0]) if ends.size else min(hi, t.size)
+        # after: the first settled stretch after it
+        hi = min(t.size, b + after + n)
+        c = window_calm(b, hi, hi, hi + level_span)
+        ok = _settled(c, n) if c.size >= n else np.zeros(0, bool)
+        ends = np.flatnonzero(ok)
+        i1 = b + int(ends[0]) if ends.size else hi
         i0, i1 = min(i0, a), max(i1, b)
         if out and i0 <= out[-1][1]:
             out[-1][1] = max(out[-1][1], i1)

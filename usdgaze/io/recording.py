@@ -34,6 +34,7 @@ class Recording:
     events: np.ndarray | None = None  # per-sample human labels, where the format has them
     meta: dict[str, Any] = field(default_factory=dict)
     sample_rate_hz: float = 0.0  # the median rate, computed once by ``finish``
+    pupil: np.ndarray | None = None  # pupil size (tracker units), where the format has it
 
     @property
     def rate_hz(self) -> float:
@@ -56,11 +57,13 @@ class Recording:
 
 
 def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
-           check_rate: bool = True, **kw) -> Recording:
+           check_rate: bool = True, pupil=None, **kw) -> Recording:
     """Check the arrays every reader produces and build the recording.
 
     ``first_line`` is the file line of sample 0, so errors can name the line; ``None``
-    for formats without lines (numpy files).
+    for formats without lines (numpy files). ``pupil`` (optional) is the pupil size per
+    sample; a size of zero or less is how trackers code a lost eye, so it marks the sample
+    invalid (NaN says nothing).
     """
     t = np.asarray(t, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
@@ -92,6 +95,11 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
             f"{source}: {where(i)}: time {t[i]:.6g} s does not increase (previous {t[i-1]:.6g} s)"
         )
     valid = valid & finite["x"] & finite["y"]
+    if pupil is not None:
+        pupil = np.asarray(pupil, dtype=np.float64)
+        if pupil.shape != t.shape:
+            raise InputError(f"{source}: {pupil.size} pupil sizes for {t.size} samples")
+        valid &= ~(pupil <= 0)
     # The median step of at most ~100k evenly spread intervals: the rate to well within 1 %.
     rate = 1.0 / float(np.median(step[:: max(1, step.size // 100_000)]))
     if check_rate and rate < MIN_RATE_HZ:
@@ -106,7 +114,7 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
     x = np.where(valid, x, np.nan)
     y = np.where(valid, y, np.nan)
     return Recording(source=source, format=fmt, t=t, x=x, y=y, valid=valid,
-                     sample_rate_hz=rate, **kw)
+                     sample_rate_hz=rate, pupil=pupil, **kw)
 
 
 @dataclass(frozen=True)

@@ -224,40 +224,58 @@ def _numeric_columns(path: Path, wanted: Sequence[str], delimiter: str = ",",
 # --- generic and pixel CSV ----------------------------------------------------------------------
 
 
+def lost_pixels(x_px, y_px) -> np.ndarray:
+    """Samples at exactly (0, 0) px: the corner of the screen is how EyeLink and Tobii
+    exports code a lost eye (with the pupil size 0), not a place anyone looks at."""
+    x_px, y_px = np.asarray(x_px, dtype=float), np.asarray(y_px, dtype=float)
+    return (x_px == 0) & (y_px == 0)
+
+
 def read_generic_csv(path: str | os.PathLike) -> Recording:
-    """``t,x,y,valid``: seconds, degrees (x + right, y + up), 1/0. Empty or NaN x / y marks
-    a sample invalid whatever ``valid`` says."""
+    """``t,x,y,valid[,pupil]``: seconds, degrees (x + right, y + up), 1/0, optional pupil
+    size. Empty or NaN x / y, or a pupil size of 0, marks a sample invalid whatever
+    ``valid`` says."""
     path = Path(path)
-    cols, first = _numeric_columns(path, ["t", "x", "y", "valid"], allow_empty=("x", "y"))
+    _check_file(path)
+    extra = ["pupil"] if "pupil" in _header(_head(path), path, ",")[0] else []
+    cols, first = _numeric_columns(path, ["t", "x", "y", "valid"] + extra,
+                                   allow_empty=("x", "y", "pupil"))
     return finish(str(path), "generic", cols["t"], cols["x"], cols["y"], cols["valid"] != 0,
-                  first_line=first)
+                  first_line=first, pupil=cols.get("pupil"))
 
 
 def read_pixel_csv(path: str | os.PathLike, geometry: ScreenGeometry | None) -> Recording:
-    """``t,x_px,y_px[,valid]`` in screen pixels (origin top-left, y down)."""
+    """``t,x_px,y_px[,valid][,pupil]`` in screen pixels (origin top-left, y down); a sample
+    at exactly (0, 0) px is a lost eye, as EyeLink and Tobii exports code it."""
     path = Path(path)
     if geometry is None:
         raise InputError(f"{path}: pixel coordinates need --screen-px W H --screen-mm W H "
                          "--distance-mm D")
     _check_file(path)
     header, _ = _header(_head(path), path, ",")
-    wanted = ["t", "x_px", "y_px"] + (["valid"] if "valid" in header else [])
-    cols, first = _numeric_columns(path, wanted, allow_empty=("x_px", "y_px"))
+    wanted = ["t", "x_px", "y_px"] + [c for c in ("valid", "pupil") if c in header]
+    cols, first = _numeric_columns(path, wanted, allow_empty=("x_px", "y_px", "pupil"))
     _no_infinity(path, {k: cols[k] for k in ("x_px", "y_px")}, first)
     x, y = geometry.degrees(cols["x_px"], cols["y_px"])
     valid = cols["valid"] != 0 if "valid" in cols else np.ones(x.size, bool)
-    return finish(str(path), "pixels", cols["t"], x, y, valid, first_line=first)
+    valid &= ~lost_pixels(cols["x_px"], cols["y_px"])
+    return finish(str(path), "pixels", cols["t"], x, y, valid, first_line=first,
+                  pupil=cols.get("pupil"))
 
 
 # --- GazeBase, IRF ------------------------------------------------------------------------------
 
 
 def read_gazebase_csv(path: str | os.PathLike) -> Recording:
-    """GazeBase: ``n`` (ms), ``x``, ``y`` (degrees), ``val`` (non-zero = invalid), ..."""
+    """GazeBase: ``n`` (ms), ``x``, ``y`` (degrees), ``val`` (non-zero = invalid), ``dP``
+    (pupil), ..."""
     path = Path(path)
-    cols, first = _numeric_columns(path, ["n", "x", "y", "val"], allow_empty=("x", "y"))
+    _check_file(path)
+    extra = ["dP"] if "dP" in _header(_head(path), path, ",")[0] else []
+    cols, first = _numeric_columns(path, ["n", "x", "y", "val"] + extra,
+                                   allow_empty=("x", "y", "dP"))
     return finish(str(path), "gazebase", cols["n"] / 1000.0, cols["x"], cols["y"],
-                  cols["val"] == 0, first_line=first)
+                  cols["val"] == 0, first_line=first, pupil=cols.get("dP"))
 
 
 def read_irf_npy(path: str | os.PathLike) -> Recording:
@@ -296,8 +314,9 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
                    eye: str = "average") -> Recording:
     """A Tobii Pro Lab data export (TSV): ``Recording timestamp [μs|ms]``, gaze points in
     display pixels (``Gaze point X``/``Y``, or the per-eye ``Gaze point left X`` ...), and
-    ``Validity left`` / ``Validity right`` (``Valid`` / ``Invalid``). Rows of other sensors
-    (``Sensor`` not ``Eye Tracker``) are skipped."""
+    ``Validity left`` / ``Validity right`` (``Valid`` / ``Invalid``), optionally ``Pupil
+    diameter left`` / ``right`` (kept, the mean of the valid eyes). A gaze point at (0, 0)
+    px is a lost eye. Rows of other sensors (``Sensor`` not ``Eye Tracker``) are skipped."""
     path = Path(path)
     if geometry is None:
         raise InputError(f"{path}: Tobii gaze points are display pixels; give --screen-px W H "
@@ -324,6 +343,7 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     sides = {"left": (col("Gaze point left X"), col("Gaze point left Y"), col("Validity left")),
              "right": (col("Gaze point right X"), col("Gaze point right Y"), col("Validity right"))}
     combined = (col("Gaze point X"), col("Gaze point Y"))
+    pupil_cols = {"left": col("Pupil diameter left"), "right": col("Pupil diameter right")}
     sensor = col("Sensor")
     use = [s for s in ("left", "right") if None not in sides[s][:2]] if eye == "average" else [eye]
     if eye != "average" and None in sides[eye][:2]:
@@ -333,7 +353,7 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     if eye == "average" and not use and None in combined:
         raise InputError(f"{path}: line 1: no 'Gaze point X/Y' columns")
 
-    t, xs, ys, valid = [], [], [], []
+    t, xs, ys, valid, pupils = [], [], [], [], []
     needed = 1 + max(i for i in (time_col, sensor, *combined, *sides["left"], *sides["right"])
                      if i is not None)
     for k, row in enumerate(reader, start=2):
@@ -365,16 +385,21 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
             y = sum(b for _, b in ok) / len(ok) if ok else math.nan
         else:
             x, y = num(combined[0]), num(combined[1])
+        sizes = [num(pupil_cols[s]) for s in (use or ("left", "right"))
+                 if pupil_cols[s] is not None]
+        sizes = [v for v in sizes if math.isfinite(v) and v > 0]
         t.append(stamp * scale)
         xs.append(x)
         ys.append(y)
-        valid.append(math.isfinite(x) and math.isfinite(y))
+        pupils.append(sum(sizes) / len(sizes) if sizes else math.nan)
+        valid.append(math.isfinite(x) and math.isfinite(y) and (x, y) != (0.0, 0.0))
     t = np.asarray(t)
     if t.size:
         t = t - t[0]
     _no_infinity(path, {"Gaze point X": xs, "Gaze point Y": ys}, None)
     dx, dy = geometry.degrees(np.asarray(xs), np.asarray(ys))
-    return finish(str(path), "tobii", t, dx, dy, valid, first_line=None)
+    return finish(str(path), "tobii", t, dx, dy, valid, first_line=None,
+                  pupil=pupils if any(p == p for p in pupils) else None)
 
 
 # --- EyeLink ASC --------------------------------------------------------------------------------
@@ -384,11 +409,13 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
                      eye: str = "average") -> Recording:
     """EyeLink ASC (``edf2asc``): sample lines ``time x y pupil`` (monocular) or
     ``time xl yl pl xr yr pr`` (binocular), ``.`` for missing; ``SAMPLES`` / ``START`` lines
-    say which eyes; ``EBLINK`` events mark the samples inside as invalid; screen pixels need
-    the geometry flags (``GAZE_COORDS`` messages give the pixel size if not)."""
+    say which eyes; ``EBLINK`` events mark the samples inside as invalid, and so do samples
+    at (0, 0) px or with pupil 0 (how some exports code a lost eye); screen pixels need
+    the geometry flags (``GAZE_COORDS`` messages give the pixel size if not). The pupil
+    size is kept (the mean of the eyes used)."""
     path = Path(path)
     text = _read_text(path)
-    t, xs, ys = [], [], []
+    t, xs, ys, pupils = [], [], [], []
     blinks: list[tuple[float, float]] = []
     eyes = None
     coords = None
@@ -415,18 +442,23 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
                     break  # flags such as '...' or 'C.R.' end the numeric part
             binocular = eyes == ("left", "right") or (eyes is None and len(vals) >= 6)
             if binocular and len(vals) >= 6:
-                left, right = (vals[0], vals[1]), (vals[3], vals[4])
+                left, right = (vals[0], vals[1], vals[2]), (vals[3], vals[4], vals[5])
                 pick = {"left": [left], "right": [right], "average": [left, right]}[eye]
-                ok = [p for p in pick if all(map(math.isfinite, p))]
+                # an eye is lost when its sample is missing, at (0, 0) px or has pupil 0
+                ok = [p for p in pick if all(map(math.isfinite, p[:2])) and p[:2] != (0, 0)
+                      and not p[2] <= 0]
                 x = sum(p[0] for p in ok) / len(ok) if ok else math.nan
                 y = sum(p[1] for p in ok) / len(ok) if ok else math.nan
+                size = sum(p[2] for p in ok) / len(ok) if ok else math.nan
             elif len(vals) >= 2:
                 x, y = vals[0], vals[1]
+                size = vals[2] if len(vals) >= 3 else math.nan
             else:
                 raise InputError(f"{path}: line {k}: a sample line needs time, x and y")
             t.append(stamp / 1000.0)
             xs.append(x)
             ys.append(y)
+            pupils.append(size)
             continue
         parts = line.split()
         if not parts:
@@ -457,13 +489,13 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
                          + (f" (GAZE_COORDS says {coords[2] - coords[0] + 1:g} x "
                             f"{coords[3] - coords[1] + 1:g} px)" if coords else ""))
     t = np.asarray(t)
-    valid = np.isfinite(xs) & np.isfinite(ys)
+    valid = np.isfinite(xs) & np.isfinite(ys) & ~lost_pixels(xs, ys)
     for start, end in blinks:
         valid[(t >= start) & (t <= end)] = False
     _no_infinity(path, {"x": xs, "y": ys}, None)
     x, y = geometry.degrees(np.asarray(xs), np.asarray(ys))
     return finish(str(path), "eyelink", t - t[0], x, y, valid, first_line=None,
-                  meta={"eyes": list(eyes or ())})
+                  meta={"eyes": list(eyes or ())}, pupil=pupils)
 
 
 # --- Pupil Labs ---------------------------------------------------------------------------------
