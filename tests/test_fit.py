@@ -219,3 +219,92 @@ def test_fitting_the_conversation_data_recovers_its_time_near_the_partner():
         options = AnalysisOptions(reference="fixed")
         synth = sequence_statistics([analyze(t, options) for t in turns])
         assert synth["share_near_reference"] == pytest.approx(real, abs=0.05), label
+
+
+PIXELS = ["--screen-px", "1920", "1080", "--screen-mm", "533", "301", "--distance-mm", "565"]
+
+
+def test_fitted_edges_stay_inside_what_a_model_file_may_hold():
+    from usdgaze.model.markov import edge_limits
+
+    seg = a_segment()
+    seg[0] = (SACCADE, {"duration_s": 0.00999, "magnitude_deg": 5.0, "direction_deg": 0.0})
+    model, _ = fit_model([seg], "m", "x")
+    edges = model.element("saccade", "duration_s").edges
+    assert edges[0] >= edge_limits("duration_s")[0] == 0.01
+    assert model.element("saccade", "duration_s").class_of(0.00999) == 0
+
+
+@pytest.mark.parametrize("reference", ["median", "node"])
+def test_a_300_hz_recording_fits_with_default_options(run_usdgaze, tmp_path, reference):
+    from tests.synthetic import a_fast_tracker_recording
+
+    rec = a_fast_tracker_recording(tmp_path / "fast.csv", rate=300.0, seconds=40.0)
+    out = tmp_path / "m.json"
+    r = run_usdgaze("fit", rec, "--emotion", "x", "--reference", reference, "-o", out)
+    assert r.code == 0, r.err
+    data = json.loads(out.read_text())
+    assert min(data["elements"]["saccade"]["duration_s"]["edges"]) >= 0.01
+
+
+@pytest.mark.parametrize("reference", ["median", "node"])
+def test_blinks_coded_as_zero_pixels_and_pupil_zero_are_fitted(run_usdgaze, tmp_path,
+                                                               reference):
+    from tests.synthetic import a_fast_tracker_recording
+
+    rec = a_fast_tracker_recording(tmp_path / "el.csv", rate=1000.0, seconds=40.0,
+                                   pixels=True)
+    out = tmp_path / "m.json"
+    r = run_usdgaze("fit", rec, "--format", "pixels", *PIXELS, "--emotion", "x",
+                    "--reference", reference, "-o", out)
+    assert r.code == 0, r.err
+    prov = json.loads(out.read_text())["provenance"]
+    assert "blink_chains_from" not in prov  # the recording's own blinks, not a fallback
+    from usdgaze.cli.inspect import load
+    from usdgaze.model.literature import mean_value
+
+    chain = load(str(out)).element("blink", "interval_s")
+    assert mean_value(chain) == pytest.approx(4.0, rel=0.2)  # one blink every 4 s
+
+
+def test_blink_intervals_cut_by_the_recordings_ends_count_at_the_observed_rate():
+    from usdgaze.model.literature import mean_value
+
+    def blinking(n, every):
+        seg = []
+        for k in range(n):
+            seg.append((SACCADE, {"duration_s": 0.5, "magnitude_deg": 5.0, "direction_deg": 0.0}))
+            seg.append((FIXATION, {"duration_s": every - 0.6, "magnitude_deg": 0.7}))
+            seg.append((BLINK, {"duration_s": 0.1, "interval_s": every if k else float("nan")}))
+        return seg
+
+    # one subject blinks every 3 s for 60 s; another, 80 s without a blink
+    segments = [blinking(20, 3.0), [(SACCADE, {"duration_s": 40.0, "magnitude_deg": 5.0,
+                                               "direction_deg": 0.0}),
+                                    (FIXATION, {"duration_s": 40.0, "magnitude_deg": 0.5})]]
+    naive, _ = fit_model(segments, "m", "x")
+    cut, _ = fit_model(segments, "m", "x", blink_interval_censored=[1.5, 1.5, 80.0])
+    observed_per_blink = (19 * 3.0 + 1.5 + 1.5 + 80.0) / 20
+    assert mean_value(naive.element("blink", "interval_s")) < 4.0  # the 80 s are lost
+    assert mean_value(cut.element("blink", "interval_s")) == pytest.approx(
+        observed_per_blink, rel=0.02)
+
+
+def test_a_single_blink_still_fits_its_chains_and_none_takes_them_from_neutral():
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.io.recording import finish
+    from usdgaze.model.builtin import load_builtin
+
+    rng = np.random.default_rng(2)
+    t = np.arange(0, 20, 0.002)
+    x = np.where(t % 1.0 < 0.6, 0.0, 6.0) + rng.normal(0, 0.02, t.size)
+    y = rng.normal(0, 0.02, t.size)
+    one = (t < 7.0) | (t >= 7.12)
+    model = fit_recordings([finish("one", "generic", t, x, y, one, first_line=None)],
+                           "m", "x")
+    assert "blink_chains_from" not in model.provenance
+    assert model.element("blink", "interval_s").edges[-1] >= 7.0
+    none = fit_recordings([finish("none", "generic", t, x, y, np.ones(t.size, bool),
+                                  first_line=None)], "m", "x")
+    assert none.provenance["blink_chains_from"]["model"] == "neutral"
+    assert none.elements["blink"] == load_builtin("neutral").elements["blink"]

@@ -117,7 +117,8 @@ def build_all(data: Path) -> list[MarkovModel]:
     for rel in BLINK_RECORDINGS:
         blink_source += read_recordings(data / rel)
     # Free viewing supplies the blinks only; its gaze chains are not used.
-    blink_model = fit_recordings(blink_source, "blinks", "free-viewing", free)
+    blink_model = fit_recordings(blink_source, "blinks", "free-viewing", free,
+                                 censor_blink_intervals=False)
     speak = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="SPEAK")
     listen = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="LISTEN")
 

@@ -106,6 +106,22 @@ def segments_of(analyses: Sequence[Analysis]):
     return out
 
 
+def blink_interval_cuts(analyses: Sequence[Analysis]) -> list[float]:
+    """The gaps between blinks cut by the ends of each fitting segment: from its start to
+    the first blink's onset, from the last onset to its end, or the whole segment when it
+    holds no blink. Each is a lower bound on a blink interval (right-censored)."""
+    cuts = []
+    for a in analyses:
+        for run in split_at_losses(a.sequences):
+            start, end = run[0].t_start, run[-1].t_end
+            onsets = [s.t_start for s in run if s.state == BLINK]
+            if onsets:
+                cuts += [onsets[0] - start, end - onsets[-1]]
+            else:
+                cuts.append(end - start)
+    return [c for c in cuts if c > 0]
+
+
 def analysis_provenance(opts: AnalysisOptions) -> dict:
     """The analysis options a model records. The detector is named unless it is the original
     ``ek2003``: models fitted before there was a choice (the built-ins) carry no such key,
@@ -127,11 +143,15 @@ def file_digest(path: str) -> str:
 def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
                    opts: AnalysisOptions = AnalysisOptions(), alpha: float = DEFAULT_ALPHA,
                    classes: Mapping = DEFAULT_CLASSES, description: str = "",
-                   blinks_from: MarkovModel | None = None) -> MarkovModel:
+                   blinks_from: MarkovModel | None = None,
+                   censor_blink_intervals: bool = True) -> MarkovModel:
     """Analyse every recording and fit one model, pooling them.
 
     ``blinks_from`` supplies the blink chains (duration, interval) when the recordings hold
-    no blinks, or should not define them (fixation lists, for instance).
+    no blinks, or should not define them (fixation lists, for instance). Recordings
+    without a single blink take them from the built-in ``neutral`` model, and the model's
+    provenance says so. ``censor_blink_intervals`` counts the gaps cut by the recordings'
+    ends (``blink_interval_cuts``); the built-ins were fitted without.
     """
     sources = sorted({rec.source for rec in recordings})
     # Hash the source files on the other core while the analysis runs (hashlib releases
@@ -152,14 +172,25 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
         "segments": len(analyses),
         "seconds": round(sum(r.duration_s for r in recordings), 3),
     }
+    if blinks_from is None and not any(s.state == BLINK for a in analyses
+                                       for s in a.sequences):
+        from usdgaze.model.builtin import load_builtin
+
+        blinks_from = load_builtin("neutral")
+        provenance["blink_chains_from_why"] = "the recordings hold no blinks"
     if blinks_from is not None:
         provenance["blink_chains_from"] = {"model": blinks_from.name, "sha256": blinks_from.sha256}
+    cuts = []
+    if censor_blink_intervals and blinks_from is None:
+        cuts = blink_interval_cuts(analyses)
+        provenance["blink_intervals"] = "Kaplan-Meier, gaps cut by the recordings' ends censored"
     model, counts = fit_model(segments_of(analyses), name, emotion, classes=classes,
                               alpha=alpha, node_s=opts.node_s,
                               threshold_deg=opts.threshold_deg, description=description,
                               provenance=provenance,
                               blink_chains=None if blinks_from is None
-                              else blinks_from.elements["blink"])
+                              else blinks_from.elements["blink"],
+                              blink_interval_censored=cuts)
     return model
 
 

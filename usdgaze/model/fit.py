@@ -20,7 +20,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from usdgaze.errors import InputError
-from usdgaze.model.markov import ELEMENTS, STATES, ElementChain, MarkovModel
+from usdgaze.model.markov import ELEMENTS, STATES, ElementChain, MarkovModel, edge_limits
 
 DEFAULT_ALPHA = 0.5
 
@@ -52,18 +52,23 @@ DEFAULT_CLASSES: dict[tuple[str, str], ClassSpec] = {
 Segment = Sequence[tuple[int, Mapping[str, float]]]
 
 
-def fitted_edges(spec: ClassSpec, values: np.ndarray) -> np.ndarray:
-    """The spec's edges with the open ends stretched to the smallest / largest value seen."""
+def fitted_edges(spec: ClassSpec, values: np.ndarray,
+                 limits: tuple[float, float] = (-math.inf, math.inf)) -> np.ndarray:
+    """The spec's edges with the open ends stretched to the smallest / largest value seen,
+    never past ``limits`` (what a model file may hold: a 3-sample saccade at 300 Hz lasts
+    0.00999 s, under the 10 ms floor, and falls in the first class instead)."""
     edges = np.asarray(spec.edges, dtype=float).copy()
     if spec.scale == "circular" or values.size == 0:
         return edges
     lo, hi = float(values.min()), float(values.max())
+    floor, ceiling = limits
     if hi > edges[-1]:
-        edges[-1] = hi * (1 + 1e-9)
+        edges[-1] = min(hi * (1 + 1e-9), ceiling)
         if spec.scale == "log":
             edges[-1] = _log_uniform_top(edges[-2], values[values >= edges[-2]], edges[-1])
     if lo < edges[0]:
         edges[0] = max(lo, 1e-3) if spec.scale == "log" else lo
+        edges[0] = max(edges[0], floor)
     return edges
 
 
@@ -118,11 +123,14 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
     with them the complete durations are reweighted to the Kaplan-Meier class masses.
     """
     values = np.asarray([v for run in runs for v, _ in run], dtype=float)
+    cut = np.asarray(censored if censored is not None else [], dtype=float)
+    limits = edge_limits(where.rsplit(".", 1)[-1])
     if values.size == 0:
+        if cut.size:
+            return _censored_only_chain(spec, cut, limits)
         raise InputError(f"no {where.replace('.', ' ')} values in the recordings; cannot fit "
                          "its chain")
-    cut = np.asarray(censored if censored is not None else [], dtype=float)
-    edges = fitted_edges(spec, values)
+    edges = fitted_edges(spec, values, limits)
     chain = ElementChain(edges=edges, scale=spec.scale, initial=np.full(len(edges) - 1, 1.0),
                          transitions=np.eye(len(edges) - 1))
     n = chain.n_classes
@@ -148,6 +156,44 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
     initial = (first + alpha * marginal) / (first.sum() + alpha)
     return ElementChain(edges=edges, scale=spec.scale, initial=initial,
                         transitions=smoothed_rows(counts, marginal, alpha))
+
+
+def _censored_only_chain(spec: ClassSpec, cut: np.ndarray,
+                         limits: tuple[float, float]) -> ElementChain:
+    """A chain from lower bounds alone (every occurrence was cut by a recording's end):
+    all that is known is "at least as long as the longest", so the class of the longest
+    bound takes the mass, and the rows are that marginal."""
+    edges = fitted_edges(spec, cut, limits)
+    n = len(edges) - 1
+    chain = ElementChain(edges=edges, scale=spec.scale, initial=np.full(n, 1.0 / n),
+                         transitions=np.full((n, n), 1.0 / n))
+    marginal = np.zeros(n)
+    marginal[chain.class_of(float(cut.max()))] = 1.0
+    return ElementChain(edges=edges, scale=spec.scale, initial=marginal,
+                        transitions=np.tile(marginal, (n, 1)))
+
+
+def with_mean(chain: ElementChain, mean: float, element: str) -> ElementChain:
+    """The chain with its edges scaled so the long-run mean of its draws is ``mean``.
+
+    Blink intervals: the Kaplan-Meier masses place the gaps the recordings' ends cut only
+    as far as the longest gap seen whole, and pooled subjects differ (one blinks every
+    3 s, another not once in 80 s). The observed time per blink, cut gaps included, is
+    the rate's own estimate (exposure over events), so the shape comes from the classes
+    and the scale from the rate.
+    """
+    from dataclasses import replace
+
+    from usdgaze.model.literature import mean_value
+
+    now = mean_value(chain)
+    if not (math.isfinite(mean) and mean > 0 and now > 0):
+        return chain
+    lo, hi = edge_limits(element)
+    edges = np.clip(chain.edges * (mean / now), lo, hi)
+    if np.any(np.diff(edges) <= 0):
+        return chain
+    return replace(chain, edges=edges)
 
 
 def kaplan_meier_masses(durations: np.ndarray, censored: np.ndarray,
@@ -226,11 +272,15 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
               alpha: float = DEFAULT_ALPHA, node_s: float = 0.1, threshold_deg: float = 2.0,
               description: str = "", provenance: dict[str, Any] | None = None,
               blink_chains: Mapping[str, ElementChain] | None = None,
+              blink_interval_censored: Sequence[float] = (),
               ) -> tuple[MarkovModel, Counts]:
     """Fit a model from sequences of several recordings (pooled per label).
 
     ``blink_chains`` (duration and interval) replace fitting the blink elements, for
-    recordings whose blinks are missing or unreliable.
+    recordings whose blinks are missing or unreliable. ``blink_interval_censored`` are the
+    gaps between blinks cut by a recording's ends (lower bounds of an interval: before the
+    first blink, after the last, a whole recording without one); with them the interval
+    classes carry the Kaplan-Meier masses, as durations do (decision 009).
     """
     if not (math.isfinite(alpha) and alpha > 0):
         raise InputError("--alpha: smoothing must be a positive number")
@@ -272,6 +322,9 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
                         vals.append((o[el], 1.0))
                 if vals:
                     runs[(state, el)].append(vals)
+    cut_intervals = [float(v) for v in blink_interval_censored if math.isfinite(v) and v > 0]
+    if cut_intervals and runs[("blink", "duration_s")]:
+        censored[("blink", "interval_s")] += cut_intervals
     if marginal.sum() == 0:
         raise InputError("the recordings hold no sequences to fit")
     for state_i, state in enumerate(STATES[:2]):
@@ -285,11 +338,16 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
         if state == "blink" and blink_chains is not None:
             elements[state][el] = blink_chains[el]
             continue
-        if state == "blink" and not element_runs:
+        if state == "blink" and not element_runs and not censored[(state, el)]:
             raise InputError("the recordings hold no blinks; take the blink chains from another "
                              "model with --blinks-from MODEL (a file or a built-in name)")
         elements[state][el] = _chain(classes[(state, el)], element_runs, alpha,
                                      f"{state}.{el}", censored[(state, el)] or None)
+    if cut_intervals and "interval_s" in elements["blink"] and blink_chains is None:
+        n_blinks = sum(s == STATES.index("blink") for seg in segments for s, _ in seg)
+        seen = sum(v for r in runs[("blink", "interval_s")] for v, _ in r) + sum(cut_intervals)
+        elements["blink"]["interval_s"] = with_mean(elements["blink"]["interval_s"],
+                                                    seen / max(n_blinks, 1), "interval_s")
     n_seq = {state: int(marginal[i]) for i, state in enumerate(STATES)}
     provenance = dict(provenance or {})
     provenance["sequences"] = n_seq

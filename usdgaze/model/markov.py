@@ -50,6 +50,11 @@ ROW_TOLERANCE = 1e-6
 # hour, no eye turns more than 180 degrees.
 _EDGE_RANGES = {"duration_s": (0.01, 3600.0), "interval_s": (0.01, 3600.0),
                 "magnitude_deg": (0.0, 180.0)}
+
+
+def edge_limits(element: str) -> tuple[float, float]:
+    """The range a model file's class edges of ``element`` must lie in."""
+    return _EDGE_RANGES.get(element, (-math.inf, math.inf))
 _TOP_KEYS = {"format", "version", "name", "emotion", "description", "node_s", "threshold_deg",
              "states", "initial", "transitions", "elements", "provenance"}
 _ELEMENT_KEYS = {"scale", "edges", "initial", "transitions"}
