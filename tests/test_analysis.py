@@ -281,3 +281,14 @@ def test_where_the_reader_has_the_pupil_its_drop_widens_the_blink():
     assert with_pupil[0].t_end == pytest.approx(1.16, abs=0.002)
     assert without[0].t_start > 0.99 and without[0].t_end < 1.11
     assert with_pupil[0].covered_s == pytest.approx(0.1, abs=0.002)
+
+
+def test_an_unknown_detector_is_refused_in_one_line(run_usdgaze, tmp_path):
+    from tests.synthetic import a_fittable_recording
+
+    rec = a_fittable_recording(tmp_path / "rec.csv", seconds=20)
+    out = tmp_path / "e.csv"
+    r = run_usdgaze("analyze", rec, "--detector", "magic", "--events-csv", out)
+    assert r.code == 2 and r.err.count("\n") == 1
+    assert "--detector: 'magic' is not one of pso, ek2003" in r.err
+    assert not out.exists()

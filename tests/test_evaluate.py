@@ -65,9 +65,16 @@ def test_the_evaluate_command_reports_and_writes_json(run_usdgaze, tmp_path):
     out = tmp_path / "e.json"
     r = run_usdgaze("evaluate", "detection", "--data", SHARED_DATA, "--json", out)
     assert r.code == 0, r.err
-    assert "saccade F1" in r.out
+    assert "saccade F1" in r.out and "IoU >= 0.5" in r.out
+    lines = r.out.splitlines()
+    assert sum(line.startswith("lookAtPoint_EL_S") for line in lines) == 6  # per file
+    assert any(line.startswith("pooled: ") and "duration ratio" in line for line in lines)
     data = json.loads(out.read_text())
-    assert data["detection"]["refined"]["saccade_f1"] >= 0.92
+    det = data["detection"]["refined"]
+    assert det["saccade_f1"] >= 0.95 and det["saccade_iou_f1"] >= 0.90
+    assert len(det["files"]) == 6
+    pooled = det["pooled"]["saccade"]
+    assert pooled["iou"]["tp"] <= pooled["overlap"]["tp"]  # the strict rule matches fewer
 
 
 def test_evaluate_without_the_data_exits_4(run_usdgaze, tmp_path):
