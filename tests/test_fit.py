@@ -308,3 +308,24 @@ def test_a_single_blink_still_fits_its_chains_and_none_takes_them_from_neutral()
                                   first_line=None)], "m", "x")
     assert none.provenance["blink_chains_from"]["model"] == "neutral"
     assert none.elements["blink"] == load_builtin("neutral").elements["blink"]
+
+
+@needs_data
+def test_a_model_fitted_on_the_irf_recordings_blinks_at_their_rate():
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions, analyze_all
+    from usdgaze.io.trackers import read_recordings
+    from usdgaze.synth.curves import synthesize
+    from usdgaze.synth.rng import Streams
+
+    recs = [r for k in range(1, 7) for r in read_recordings(
+        SHARED_DATA / "irf_lookAtPoint_EL" / f"lookAtPoint_EL_S{k}.npy")]
+    opts = AnalysisOptions(reference="node")
+    real = sum(s.state == BLINK for a in analyze_all(recs, opts) for s in a.sequences)
+    real_per_min = real / (sum(r.duration_s for r in recs) / 60)
+    model = fit_recordings(recs, "irf", "free-viewing", opts)
+    generated = len(synthesize(model, 7200.0, Streams(1, "rate", "irf")).timeline.blinks) / 120
+    assert generated == pytest.approx(real_per_min, rel=0.2)
+    naive = fit_recordings(recs, "irf", "free-viewing", opts, censor_blink_intervals=False)
+    assert len(synthesize(naive, 7200.0, Streams(1, "rate", "irf")).timeline.blinks) / 120 \
+        > 2 * real_per_min  # what the uncensored intervals made of it (issue 16)
