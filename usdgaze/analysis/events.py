@@ -256,14 +256,19 @@ def detect_edges(t, yaw, pitch, valid, min_amplitude_deg: float, pupil=None
     n_settle = max(2, int(round(SETTLE_S / dt)))
     settled = _settled(calm, n_settle) if calm.size >= n_settle else np.zeros(0, bool)
     pso_max, pso_min = int(round(PSO_MAX_S / dt)), max(1, int(round(PSO_MIN_S / dt)))
-    guard = [(e.t_start - NEW_GUARD_S, e.t_end + NEW_GUARD_S) for e in blinks]
+    # blinks are in time order and apart: a core meets one when the first guard ending
+    # after the core's start begins before its end
+    guard_lo = np.array([e.t_start - NEW_GUARD_S for e in blinks])
+    guard_hi = np.array([e.t_end + NEW_GUARD_S for e in blinks])
     saccades, psos = [], []
     busy_until = 0  # the samples of the last saccade and its PSO
     n = t.size
+    reach = int(round(0.1 / dt))  # how far past its core a saccade may still be landing
     for a, b in cores:
         if a < busy_until or t[b - 1] - t[a] + dt < MIN_SACCADE_S:
             continue
-        if any(lo <= t[b - 1] and t[a] <= hi for lo, hi in guard):
+        g = int(np.searchsorted(guard_hi, t[a]))
+        if g < guard_lo.size and guard_lo[g] <= t[b - 1]:
             continue
         i0 = max(a - 1, 0)
         if not valid[i0] or b >= n or not valid[b]:
@@ -272,10 +277,11 @@ def detect_edges(t, yaw, pitch, valid, min_amplitude_deg: float, pupil=None
         norm = math.hypot(d_yaw, d_pitch)
         if norm == 0:
             continue
-        along = (vy * d_yaw + vp * d_pitch) / norm  # the velocity toward the target
         peak = a + int(np.argmax(speed[a:b]))
-        stop = np.flatnonzero(~(along[peak:] > 0))
-        c = peak + (int(stop[0]) if stop.size else n - peak)
+        w = min(n, b + reach)
+        along = (vy[peak:w] * d_yaw + vp[peak:w] * d_pitch) / norm  # velocity toward the target
+        stop = np.flatnonzero(~(along > 0))
+        c = peak + (int(stop[0]) if stop.size else w - peak)
         c = min(max(c, peak + 1), n - 1)
         end = c
         if c < settled.size:
@@ -308,7 +314,7 @@ def sample_events(rec, opts) -> list[Event]:
         events += detect_saccades(rec.t, yaw, pitch, rec.valid, opts.threshold_deg, blinks)
         return sorted(events, key=lambda e: e.t_start)
     saccades, psos, blinks = detect_edges(rec.t, yaw, pitch, rec.valid, opts.threshold_deg,
-                                          getattr(rec, "pupil", None))
+                                          rec.pupil)
     return sorted(blinks + saccades + psos, key=lambda e: e.t_start)
 
 
