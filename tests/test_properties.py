@@ -367,3 +367,58 @@ def test_the_validator_never_crashes_on_a_mutated_layer(changes, suffix):
             if code == 4:
                 assert len(err.getvalue().strip().splitlines()) == 1
     _ = Fraction
+
+
+# --- sample-level detection on any recording -------------------------------------------------
+
+
+@examples(30)
+@given(seed=st.integers(0, 2**31 - 1), rate=st.sampled_from([200.0, 250.0, 300.0, 500.0, 1000.0]),
+       seconds=st.floats(0.05, 8.0), loss_share=st.floats(0.0, 0.6),
+       with_pupil=st.booleans())
+def test_detected_events_tile_the_recording_for_any_signal(seed, rate, seconds, loss_share,
+                                                           with_pupil):
+    """Saccades, PSOs and blinks of the ``pso`` detector on random walks with jumps, losses
+    and pupil drops: inside the recording, in time order, a PSO starts where its saccade
+    ends, no two events of the saccade / PSO kinds overlap, every lost sample lies in a
+    blink, and a blink's covered time never exceeds its span."""
+    from usdgaze.analysis.events import PSO, blink_runs, sample_events
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.errors import InputError
+    from usdgaze.io.recording import finish
+    from usdgaze.model.markov import SACCADE
+
+    rng = np.random.default_rng(seed)
+    n = max(2, int(seconds * rate))
+    t = np.arange(n) / rate
+    jumps = (rng.random((2, n)) < 3.0 / rate) * rng.normal(0, 8, (2, n))
+    x, y = np.cumsum(jumps + rng.normal(0, 0.05, (2, n)), axis=1)
+    valid = np.ones(n, bool)
+    for start in rng.integers(0, n, size=int(loss_share * 10)):
+        valid[start:start + int(rng.integers(1, max(2, int(0.3 * rate))))] = False
+    if not valid.any():
+        valid[0] = True
+    pupil = (np.where(rng.random(n) < 0.02, 0.0, rng.uniform(500, 1500, n))
+             if with_pupil else None)
+    try:
+        rec = finish("random", "generic", t, x, y, valid, first_line=None, pupil=pupil)
+    except InputError:  # refused by the readers' checks (every sample lost): not ours
+        return
+    events = sample_events(rec, AnalysisOptions(reference="node"))
+    end = float(rec.t[-1]) + 1.0 / rec.rate_hz + 1e-9
+    assert all(float(rec.t[0]) - 1e-9 <= e.t_start < e.t_end <= end for e in events)
+    assert [e.t_start for e in events] == sorted(e.t_start for e in events)
+    moves = [e for e in events if e.state in (SACCADE, PSO)]
+    for a, b in zip(moves, moves[1:]):
+        assert a.t_end <= b.t_start + 1e-9
+        if b.state == PSO:
+            assert a.state == SACCADE and a.t_end == b.t_start
+    blinks = [e for e in events if e.state == BLINK]
+    for e in blinks:
+        assert 0 < e.covered_s <= e.t_end - e.t_start + 1e-9
+    # every run of lost samples long enough to be a blink (MIN_BLINK_S) lies in one
+    inside = np.zeros(n, bool)
+    for e in blinks:
+        inside[e.i_start:e.i_end] = True
+    for a, b in blink_runs(rec.t, rec.valid, 1.0 / rec.rate_hz):
+        assert inside[a:b].all()
