@@ -80,3 +80,20 @@ def test_the_evaluate_command_reports_and_writes_json(run_usdgaze, tmp_path):
 def test_evaluate_without_the_data_exits_4(run_usdgaze, tmp_path):
     r = run_usdgaze("evaluate", "coherency", "--data", tmp_path / "nope")
     assert r.code == 4 and "not found" in r.err
+
+
+@needs_data
+def test_free_viewing_models_are_measured_against_their_recordings(run_usdgaze, tmp_path):
+    out = tmp_path / "f.json"
+    r = run_usdgaze("evaluate", "freeviewing", "--data", SHARED_DATA, "--json", out)
+    assert r.code == 0, r.err
+    assert r.out.count("free viewing, fitted with --reference") == 2
+    data = json.loads(out.read_text())["freeviewing"]
+    real = data["real"]
+    # the IRF look-at-point task and GazeBase video viewing: gaze all over the screen
+    assert 0.03 < real["share_within_2deg"] < 0.1
+    assert 45 < real["saccades_per_min"] < 75 and 4 < real["blinks_per_min"] < 8
+    median = data["references"]["median"]
+    # blinks at the recordings' rate (censored intervals); the time near the reference too
+    assert median["meets"]["blinks_per_min"] and median["meets"]["share_within_2deg"]
+    assert data["references"]["node"]["meets"]["blinks_per_min"]

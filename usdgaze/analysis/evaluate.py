@@ -221,6 +221,63 @@ def evaluate_detection(data_dir, refine: bool = True) -> dict:
             "pooled": pooled, "files": per_file}
 
 
+# --- free viewing: what a model fitted on it generates ---------------------------------------
+
+FREE_VIEWING_FILES = IRF_FILES + ["gazebase_vd1/S_1001_S1_VD1.csv"]
+FREE_VIEWING_TARGETS = {"share_within_2deg": 0.1, "saccades_per_min": 0.25,
+                        "blinks_per_min": 0.2}  # absolute, relative, relative (issue 16)
+
+
+def _viewing_statistics(recordings, references) -> dict:
+    """Share of valid samples within 2 deg of each recording's reference, saccades >= 2 deg
+    and blinks per minute by the sample-level detector."""
+    from usdgaze.analysis.events import sample_events
+    from usdgaze.analysis.pipeline import AnalysisOptions, theta_deg, to_yaw_pitch
+
+    near = total = saccades = blinks = 0
+    minutes = 0.0
+    for rec, ref in zip(recordings, references):
+        yaw, pitch = to_yaw_pitch(rec.x[rec.valid], rec.y[rec.valid])
+        if ref is None:
+            ref = (float(np.median(yaw)), float(np.median(pitch)))
+        near += int((theta_deg(yaw, pitch, ref[0], ref[1]) < 2.0).sum())
+        total += yaw.size
+        events = sample_events(rec, AnalysisOptions(reference="node"))
+        saccades += sum(e.state == SACCADE for e in events)
+        blinks += sum(e.state == BLINK for e in events)
+        minutes += rec.duration_s / 60.0
+    return {"share_within_2deg": near / total, "saccades_per_min": saccades / minutes,
+            "blinks_per_min": blinks / minutes}
+
+
+def evaluate_free_viewing(data_dir, minutes: float = 30.0, seed: int = 2) -> dict:
+    """Models fitted on the free-viewing recordings (IRF and GazeBase) with each reference,
+    against the recordings: time within 2 deg of the reference (the recording's median gaze;
+    for the generated subject, the reference itself), saccade and blink rates, all measured
+    by the same detector on ``minutes`` of generated motion at 1000 Hz."""
+    from pathlib import Path
+
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.io.trackers import read_recordings
+
+    recs = [r for rel in FREE_VIEWING_FILES for r in read_recordings(Path(data_dir) / rel)]
+    real = _viewing_statistics(recs, [None] * len(recs))
+    out = {"recordings": [Path(f).name for f in FREE_VIEWING_FILES], "real": real,
+           "generated_minutes": minutes, "targets": FREE_VIEWING_TARGETS, "references": {}}
+    for reference in ("node", "median"):
+        model = fit_recordings(recs, f"free-{reference}", "free-viewing",
+                               AnalysisOptions(reference=reference))
+        motion = motion_recording(model, minutes / 60.0, seed, rate_hz=1000.0)
+        gen = _viewing_statistics([motion], [(0.0, 0.0)])
+        meets = {"share_within_2deg": abs(gen["share_within_2deg"] - real["share_within_2deg"])
+                 <= FREE_VIEWING_TARGETS["share_within_2deg"]}
+        for key in ("saccades_per_min", "blinks_per_min"):
+            meets[key] = abs(gen[key] / real[key] - 1.0) <= FREE_VIEWING_TARGETS[key]
+        out["references"][reference] = gen | {"meets": meets}
+    return out
+
+
 # --- likelihood: first-order against order-0 ----------------------------------------------------
 
 

@@ -10,6 +10,8 @@ detection   against the human labels of the IRF recordings, per file and pooled:
 coherency   held-out log-likelihood per event, first-order chains against order-0
 recovery    fit -> generate 10 h -> analyse -> refit: total-variation distance per row
 realism     synthetic against real participants: KS distances and time near the partner
+freeviewing models fitted on the free-viewing recordings (--reference node and median):
+            time within 2 deg of the reference, saccade and blink rates, generated vs real
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import json
 import sys
 from pathlib import Path
 
-KINDS = ("detection", "coherency", "recovery", "realism", "all")
+KINDS = ("detection", "coherency", "recovery", "realism", "freeviewing", "all")
 
 
 def register(sub) -> None:
@@ -106,6 +108,18 @@ def run(args) -> int:
                 print(f"realism {label}: " + "; ".join(parts)
                       + f"; share near partner {share['synthetic']:.3f} vs real "
                         f"{share['real']:.3f}")
+        elif kind == "freeviewing":
+            r = ev.evaluate_free_viewing(data)
+            results[kind] = r
+            real = r["real"]
+            for ref, row in r["references"].items():
+                met = [k for k, v in row["meets"].items() if v]
+                print(f"free viewing, fitted with --reference {ref}: within 2 deg of the "
+                      f"reference {row['share_within_2deg']:.3f} (real "
+                      f"{real['share_within_2deg']:.3f}), saccades "
+                      f"{row['saccades_per_min']:.1f}/min ({real['saccades_per_min']:.1f}), "
+                      f"blinks {row['blinks_per_min']:.1f}/min ({real['blinks_per_min']:.1f}); "
+                      f"targets met: {', '.join(met) if met else 'none'}")
     if args.json:
         from usdgaze.io.atomic import write_text_atomic
 
