@@ -48,7 +48,8 @@ class AnalysisOptions:
         if self.reference not in REFERENCES:
             raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
         if self.detector not in DETECTORS:
-            raise InputError(f"--detector: '{self.detector}' is not one of {', '.join(DETECTORS)}")
+            raise InputError(f"--detector: '{self.detector}' is not one of "
+                             f"{', '.join(DETECTORS)}")
         for name in ("node_rate_hz", "node_ms", "threshold_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

@@ -8,8 +8,9 @@ The events CSV has one row per sequence: state,t_start,t_end,magnitude_deg,direc
 (state saccade, fixation or blink; seconds from the recording's start; direction 0 = the
 subject's left, 90 = up). With --reference node at sample level, the post-saccadic
 oscillations are rows of their own (state pso, between a saccade and the fixation after
-it); fitting counts their time in that fixation. The nodes CSV: t_start,t_end,state,theta_deg. A file holding
-several recordings (fixation lists) adds a column naming each row's recording.
+it); fitting counts their time in that fixation. The nodes CSV:
+t_start,t_end,state,theta_deg. A file holding several recordings (fixation lists) adds a
+column naming each row's recording.
 """
 
 from __future__ import annotations
