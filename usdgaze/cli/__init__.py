@@ -79,7 +79,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _json_wanted(args_in: list[str], args) -> tuple[str | None, dict] | None:
+    """(command, what it was run on) when the run asked for a ``--json`` report."""
+    from usdgaze.cli import json_report
+
+    command = getattr(args, "command", None)
+    if args is None:  # the arguments did not parse: look for the flag itself
+        command = next((a for a in args_in if a in COMMANDS), None)
+        wanted = "--json" in args_in
+    else:
+        wanted = getattr(args, "json", None) is True
+    if not wanted or command not in json_report.COMMANDS:
+        return None
+    subject = {key: str(getattr(args, key)) for key in ("path", "layer", "manifest")
+               if getattr(args, key, None) is not None}
+    return command, subject
+
+
+def _fail_json(args_in: list[str], args, message: str, code: int) -> None:
+    wanted = _json_wanted(args_in, args)
+    if wanted is not None:
+        from usdgaze.cli import json_report
+
+        json_report.failure(wanted[0], wanted[1], message, code)
+
+
 def _run(args_in: list[str]) -> int:
+    from usdgaze.cli import json_report
+
+    json_report.reset()
+    args = None
     try:
         parser = build_parser()
         try:
@@ -89,12 +118,15 @@ def _run(args_in: list[str]) -> int:
         return int(args.run(args) or 0)
     except UsdgazeError as exc:
         prog = "usdgaze"
+        _fail_json(args_in, args, str(exc), exc.exit_code)
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
+        _fail_json(args_in, args, "interrupted", 130)
         print("usdgaze: interrupted", file=sys.stderr)
         return 130
     except Terminated:
+        _fail_json(args_in, args, "terminated", 143)
         print("usdgaze: terminated", file=sys.stderr)
         return 143
     except BrokenPipeError:

@@ -12,8 +12,6 @@ edited). Exit 0 identical or equivalent, 3 different or unverifiable.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
 
 def register(sub) -> None:
@@ -31,8 +29,9 @@ def run(args) -> int:
 
     result = audit_layer(args.layer, args.models)
     if args.json:
-        json.dump({"layer": args.layer, **result.as_dict()}, sys.stdout, indent=2)
-        print()
+        from usdgaze.cli.json_report import emit
+
+        emit({"layer": args.layer, **result.as_dict()})
     else:
         line = f"{args.layer}: {result.verdict}"
         if result.reason:

@@ -18,7 +18,6 @@ exit codes: 0 every shot done or up to date, 2 bad manifest or usage (nothing wr
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -63,8 +62,9 @@ def run(args) -> int:
     run = run_batch(manifest, args.jobs, args.only, progress)
     written = write_summary(run, target, manifest, merge=bool(args.only))
     if args.json:
-        json.dump(written, sys.stdout, indent=2)
-        print()
+        from usdgaze.cli.json_report import emit
+
+        emit(written)
     elif not args.quiet:
         print(f"{run['generated']} generated, {run['skipped']} up to date, "
               f"{run['failed']} failed; summary {target}")

@@ -13,7 +13,6 @@ realism     synthetic against real participants: KS distances and time near the 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -78,8 +77,9 @@ def run(args) -> int:
                       + f"; share near partner {share['synthetic']:.3f} vs real "
                         f"{share['real']:.3f}")
     if args.json:
+        from usdgaze.cli.json_report import dumps
         from usdgaze.io.atomic import write_text_atomic
 
-        write_text_atomic(args.json, json.dumps(results, indent=2, default=float) + "\n")
+        write_text_atomic(args.json, dumps(results, indent=2, default=float) + "\n")
     sys.stdout.flush()
     return 0

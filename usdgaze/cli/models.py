@@ -8,8 +8,6 @@ example:
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
 
 def register(sub) -> None:
@@ -34,7 +32,9 @@ def run(args) -> int:
             "notes": prov.get("notes", []),
         })
     if args.json:
-        json.dump(rows, sys.stdout, indent=2)
+        from usdgaze.cli.json_report import emit
+
+        emit(rows)
         print()
         return 0
     for r in rows:

@@ -15,8 +15,6 @@ Exit 0 clean, 3 when any error-severity finding (warnings too with --strict), 2 
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 
@@ -32,19 +30,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from usdgaze.errors import UsdgazeError
-
-    try:
-        return _run(args)
-    except UsdgazeError as exc:
-        if args.json:  # a farm reading stdout still gets a report
-            json.dump({"path": str(args.path), "status": "error", "error": str(exc),
-                       "exit_code": exc.exit_code}, sys.stdout, indent=2)
-            print()
-        raise
-
-
-def _run(args) -> int:
+    # a failure's --json report (a farm reading stdout still gets one) is cli.json_report's
     from usdgaze.errors import ReadError
 
     path = Path(args.path)
@@ -64,10 +50,11 @@ def _run(args) -> int:
     warnings = sum(f.severity == "warning" for f in findings)
     failed = errors > 0 or (args.strict and warnings > 0)
     if args.json:
-        json.dump({"path": str(path), "kind": kind, "status": "fail" if failed else "pass",
-                   "errors": errors, "warnings": warnings,
-                   "findings": [f.as_dict() for f in findings]}, sys.stdout, indent=2)
-        print()
+        from usdgaze.cli.json_report import emit
+
+        emit({"path": str(path), "kind": kind, "status": "fail" if failed else "pass",
+              "errors": errors, "warnings": warnings,
+              "findings": [f.as_dict() for f in findings]})
     else:
         for f in findings:
             where = " ".join(x for x in (f.prim, f.attribute) if x)

@@ -1,0 +1,84 @@
+"""What TDs rely on in composed USD (issue 17): strict JSON reports, ``.usd`` files,
+the GazeAPI plugin in USD's validation framework, time scales, audits through composition,
+the rotations that turn the eyes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from pxr import Sdf
+
+EYE_L = "/Character/Head/Eye_L"
+
+
+def strict_json(text: str):
+    """RFC 8259: no NaN / Infinity (Python's json module accepts them by default)."""
+
+    def refuse(constant):
+        raise ValueError(f"not strict JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def a_layer(run_usdgaze, path, *extra):
+    assert run_usdgaze("generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1048",
+                       "--fps", "24", "-o", path, "--quiet", *extra).code == 0
+    return path
+
+
+# -- 5: every --json output is strict JSON, in every exit path ---------------------------------
+
+
+def test_an_audit_report_with_a_missing_channel_is_strict_json(run_usdgaze, tmp_path):
+    layer = a_layer(run_usdgaze, tmp_path / "sh010.usda", "--lids", "follow")
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    prim = edited.GetPrimAtPath(EYE_L)
+    prim.RemoveProperty(prim.properties["usdgaze:upperLid"])
+    edited.Save()
+    r = run_usdgaze("audit", layer, "--json")
+    report = strict_json(r.out)
+    assert r.code == 3 and report["verdict"] == "different"
+    assert report["first_difference"]["time"] is None  # "no time", not NaN
+
+
+@pytest.mark.parametrize("args,code", [
+    (["audit", "{missing}", "--json"], 4),
+    (["audit", "--json"], 2),
+    (["audit", "{folder}", "--json"], 4),
+    (["validate", "{missing}", "--json"], 4),
+    (["validate", "--json", "--bogus", "x.usda"], 2),
+    (["batch", "{missing}", "--json"], 4),
+    (["batch", "{bad_manifest}", "--json"], 2),
+    (["batch", "{bad_manifest}", "--json", "--jobs", "0"], 2),
+    (["models", "--json"], 0),
+])
+def test_every_json_report_parses_strictly_also_on_failures(args, code, run_usdgaze, tmp_path):
+    bad = tmp_path / "shots.json"
+    bad.write_text('{"version": 1, "shots": [')
+    names = {"missing": str(tmp_path / "nope.usda"), "folder": str(tmp_path),
+             "bad_manifest": str(bad)}
+    r = run_usdgaze(*[a.format(**names) for a in args])
+    assert r.code == code
+    report = strict_json(r.out)  # exactly one document on stdout
+    if code:
+        assert report["status"] == "error" and report["exit_code"] == code
+        assert report["error"] in r.err  # the same line as on stderr
+        assert len(r.err.strip().splitlines()) == 1
+
+
+def test_a_batch_and_a_validation_report_are_strict_json(run_usdgaze, tmp_path):
+    manifest = tmp_path / "shots.json"
+    manifest.write_text(json.dumps({"version": 1, "output_root": "out", "defaults": {
+        "fps": 24, "emotion": "happy", "frames": "1001-1012"},
+        "shots": [{"name": "sh010", "seed": 1}]}))
+    r = run_usdgaze("batch", manifest, "--json", "--quiet")
+    assert r.code == 0 and strict_json(r.out)["shots"][0]["status"] in ("generated", "skipped")
+    layer = a_layer(run_usdgaze, tmp_path / "sh020.usda")
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    edited.SetTimeSample(Sdf.Path(EYE_L).AppendProperty("usdgaze:yaw"), 1010.0, float("inf"))
+    edited.Save()
+    r = run_usdgaze("validate", layer, "--json", "--no-usd-validators")
+    report = strict_json(r.out)
+    assert r.code == 3 and report["status"] == "fail"
+    assert any(f["rule"] == "GZ004" for f in report["findings"])
