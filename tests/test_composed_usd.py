@@ -82,3 +82,47 @@ def test_a_batch_and_a_validation_report_are_strict_json(run_usdgaze, tmp_path):
     report = strict_json(r.out)
     assert r.code == 3 and report["status"] == "fail"
     assert any(f["rule"] == "GZ004" for f in report["findings"])
+
+
+# -- 7: .usd everywhere a layer is written or read ---------------------------------------------
+
+
+def test_a_usd_output_is_crate_by_default_and_text_on_request(run_usdgaze, tmp_path):
+    crate = a_layer(run_usdgaze, tmp_path / "sh010.usd")
+    (tmp_path / "text").mkdir()
+    text = a_layer(run_usdgaze, tmp_path / "text" / "sh010.usd", "--usd-format", "usda")
+    assert crate.read_bytes()[:8] == b"PXR-USDC"
+    assert text.read_bytes().startswith(b"#usda 1.0")
+    # the same shot, the same samples: only the encoding differs
+    a, b = Sdf.Layer.FindOrOpen(str(crate)), Sdf.Layer.FindOrOpen(str(text))
+    yaw = Sdf.Path(EYE_L).AppendProperty("usdgaze:yaw")
+    assert a.ListTimeSamplesForPath(yaw) == b.ListTimeSamplesForPath(yaw)
+    assert a.customLayerData == b.customLayerData
+    for command in (["validate", crate], ["audit", crate], ["audit", text],
+                    ["render", crate, "-o", tmp_path / "renders", "--frames", "1001-1002",
+                     "--size", "64x36", "--quiet"]):
+        r = run_usdgaze(*command)
+        assert r.code == 0, (command, r.out, r.err)
+    assert len(list((tmp_path / "renders").glob("*.100[12].exr"))) == 2
+
+
+def test_usd_format_applies_to_usd_outputs_only(run_usdgaze, tmp_path):
+    r = run_usdgaze("generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1010",
+                    "--fps", "24", "-o", tmp_path / "x.usda", "--usd-format", "usdc")
+    assert r.code == 2 and "--usd-format" in r.err and not list(tmp_path.iterdir())
+
+
+def test_a_batch_template_may_write_usd(run_usdgaze, tmp_path):
+    manifest = tmp_path / "shots.json"
+    manifest.write_text(json.dumps({"version": 1, "output_root": "out",
+                                    "output": "{shot}/{shot}_{character}.usd",
+                                    "defaults": {"fps": 24, "emotion": "happy",
+                                                 "frames": "1001-1012"},
+                                    "shots": [{"name": "sh010", "seed": 1}]}))
+    r = run_usdgaze("batch", manifest, "--quiet")
+    assert r.code == 0, r.err
+    out = tmp_path / "out" / "sh010" / "sh010_Character.usd"
+    assert out.read_bytes()[:8] == b"PXR-USDC"
+    assert run_usdgaze("audit", out).code == 0
+    r = run_usdgaze("batch", manifest, "--json", "--quiet")  # up to date: the .usd is read back
+    assert [s["status"] for s in strict_json(r.out)["shots"]] == ["skipped"]

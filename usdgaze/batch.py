@@ -207,8 +207,8 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
             out = root / rel
             if not _inside(root, out) or (out.parent.exists() and not _inside(root, out.parent)):
                 raise InputError(f"{where}: output '{rel}' leaves output_root (a symlink?)")
-            if out.suffix not in (".usda", ".usdc"):
-                raise InputError(f"{where}: output '{rel}' must end in .usda or .usdc")
+            if out.suffix not in (".usd", ".usda", ".usdc"):  # .usd: crate, as USD writes it
+                raise InputError(f"{where}: output '{rel}' must end in .usd, .usda or .usdc")
             if out in outputs:
                 raise InputError(f"{where}: output '{rel}' is written by two shots")
             outputs.add(out)

@@ -120,12 +120,14 @@ def generate_layer(spec: ShotSpec, asset: str | os.PathLike | None = None, rig=N
 def generate_to_file(spec: ShotSpec, out: str | os.PathLike,
                      asset: str | os.PathLike | None = None, rig=None,
                      eyes: tuple[str, str] | None = None, target: str | None = None,
-                     target_stage: str | os.PathLike | None = None) -> ShotCurves:
-    """Write the shot's gaze layer to ``out`` (.usda or .usdc) atomically."""
+                     target_stage: str | os.PathLike | None = None,
+                     usd_format: str | None = None) -> ShotCurves:
+    """Write the shot's gaze layer to ``out`` (.usd, .usda or .usdc) atomically; a .usd file
+    holds crate unless ``usd_format`` is ``usda``."""
     from usdgaze.usd import writer
 
-    path = writer.check_output_path(out)
+    path = writer.check_output_path(out, usd_format)
     layer, result = generate_layer(spec, asset=asset, rig=rig, eyes=eyes, target=target,
                                    target_stage=target_stage)
-    writer.write_layer(layer, path)
+    writer.write_layer(layer, path, usd_format)
     return result

@@ -64,7 +64,9 @@ def register(sub) -> None:
     p.add_argument("--fps", required=True, help="frame rate: 24, 25, 30, 24000/1001, ...; "
                    "23.976, 29.97, 59.94 mean the exact NTSC rates (30000/1001 ...)")
     p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="output layer, .usda (text) or .usdc (binary)")
+                   help="output layer: .usd or .usdc (binary crate) or .usda (text)")
+    p.add_argument("--usd-format", choices=("usdc", "usda"), default=None,
+                   help="what a .usd output holds: usdc (crate, USD's default) or usda (text)")
     p.add_argument("--shot", help="shot name (default: the output file's stem)")
     p.add_argument("--character", default="Character",
                    help="character name, the root prim of the layer (default: Character)")
@@ -297,11 +299,12 @@ def run(args) -> int:
     from usdgaze.generate import generate_to_file
     from usdgaze.usd.writer import check_output_path
 
-    check_output_path(args.output)
+    check_output_path(args.output, args.usd_format)
     _check_inputs_are_not_the_output(args)
     spec = build_spec(args)
     result = generate_to_file(spec, args.output, asset=args.asset, rig=args.rig, eyes=args.eyes,
-                              target=args.target, target_stage=args.target_stage)
+                              target=args.target, target_stage=args.target_stage,
+                              usd_format=args.usd_format)
     if not args.quiet:
         n = len(result.time_codes)
         print(f"wrote {args.output}: shot {spec.shot}, {spec.emotion}, seed {spec.seed}, "

@@ -17,7 +17,9 @@ from usdgaze.io.atomic import atomic_path
 from usdgaze.usd.contract import BLINK, PITCH, SIDE, SIDES, STATE, UPPER_LID, YAW, tf_message
 from usdgaze.usd.schema import GAZE_API
 
-EXTENSIONS = (".usda", ".usdc")
+EXTENSIONS = (".usda", ".usdc", ".usd")
+#: what a ``.usd`` file may hold: crate (binary, USD's default for .usd) or text
+USD_FORMATS = ("usdc", "usda")
 ROTATE_OP = "xformOp:rotateXYZ"
 TRANSLATE_OP = "xformOp:translate"
 
@@ -34,13 +36,22 @@ def usd_version() -> str:
     return ".".join(str(v) for v in Usd.GetVersion())
 
 
-def check_output_path(path: str | os.PathLike) -> Path:
-    """The output must be ``.usda`` or ``.usdc``; its folder must exist."""
+def check_output_path(path: str | os.PathLike, usd_format: str | None = None) -> Path:
+    """The output must be ``.usd``, ``.usda`` or ``.usdc``; its folder must exist.
+    ``usd_format`` (``usdc`` or ``usda``) says what a ``.usd`` file holds."""
     path = Path(path)
     if path.suffix.lower() not in EXTENSIONS:
         raise UsageError(
-            f"-o: '{path}' has an unknown extension; give a .usda (text) or .usdc (binary) file"
+            f"-o: '{path}' has an unknown extension; give a .usd or .usdc (binary) or .usda "
+            "(text) file"
         )
+    if usd_format is not None:
+        if usd_format not in USD_FORMATS:
+            raise UsageError(f"--usd-format: '{usd_format}' is not one of "
+                             f"{', '.join(USD_FORMATS)}")
+        if path.suffix.lower() != ".usd":
+            raise UsageError(f"--usd-format: applies to .usd outputs only; '{path}' is "
+                             f"{path.suffix.lower()[1:]} by its extension")
     if path.suffix not in EXTENSIONS:
         raise UsageError(f"-o: '{path}': write the extension in lower case ({path.suffix.lower()})")
     folder = path.parent if str(path.parent) else Path(".")
@@ -175,15 +186,19 @@ def vec3_values(values: np.ndarray, type_name) -> Any:
     return map(tuple, np.asarray(values).tolist())  # half3: Sdf's own conversion
 
 
-def write_layer(layer: Sdf.Layer, path: str | os.PathLike) -> None:
+def write_layer(layer: Sdf.Layer, path: str | os.PathLike, usd_format: str | None = None
+                ) -> None:
     """Export atomically: a temporary file in the same folder, then a rename over ``path``.
 
-    The temporary keeps the target's extension, which picks the file format.
+    The temporary keeps the target's extension, which picks the file format; a ``.usd`` file
+    is crate unless ``usd_format`` is ``usda`` (named explicitly, so USD's
+    ``USD_DEFAULT_FILE_FORMAT`` setting cannot change the bytes).
     """
     path = Path(path)
+    args = {"format": usd_format or "usdc"} if path.suffix == ".usd" else {}
     with atomic_path(path) as tmp:
         try:
-            ok = layer.Export(str(tmp))
+            ok = layer.Export(str(tmp), args=args)
         except Tf.ErrorException as exc:
             detail = tf_message(exc).replace(str(tmp), str(path))
             raise WriteError(f"{path}: cannot write (USD: {detail[:160]}; is the disk full "
