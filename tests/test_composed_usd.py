@@ -126,3 +126,49 @@ def test_a_batch_template_may_write_usd(run_usdgaze, tmp_path):
     assert run_usdgaze("audit", out).code == 0
     r = run_usdgaze("batch", manifest, "--json", "--quiet")  # up to date: the .usd is read back
     assert [s["status"] for s in strict_json(r.out)["shots"]] == ["skipped"]
+
+
+# -- 6: the README's UsdValidation recipe in a plain Python ------------------------------------
+
+
+def a_shot_stage(tmp_path, gaze, fps=24.0, name="shot.usda"):
+    """A shot layer sublayering a gaze layer, with the metadata USD's validators want."""
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.CreateNew(str(tmp_path / name))
+    stage.GetRootLayer().subLayerPaths = [str(gaze)]
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    stage.SetDefaultPrim(stage.GetPrimAtPath("/Character"))
+    stage.SetTimeCodesPerSecond(fps)
+    stage.SetStartTimeCode(1001)
+    stage.SetEndTimeCode(1048)
+    stage.GetRootLayer().Save()
+    return tmp_path / name
+
+
+RECIPE = """
+import sys
+from pxr import Usd, UsdValidation
+if sys.argv[2] == "open-first":
+    stage = Usd.Stage.Open(sys.argv[1])
+import usdgaze.validate.usd_validators
+if sys.argv[2] != "open-first":
+    stage = Usd.Stage.Open(sys.argv[1])
+context = UsdValidation.ValidationContext(keywords=["usdgaze"])
+print(sorted({e.GetName() for e in context.Validate(stage)}))
+"""
+
+
+@pytest.mark.parametrize("order", ["import-first", "open-first"])
+def test_the_validation_recipe_needs_no_plugin_path(order, run_usdgaze, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    shot = a_shot_stage(tmp_path, a_layer(run_usdgaze, tmp_path / "sh010.usda"))
+    env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
+    proc = subprocess.run([sys.executable, "-c", RECIPE, str(shot), order], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"  # no GZ002, and nothing else either

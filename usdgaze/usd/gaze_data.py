@@ -245,7 +245,10 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
                                     else "varying", times, _values(raw, type_name), default)
         spec = {Sdf.SpecifierDef: "def", Sdf.SpecifierOver: "over",
                 Sdf.SpecifierClass: "class"}.get(prim.GetSpecifier(), "def")
-        eyes.append(Eye(side, str(prim.GetPath()), [str(a) for a in prim.GetAppliedSchemas()],
+        # the authored list: a stage composed before the GazeAPI plugin was registered (a
+        # host that set no PXR_PLUGINPATH_NAME) leaves it out of GetAppliedSchemas()
+        api = prim.GetPrimTypeInfo().GetAppliedAPISchemas()
+        eyes.append(Eye(side, str(prim.GetPath()), [str(a) for a in api],
                         attrs, active=prim.IsActive(), specifier=spec))
     provenance, where, provenance_layer = None, "", ""
     for layer in stage.GetLayerStack(includeSessionLayers=False):

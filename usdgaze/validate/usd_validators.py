@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from pxr import Sdf, Usd, UsdValidation
 
+# the GazeAPI plugin, so stages opened after this import know the schema without
+# PXR_PLUGINPATH_NAME (USD reads plugins when its schema registry is first used)
+import usdgaze.usd.schema  # noqa: F401
 from usdgaze.validate.rules import ERROR, Finding, apply_rules
 
 VALIDATOR_NAME = "usdgaze:GazeRules"
