@@ -172,3 +172,24 @@ def test_the_validation_recipe_needs_no_plugin_path(order, run_usdgaze, tmp_path
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"  # no GZ002, and nothing else either
+
+
+# -- 3: a shot at another rate than its gaze layer ---------------------------------------------
+
+
+def test_a_shot_at_another_rate_is_one_error_naming_both_rates_and_the_layer(run_usdgaze,
+                                                                             tmp_path):
+    gaze = tmp_path / "sh010_gaze.usda"
+    assert run_usdgaze("generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1048",
+                       "--fps", "25", "-o", gaze, "--quiet").code == 0
+    shot = a_shot_stage(tmp_path, gaze, fps=24.0)
+    r = run_usdgaze("validate", shot, "--json", "--no-usd-validators")
+    report = strict_json(r.out)
+    assert r.code == 3 and report["errors"] == 1, report["findings"]
+    (finding,) = report["findings"]
+    assert finding["rule"] == "GZ014"
+    assert "24" in finding["message"] and "25" in finding["message"]
+    assert str(gaze) in finding["message"]
+    # at the gaze layer's own rate the same shot is clean
+    shot = a_shot_stage(tmp_path, gaze, fps=25.0, name="shot25.usda")
+    assert run_usdgaze("validate", shot, "--no-usd-validators").code == 0

@@ -94,8 +94,32 @@ BREAKS = {
 }
 
 
+def a_shot(folder, gaze, fps=24.0):
+    """A shot layer sublayering the gaze layer, at ``fps`` time codes per second."""
+    shot = Sdf.Layer.CreateNew(str(folder / "shot.usda"))
+    shot.subLayerPaths.append(gaze.name)
+    shot.timeCodesPerSecond = shot.framesPerSecond = fps
+    shot.startTimeCode, shot.endTimeCode = 1001, 1072
+    shot.Save()
+    return folder / "shot.usda"
+
+
+#: rules about how a shot composes gaze layers: (shot builder, expected clean on a good shot)
+STAGE_BREAKS = {
+    "GZ014": lambda folder, gaze: a_shot(folder, gaze, fps=25.0),
+}
+
+
 def test_every_rule_in_the_rules_file_has_a_failing_fixture_here():
-    assert {r["id"] for r in load_rules()} == set(BREAKS)
+    assert {r["id"] for r in load_rules()} == set(BREAKS) | set(STAGE_BREAKS)
+
+
+@pytest.mark.parametrize("rule", sorted(STAGE_BREAKS))
+def test_a_shot_composed_to_break_a_rule_fails_that_rule(rule, tmp_path):
+    gaze = a_good_layer(tmp_path / "gaze.usda")
+    assert rule_ids(a_shot(tmp_path, gaze)) == set()
+    (tmp_path / "shot.usda").unlink()
+    assert rule in rule_ids(STAGE_BREAKS[rule](tmp_path, gaze))
 
 
 @pytest.mark.parametrize("rule", sorted(BREAKS))

@@ -52,6 +52,9 @@ class Eye:
     attributes: dict[str, Attribute]
     active: bool = True
     specifier: str = "def"  # def | over | class
+    layer: str = ""  # in a stage: the gaze layer whose samples the eye shows
+    layer_path: str = ""  # ... and the eye's path in that layer
+
 
     @property
     def parent(self) -> str:
@@ -73,6 +76,8 @@ class GazeData:
 
     layer_meta: dict[str, Any] = field(default_factory=dict)
     provenance_layer: str = ""  # in a stage: the gaze layer the provenance came from
+    #: in a stage: every gaze layer the eyes' samples come from -> its timeCodesPerSecond
+    gaze_layers: dict[str, float] = field(default_factory=dict)
 
     def eye(self, side: str) -> Eye | None:
         return next((e for e in self.eyes if e.side == side), None)
@@ -214,12 +219,30 @@ def open_stage(path: Path) -> Usd.Stage:
     return stage
 
 
+def _gaze_source(prim) -> tuple[Sdf.Layer | None, str]:
+    """The layer holding the strongest time samples of the eye's yaw (wherever composition
+    found it: a sublayer, a reference, a payload, a variant, an instance's prototype) and the
+    eye's path in that layer."""
+    attr = prim.GetAttribute(FLOAT_CHANNELS[0])
+    if not attr:
+        return None, ""
+    for spec in attr.GetPropertyStack():
+        if spec.layer.GetNumTimeSamplesForPath(spec.path):
+            return spec.layer, str(spec.path.GetPrimPath())
+    return None, ""
+
+
+def _layer_file(layer: Sdf.Layer) -> str:
+    return layer.realPath or layer.identifier
+
+
 def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
     from pxr import Usd
 
     stage = open_stage(path) if stage is None else stage
     eyes = []
-    for prim in stage.TraverseAll():
+    gaze_layers: dict[str, Sdf.Layer] = {}
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
         side_attr = prim.GetAttribute(SIDE)
         if not side_attr:
             continue
@@ -248,8 +271,13 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
         # the authored list: a stage composed before the GazeAPI plugin was registered (a
         # host that set no PXR_PLUGINPATH_NAME) leaves it out of GetAppliedSchemas()
         api = prim.GetPrimTypeInfo().GetAppliedAPISchemas()
+        source, source_path = _gaze_source(prim)
+        if source is not None:
+            gaze_layers.setdefault(_layer_file(source), source)
         eyes.append(Eye(side, str(prim.GetPath()), [str(a) for a in api],
-                        attrs, active=prim.IsActive(), specifier=spec))
+                        attrs, active=prim.IsActive(), specifier=spec,
+                        layer=_layer_file(source) if source is not None else "",
+                        layer_path=source_path))
     provenance, where, provenance_layer = None, "", ""
     for layer in stage.GetLayerStack(includeSessionLayers=False):
         data = _custom(lambda: layer.customLayerData, str(path))
@@ -257,6 +285,13 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
             provenance, where = data, f"customLayerData of {Path(layer.identifier).name}"
             provenance_layer = layer.realPath
             break
+    if provenance is None:  # referenced, payloaded ...: the layer the eyes' samples come from
+        for source in gaze_layers.values():
+            data = _custom(lambda: source.customLayerData, str(path))
+            if data is not None:
+                provenance, where = data, f"customLayerData of {Path(source.identifier).name}"
+                provenance_layer = source.realPath
+                break
     if provenance is None:
         for eye in eyes:
             prim = stage.GetPrimAtPath(eye.path)
@@ -272,7 +307,9 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
     return GazeData(str(path), "stage", sorted(eyes, key=lambda e: e.path), provenance, where,
                     stage.GetTimeCodesPerSecond(), stage.GetStartTimeCode(),
                     stage.GetEndTimeCode(), stage=stage, layer_meta=meta,
-                    provenance_layer=provenance_layer if provenance_layer != root.realPath else "")
+                    provenance_layer=provenance_layer if provenance_layer != root.realPath else "",
+                    gaze_layers={k: float(v.timeCodesPerSecond) for k, v in
+                                 sorted(gaze_layers.items())})
 
 
 def read_gaze(path: str | os.PathLike) -> GazeData:

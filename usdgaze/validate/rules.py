@@ -213,8 +213,38 @@ def _frame_range(data, ctx):
     return float(data.start), float(data.end)
 
 
+def time_scale_mismatches(data) -> list[tuple[str, float, float]]:
+    """(gaze layer, its timeCodesPerSecond, the stage's) for every gaze layer of a shot stage
+    playing at another rate: USD rescales such a layer's samples into the stage's time."""
+    stage_tcps = float(data.fps or 0.0)
+    layers = getattr(data, "gaze_layers", {}) or {}
+    if data.mode != "stage" or not stage_tcps > 0:
+        return []
+    return [(name, float(tcps), stage_tcps) for name, tcps in layers.items()
+            if tcps > 0 and abs(tcps - stage_tcps) > 1e-9 * stage_tcps]
+
+
+def check_time_scale(data, rule, ctx):
+    out = []
+    start = (ctx.get("provenance") or {}).get("frameStart")
+    for name, tcps, stage_tcps in ctx.get("time_scale", ()):
+        ratio = stage_tcps / tcps
+        moved = (f" (frame {start} plays at time {start * ratio:.6g})"
+                 if isinstance(start, int) and not isinstance(start, bool) else "")
+        out.append(Finding(rule["severity"], rule["id"],
+                           f"the stage plays at {stage_tcps:g} time codes per second but the "
+                           f"gaze layer {name} was made at {tcps:g}: USD rescales its samples "
+                           f"by {ratio:.6g}{moved}; set the shot's timeCodesPerSecond (and "
+                           f"framesPerSecond) to {tcps:g} or generate the layer at "
+                           f"{stage_tcps:g} fps", attribute="timeCodesPerSecond",
+                           value=tcps, expected=f"{stage_tcps:g}, the stage's rate"))
+    return out
+
+
 def check_every_frame(data, rule, ctx):
     out = []
+    if ctx.get("time_scale"):
+        return out  # the time-scale rule names the cause once
     start, end = _frame_range(data, ctx)
     if not (math.isfinite(start) and math.isfinite(end)) or end < start or end - start > 5e7:
         return [Finding(rule["severity"], rule["id"], "no usable frame range", expected=
@@ -235,6 +265,8 @@ def check_every_frame(data, rule, ctx):
 
 def check_time_codes(data, rule, ctx):
     out = []
+    if ctx.get("time_scale"):
+        return out  # the time-scale rule names the cause once
     start, end = _frame_range(data, ctx)
     if not (end >= start):
         return out  # reported once, by the frame-coverage rule
@@ -505,6 +537,7 @@ CHECKS: dict[str, Callable] = {
     "samples_sha256": check_samples_sha256,
     "layer_metadata": check_layer_metadata,
     "upper_lid": check_upper_lid,
+    "time_scale": check_time_scale,
 }
 
 
@@ -513,7 +546,7 @@ def apply_rules(data, rules=None) -> list[Finding]:
     rules = load_rules() if rules is None else rules
     prov = data.provenance
     ctx = {"provenance": prov, "options": (prov or {}).get("options") if isinstance(prov, dict)
-           else None}
+           else None, "time_scale": time_scale_mismatches(data)}
     findings: list[Finding] = []
     for rule in rules:
         findings += CHECKS[rule["check"]](data, rule, ctx)
