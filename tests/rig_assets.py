@@ -107,3 +107,40 @@ def composed(gaze: Path, asset: Path) -> Usd.Stage:
     shot = Sdf.Layer.CreateAnonymous(".usda")
     shot.subLayerPaths = [str(gaze), str(asset)]
     return Usd.Stage.Open(shot)
+
+
+def shot_with_character(folder: Path, gaze: Path, asset: Path, arc: str = "reference",
+                        name: str = "shot.usda", fps: float = 24.0) -> Path:
+    """A shot stage the way layouts are built: ``/World/<root>_01`` brings in a character
+    layer (which sublayers the gaze layer over the asset) by ``arc``: ``reference``,
+    ``payload``, ``variant`` (a reference inside the selected variant of a variant set) or
+    ``instance`` (an instanceable reference)."""
+    character = folder / "character.usda"
+    layer = Sdf.Layer.CreateNew(str(character))
+    layer.subLayerPaths = [gaze.name, asset.name]
+    root = Sdf.Layer.FindOrOpen(str(asset)).defaultPrim
+    layer.defaultPrim = root
+    layer.timeCodesPerSecond = layer.framesPerSecond = fps
+    layer.Save()
+    stage = Usd.Stage.CreateNew(str(folder / name))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    stage.SetTimeCodesPerSecond(fps)
+    stage.SetFramesPerSecond(fps)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    prim = stage.DefinePrim(f"/World/{root}_01", "Xform")
+    if arc == "payload":
+        prim.GetPayloads().AddPayload(character.name)
+    elif arc == "variant":
+        variants = prim.GetVariantSets().AddVariantSet("look")
+        variants.AddVariant("gaze")
+        variants.SetVariantSelection("gaze")
+        with variants.GetVariantEditContext():
+            prim.GetReferences().AddReference(character.name)
+    else:
+        prim.GetReferences().AddReference(character.name)
+        if arc == "instance":
+            prim.SetInstanceable(True)
+    stage.GetRootLayer().Save()
+    return folder / name

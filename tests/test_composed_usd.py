@@ -193,3 +193,70 @@ def test_a_shot_at_another_rate_is_one_error_naming_both_rates_and_the_layer(run
     # at the gaze layer's own rate the same shot is clean
     shot = a_shot_stage(tmp_path, gaze, fps=25.0, name="shot25.usda")
     assert run_usdgaze("validate", shot, "--no-usd-validators").code == 0
+
+
+# -- 1: audits of shot stages that reference, payload, vary or instance the character ----------
+
+
+def rigged(folder, rig):
+    """A character asset and its rigged gaze layer (generate through the command line)."""
+    from usdgaze.cli import main
+    from tests.rig_assets import skel_asset, xform_asset
+
+    asset = (xform_asset if rig == "xform" else skel_asset)(folder / "alice.usda")
+    eyes = "Head/Eye_L,Head/Eye_R" if rig == "xform" else "Eye_L,Eye_R"
+    gaze = folder / "alice_gaze.usda"
+    assert main(["generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1048",
+                 "--fps", "24", "--asset", str(asset), "--rig", rig, "--eyes", eyes,
+                 "-o", str(gaze), "--quiet"]) == 0
+    return gaze, asset
+
+
+@pytest.mark.parametrize("arc", ["reference", "payload", "variant", "instance"])
+@pytest.mark.parametrize("rig", ["xform", "usdskel"])
+def test_a_shot_that_brings_the_character_in_by_any_arc_audits_identical(rig, arc, tmp_path):
+    from usdgaze.audit import audit_layer
+    from tests.rig_assets import shot_with_character
+
+    gaze, asset = rigged(tmp_path, rig)
+    shot = shot_with_character(tmp_path, gaze, asset, arc)
+    result = audit_layer(shot)
+    assert result.verdict == "identical", (result.reason, result.first_difference)
+    assert result.digest_matches
+
+
+def test_a_shot_overriding_what_the_gaze_layer_delivers_is_different_at_the_shot_path(
+        tmp_path, run_usdgaze):
+    from pxr import Gf, Usd
+
+    from tests.rig_assets import shot_with_character
+
+    gaze, asset = rigged(tmp_path, "xform")
+    shot = shot_with_character(tmp_path, gaze, asset, "reference")
+    stage = Usd.Stage.Open(str(shot))
+    op = stage.GetPrimAtPath("/World/Alice_01/Head/Eye_L").GetAttribute("xformOp:rotateXYZ:gaze")
+    op.Set(Gf.Vec3f(0, 40, 0), 1020.0)
+    stage.GetRootLayer().Save()
+    r = run_usdgaze("audit", shot, "--json")
+    report = strict_json(r.out)
+    assert r.code == 3 and report["verdict"] == "different"
+    assert report["first_difference"]["attribute"] == \
+        "/World/Alice_01/Head/Eye_L.xformOp:rotateXYZ:gaze"  # the shot's path, not the layer's
+    assert "shot.usda" in report["reason"]
+
+
+# -- 2: the rotation that turns the eyes must agree with the channels --------------------------
+
+
+def test_an_edited_rotate_op_of_the_default_character_is_different_in_audit(run_usdgaze,
+                                                                             tmp_path):
+    from pxr import Gf
+
+    layer = a_layer(run_usdgaze, tmp_path / "sh010.usda")
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    edited.SetTimeSample(Sdf.Path(EYE_L).AppendProperty("xformOp:rotateXYZ"), 1030.0,
+                         Gf.Vec3f(0, 40, 0))
+    edited.Save()
+    r = run_usdgaze("audit", layer)
+    assert r.code == 3 and "different" in r.out
+    assert "xformOp:rotateXYZ" in r.out and "1030" in r.out

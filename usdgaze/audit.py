@@ -171,7 +171,8 @@ def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
                 k = int(beyond[0]) if beyond.size else int(np.argmax(diff))  # the first one
                 worst = max(worst, float(diff.max()))
                 if diff[k] > TOLERANCE_DEG:
-                    return AuditResult("different", f"{name} differs by {diff[k]:.6g}",
+                    # float32 steps: 0.01 written reads back as 0.00999999; say 0.01
+                    return AuditResult("different", f"{name} differs by {diff[k]:.4g}",
                                        {**where, "time": float(t_got[k]), "file": float(a[k]),
                                         "regenerated": float(b[k])}, max_abs_difference=float(diff[k]))
     if identical:
@@ -235,7 +236,8 @@ def target_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, A
 
 
 def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> AuditResult:
-    """Regenerate the rigged layer and compare the channels, then what the rig reads."""
+    """Regenerate the layer and compare the channels, then what the rig reads (for the
+    default character, its rotate ops and geometry)."""
     from usdgaze.generate import generate_layer, shot_channels
     from usdgaze.usd.reader import open_layer
     from usdgaze.usd.rigs import compare_rig_data
@@ -246,7 +248,8 @@ def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> 
         return result
     difference, worst = compare_rig_data(open_layer(layer_path), layer, TOLERANCE_DEG)
     if difference is not None:
-        return AuditResult("different", f"the rig data differ ({difference.pop('reason')})",
+        what = "rig data" if "asset" in rig else "eye rotations or geometry"
+        return AuditResult("different", f"the {what} differ ({difference.pop('reason')})",
                            difference)
     if worst > 0 and result.verdict == "identical":
         return AuditResult("equivalent", f"largest rig difference {worst:.3g} <= "
@@ -255,14 +258,46 @@ def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> 
 
 
 def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
-    """Regenerate a layer from its recorded inputs and compare."""
-    from usdgaze.generate import shot_channels
-    from usdgaze.shot import synthesize_shot
-    from usdgaze.usd.gaze_data import hashed_channels, read_gaze
+    """Regenerate a layer from its recorded inputs and compare.
+
+    A shot stage is audited through the gaze layers its eyes' samples come from (found
+    through sublayers, references, payloads, variants and instances): each delivered layer
+    against its own inputs, then whether the shot still plays what the layer delivers (no
+    stronger opinion over anything it authors), with the shot's paths named."""
+    from usdgaze.usd.gaze_data import read_gaze
 
     data = read_gaze(path)
-    if data.mode == "stage" and data.provenance_layer:
-        data = read_gaze(data.provenance_layer)  # the delivered gaze layer, not its placement
+    if data.mode != "stage" or not data.gaze_layers:
+        return _audit_data(data, model_dirs)
+    from pxr import Sdf
+
+    from usdgaze.usd.composed import first_override
+
+    result = AuditResult("identical")
+    for layer_path in data.gaze_layers:
+        one = _audit_data(read_gaze(layer_path), model_dirs)
+        if one.ok:
+            override = first_override(data.stage, data.eyes, Sdf.Layer.FindOrOpen(layer_path))
+            if override is not None:
+                one = AuditResult("different", f"the shot does not play what {layer_path} "
+                                  f"delivers ({override.pop('reason')})",
+                                  {**override, "time": None}, digest_matches=one.digest_matches,
+                                  recorded_version=one.recorded_version, notes=one.notes)
+        if len(data.gaze_layers) > 1:
+            one.notes.insert(0, f"{len(data.gaze_layers)} gaze layers; this verdict is of "
+                             f"{layer_path}" if not one.ok else "")
+            one.notes = [n for n in one.notes if n]
+        if not one.ok:
+            return one
+        if one.verdict == "equivalent" or result.verdict == "identical":
+            result = one
+    return result
+
+
+def _audit_data(data, model_dirs: list = ()) -> AuditResult:
+    """The audit of one gaze layer's data (or of a stage carrying its provenance)."""
+    from usdgaze.usd.gaze_data import hashed_channels
+
     prov = data.provenance
     if not isinstance(prov, dict):
         return AuditResult("unverifiable", "the layer records no provenance (customLayerData or "
@@ -298,14 +333,15 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
                                recorded_version=str(prov.get("version", "")))
         rig = {**(rig or {}), **target}
     try:
-        if rig is None:
-            result = compare(file_eyes, shot_channels(synthesize_shot(spec)))
-        elif "asset" not in rig:  # the default character looking at a target
-            from usdgaze.generate import generate_layer
+        if data.mode == "stage" and (rig is None or "asset" not in rig):
+            # provenance found only on the eye prims: the channels are all there is to compare
+            from usdgaze.generate import generate_layer, shot_channels
+            from usdgaze.shot import synthesize_shot
 
-            result = compare(file_eyes, shot_channels(generate_layer(spec, **rig)[1]))
-        else:
-            result = _compare_rigged(data.source, file_eyes, spec, rig)
+            curves = synthesize_shot(spec) if rig is None else generate_layer(spec, **rig)[1]
+            result = compare(file_eyes, shot_channels(curves))
+        else:  # the channels, then what turns the eyes (the rotate ops, the rig's data)
+            result = _compare_rigged(data.source, file_eyes, spec, rig or {})
     except (TypeError, ValueError, IndexError, KeyError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)
         return AuditResult("unverifiable", f"the recorded inputs cannot be regenerated "

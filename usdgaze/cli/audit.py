@@ -39,9 +39,13 @@ def run(args) -> int:
         if result.first_difference:
             d = result.first_difference
             who = f"{d['eye']} eye " if d.get("eye") else ""
-            line += (f" (first at {who}{d.get('attribute')}, time "
-                     f"{d.get('time'):.10g}: file {d.get('file', '')}, regenerated "
-                     f"{d.get('regenerated', '')})")
+            time = d.get("time")
+            line += f" (first at {who}{d.get('attribute')}"
+            if isinstance(time, (int, float)) and time == time:  # not None, not NaN
+                line += f", time {time:.10g}"
+            if "file" in d or "regenerated" in d:
+                line += f": file {d.get('file', '')}, regenerated {d.get('regenerated', '')}"
+            line += ")"
         print(line)
         if result.digest_matches is False and result.verdict != "unverifiable":
             print("  the samples do not match their recorded samplesSha256")

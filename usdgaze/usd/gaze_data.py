@@ -220,15 +220,17 @@ def open_stage(path: Path) -> Usd.Stage:
 
 
 def _gaze_source(prim) -> tuple[Sdf.Layer | None, str]:
-    """The layer holding the strongest time samples of the eye's yaw (wherever composition
-    found it: a sublayer, a reference, a payload, a variant, an instance's prototype) and the
-    eye's path in that layer."""
+    """The strongest gaze layer (one recording usdgaze provenance) holding time samples of
+    the eye's yaw, wherever composition found it (a sublayer, a reference, a payload, a
+    variant, an instance's prototype), and the eye's path in that layer."""
     attr = prim.GetAttribute(FLOAT_CHANNELS[0])
     if not attr:
         return None, ""
     for spec in attr.GetPropertyStack():
-        if spec.layer.GetNumTimeSamplesForPath(spec.path):
-            return spec.layer, str(spec.path.GetPrimPath())
+        layer = spec.layer
+        if layer.GetNumTimeSamplesForPath(spec.path) and \
+                _custom(lambda: layer.customLayerData, layer.identifier) is not None:
+            return layer, str(spec.path.GetPrimPath())
     return None, ""
 
 
