@@ -200,8 +200,8 @@ def test_a_shot_at_another_rate_is_one_error_naming_both_rates_and_the_layer(run
 
 def rigged(folder, rig):
     """A character asset and its rigged gaze layer (generate through the command line)."""
-    from usdgaze.cli import main
     from tests.rig_assets import skel_asset, xform_asset
+    from usdgaze.cli import main
 
     asset = (xform_asset if rig == "xform" else skel_asset)(folder / "alice.usda")
     eyes = "Head/Eye_L,Head/Eye_R" if rig == "xform" else "Eye_L,Eye_R"
@@ -215,8 +215,8 @@ def rigged(folder, rig):
 @pytest.mark.parametrize("arc", ["reference", "payload", "variant", "instance"])
 @pytest.mark.parametrize("rig", ["xform", "usdskel"])
 def test_a_shot_that_brings_the_character_in_by_any_arc_audits_identical(rig, arc, tmp_path):
-    from usdgaze.audit import audit_layer
     from tests.rig_assets import shot_with_character
+    from usdgaze.audit import audit_layer
 
     gaze, asset = rigged(tmp_path, rig)
     shot = shot_with_character(tmp_path, gaze, asset, arc)
@@ -260,3 +260,74 @@ def test_an_edited_rotate_op_of_the_default_character_is_different_in_audit(run_
     r = run_usdgaze("audit", layer)
     assert r.code == 3 and "different" in r.out
     assert "xformOp:rotateXYZ" in r.out and "1030" in r.out
+
+
+def test_an_edited_rotate_op_of_the_default_character_is_an_error_in_validate(run_usdgaze,
+                                                                               tmp_path):
+    from pxr import Gf
+
+    layer = a_layer(run_usdgaze, tmp_path / "sh010.usda")
+    assert run_usdgaze("validate", layer).code == 0
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    edited.SetTimeSample(Sdf.Path(EYE_L).AppendProperty("xformOp:rotateXYZ"), 1030.0,
+                         Gf.Vec3f(0, 40, 0))
+    edited.Save()
+    r = run_usdgaze("validate", layer, "--json", "--no-usd-validators")
+    report = strict_json(r.out)
+    assert r.code == 3
+    (finding,) = [f for f in report["findings"] if f["rule"] == "GZ015"]
+    assert finding["severity"] == "error" and finding["prim"] == EYE_L
+    assert finding["time"] == 1030.0 and finding["count"] == 1
+
+
+def _edit_rig_output(layer, rig):
+    """Change one sample of what the rig plays, leaving the usdgaze channels alone."""
+    from pxr import Gf, Vt
+
+    if rig == "xform":
+        path = Sdf.Path("/Alice/Head/Eye_L.xformOp:rotateXYZ:gaze")
+        layer.SetTimeSample(path, 1020.0, Gf.Vec3f(0, 30, 0))
+    elif rig == "usdskel":
+        path = Sdf.Path("/Alice/usdgaze_EyeAnim.rotations")
+        value = list(layer.QueryTimeSample(path, 1020.0))
+        layer.SetTimeSample(path, 1020.0, Vt.QuatfArray([Gf.Quatf(1, 0, 0, 0), value[1]]))
+    elif rig == "arkit":
+        path = Sdf.Path("/Alice/usdgaze_EyeAnim.blendShapeWeights")
+        value = list(layer.QueryTimeSample(path, 1020.0))
+        value[0] = 1.0 - value[0]
+        layer.SetTimeSample(path, 1020.0, Vt.FloatArray(value))
+    else:
+        layer.SetTimeSample(Sdf.Path("/Hero/usdgaze_Curves.eyeLookUpL"), 1020.0, 0.7)
+
+
+@pytest.mark.parametrize("rig", ["xform", "usdskel", "arkit", "metahuman"])
+def test_a_rig_output_that_disagrees_with_the_channels_is_an_error_alone_and_in_a_shot(
+        rig, tmp_path):
+    from tests.rig_assets import plain_asset, shot_with_character, skel_asset
+    from usdgaze.cli import main
+    from usdgaze.validate.data import read_gaze
+    from usdgaze.validate.rules import apply_rules
+
+    if rig in ("xform", "usdskel"):
+        gaze, asset = rigged(tmp_path, rig)
+    else:
+        asset = (skel_asset(tmp_path / "alice.usda") if rig == "arkit"
+                 else plain_asset(tmp_path / "hero.usda"))
+        gaze = tmp_path / "gaze.usda"
+        assert main(["generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1048",
+                     "--fps", "24", "--asset", str(asset), "--rig", rig, "--lids", "follow",
+                     "-o", str(gaze), "--quiet"]) == 0
+    shot = shot_with_character(tmp_path, gaze, asset, "reference")
+
+    def gz015(path):
+        return [f for f in apply_rules(read_gaze(path)) if f.rule == "GZ015"]
+
+    assert gz015(gaze) == [] and gz015(shot) == []
+    layer = Sdf.Layer.FindOrOpen(str(gaze))
+    _edit_rig_output(layer, rig)
+    layer.Save()
+    alone, composed = gz015(gaze), gz015(shot)
+    assert len(alone) == 1 and len(composed) == 1, (alone, composed)
+    assert alone[0].severity == "error" and alone[0].time == 1020.0
+    assert composed[0].prim.startswith("/World/Alice_01") or composed[0].prim.startswith(
+        "/World/Hero_01")  # named where the shot has it

@@ -91,6 +91,7 @@ BREAKS = {
     "GZ011": lambda layer: _sample(layer, EYE_L, "usdgaze:blink", 1050.0, 0.01),
     "GZ012": lambda layer: setattr(layer, "timeCodesPerSecond", 12.0),
     "GZ013": _lid_off_pitch,
+    "GZ015": lambda layer: _sample(layer, EYE_L, "xformOp:rotateXYZ", 1050.0, (0.0, 40.0, 0.0)),
 }
 
 

@@ -193,20 +193,7 @@ class RigTarget:
         rel.targetPathList.explicitItems = [anim.path]
 
     def _weights(self, side: str, samples: dict) -> dict[str, np.ndarray]:
-        """Look (and lid) weights of one eye: the lid roles from the upper-lid channel's
-        pitch-following part, when the layer has one (decision 011)."""
-        from usdgaze.synth.lids import lid_follow
-
-        _, yaw, pitch = self._angles(samples)
-        follow = None
-        if UPPER_LID in samples:
-            follow = self.profile.sign("pitch") * lid_follow(
-                samples[UPPER_LID][1], samples[BLINK][1], getattr(self, "_lid_closed", 50.0))
-        return mapping.look_weights(side, yaw, pitch, samples[BLINK][1], self._saturation(),
-                                    follow)
-
-    def _saturation(self) -> dict[str, float]:
-        return {k: self.profile.saturation(k) for k in ("up", "down", "sideways")}
+        return eye_weights(self.profile, side, samples, getattr(self, "_lid_closed", 50.0))
 
     def _write_curves(self, layer: Sdf.Layer, root: Sdf.PrimSpec, eyes: Sequence[dict]) -> None:
         prim = Sdf.PrimSpec(root, self.profile.curves_prim, Sdf.SpecifierDef, "Scope")
@@ -218,6 +205,23 @@ class RigTarget:
                 attr = Sdf.AttributeSpec(prim, name, Sdf.ValueTypeNames.Float)
                 _set_samples(layer, attr.path, times,
                              weights[role].astype(np.float32).tolist())
+
+
+def eye_weights(profile: RigProfile, side: str, samples: dict,
+                lid_closed_deg: float = 50.0) -> dict[str, np.ndarray]:
+    """Look (and lid) weights of one eye from its channels ``{name: (times, values)}``: the
+    lid roles from the upper-lid channel's pitch-following part, when the layer has one
+    (decision 011). What the rig writes, and what validation expects the rig to hold."""
+    from usdgaze.synth.lids import lid_follow
+
+    yaw = profile.sign("yaw") * np.asarray(samples[YAW][1], np.float64)
+    pitch = profile.sign("pitch") * np.asarray(samples[PITCH][1], np.float64)
+    follow = None
+    if UPPER_LID in samples:
+        follow = profile.sign("pitch") * lid_follow(samples[UPPER_LID][1], samples[BLINK][1],
+                                                    lid_closed_deg)
+    saturation = {k: profile.saturation(k) for k in ("up", "down", "sideways")}
+    return mapping.look_weights(side, yaw, pitch, samples[BLINK][1], saturation, follow)
 
 
 def _set_samples(layer: Sdf.Layer, path: Sdf.Path, times: np.ndarray, values) -> None:

@@ -241,6 +241,19 @@ def check_time_scale(data, rule, ctx):
     return out
 
 
+def check_rig_outputs(data, rule, ctx):
+    """What turns the eyes (xform ops, joint rotations, weights, curves) agrees with the
+    channels (:mod:`usdgaze.usd.rig_outputs`)."""
+    from usdgaze.usd.rig_outputs import check
+
+    out = []
+    for m in check(data, float(rule["tolerance_deg"])):
+        out.append(Finding(rule["severity"], rule["id"], m.message, m.prim, m.attribute,
+                           m.time if math.isfinite(m.time) else None, m.value, m.expected,
+                           m.count))
+    return out
+
+
 def check_every_frame(data, rule, ctx):
     out = []
     if ctx.get("time_scale"):
@@ -538,6 +551,7 @@ CHECKS: dict[str, Callable] = {
     "layer_metadata": check_layer_metadata,
     "upper_lid": check_upper_lid,
     "time_scale": check_time_scale,
+    "rig_outputs": check_rig_outputs,
 }
 
 

@@ -1,0 +1,293 @@
+"""Do the rig outputs that turn the eyes agree with the ``usdgaze:*`` channels?
+
+Renders, validation and audits read ``usdgaze:yaw`` / ``pitch`` / ``blink``; a DCC plays the
+rig outputs (the eye's xform ops, a SkelAnimation's rotations and blend-shape weights, the
+MetaHuman curves). An edit of the latter alone would go unseen, so the composed rig outputs
+(what the stage plays) are checked against what the rig profile maps the channels to:
+
+* xform ops (the default character, the ``xform`` rig): the eye's composed local
+  transformation turns the profile's ``eye_forward`` onto the gaze direction of (yaw, pitch)
+  in the parent's frame (decision 008), whatever the ops are;
+* ``usdskel``: the animation's rotation of each eye joint is Fick(yaw, pitch) x its rest;
+* blend-shape weights and curves: the weights of :func:`usdgaze.usd.rigs.eye_weights`.
+
+A rigged layer read alone holds only overs; it is composed over its recorded asset (found
+as audits find it) and not checked when the asset is not there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel
+
+from usdgaze.errors import UsdgazeError
+from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
+from usdgaze.usd.contract import BLINK, NAMESPACE, PITCH, SIDES, UPPER_LID, YAW
+
+
+@dataclass
+class Mismatch:
+    prim: str
+    attribute: str
+    time: float
+    value: Any
+    expected: str
+    count: int
+    message: str
+
+
+def _provenance(layer: Sdf.Layer) -> dict | None:
+    try:
+        value = layer.customLayerData.get(NAMESPACE)
+    except UnicodeDecodeError:
+        return None
+    return dict(value) if isinstance(value, dict) else None
+
+
+def _profile(prov: dict):
+    from usdgaze.rigs import find_profile
+
+    rig = prov.get("rig")
+    if not isinstance(rig, dict):
+        return None
+    try:
+        return find_profile(str(rig.get("profile")), str(rig.get("profileSha256")),
+                            str(rig.get("profilePath", "")))
+    except (UsdgazeError, OSError):
+        return None
+
+
+def _samples(eye) -> dict | None:
+    out = {}
+    for name in (YAW, PITCH, BLINK, UPPER_LID):
+        attr = eye.attributes.get(name)
+        if attr is not None and isinstance(attr.values, np.ndarray) and attr.values.ndim == 1:
+            out[name] = (attr.times, attr.values)
+    if not all(n in out for n in (YAW, PITCH, BLINK)) or out[YAW][0].size == 0:
+        return None
+    if not (np.array_equal(out[YAW][0], out[PITCH][0])
+            and np.array_equal(out[YAW][0], out[BLINK][0])):
+        return None  # GZ007 reports it
+    return out
+
+
+def _first(times, bad, value, expected, prim, attribute, message) -> Mismatch:
+    k = int(np.argmax(bad))
+    return Mismatch(prim, attribute, float(times[k]), value(k), expected(k), int(bad.sum()),
+                    message)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
+
+
+def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch | None:
+    xf = UsdGeom.Xformable(prim)
+    if not xf:
+        return None
+    times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
+    ops = xf.GetOrderedXformOps()
+    if not any(op.GetNumTimeSamples() for op in ops):  # one static transformation
+        mats = np.repeat(np.array(xf.GetLocalTransformation(Usd.TimeCode.Default()))[None],
+                         times.size, axis=0)
+    else:
+        mats = np.array([xf.GetLocalTransformation(float(t)) for t in times])
+    forward = np.asarray(neutral["eye_forward"], np.float64)
+    got = np.einsum("nji,j->ni", mats[:, :3, :3], forward)  # row vectors: v M
+    want = mapping.gaze_directions(signs[0] * yaw, signs[1] * pitch, neutral["up"],
+                                   neutral["facing"])
+    with np.errstate(invalid="ignore"):
+        angle = _angle_deg(got, want)
+    bad = ~(angle <= tol) & np.isfinite(want).all(axis=1)
+    if not bad.any():
+        return None
+    names = ", ".join(op.GetOpName() for op in ops) or "no xform ops"
+    return _first(times, bad, lambda k: round(float(angle[k]), 4),
+                  lambda k: f"the direction of yaw {yaw[k]:.4g}, pitch {pitch[k]:.4g} "
+                            f"(within {tol:g} deg)",
+                  str(prim.GetPath()), names, "the eye's xform ops turn it elsewhere than "
+                  "usdgaze:yaw / usdgaze:pitch (degrees off)")
+
+
+def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
+    from usdgaze.usd.rigs import eye_weights
+
+    closed = (prov.get("options") or {}).get("lidClosedDeg")
+    closed = float(closed) if isinstance(closed, (int, float)) else 50.0
+    want = eye_weights(profile, side, samples, closed)
+    times = samples[YAW][0]
+    for role, name in profile.channels(side).items():
+        got = weights_at(name, times)
+        if got is None:
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(got - want[role].astype(np.float32)) <= 1e-4)
+        if bad.any():
+            return _first(times, bad, lambda k: float(got[k]),
+                          lambda k: f"{float(want[role][k]):.6g} ({role} of the channels)",
+                          where, attribute(name), f"the {side} eye's {role} weight disagrees "
+                          "with the usdgaze channels")
+    return None
+
+
+def _curves(stage, root, profile):
+    prim = stage.GetPrimAtPath(root.AppendChild(profile.curves_prim))
+
+    def at(name, times):
+        attr = prim.GetAttribute(name) if prim else None
+        if not attr or not attr.HasAuthoredValue():
+            return None
+        return np.array([attr.Get(float(t)) for t in times], dtype=np.float64)
+    return at, str(prim.GetPath()) if prim else str(root)
+
+
+def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) -> list[Mismatch]:
+    from usdgaze.usd.rigs import ANIM_NAME
+
+    anim_prim = stage.GetPrimAtPath(root.AppendChild(ANIM_NAME))
+    anim = UsdSkel.Animation(anim_prim)
+    if not anim:
+        return []
+    out = []
+    skel = next((UsdSkel.Skeleton(p) for p in Usd.PrimRange(stage.GetPrimAtPath(root),
+                                                            Usd.TraverseInstanceProxies())
+                 if p.IsA(UsdSkel.Skeleton) and anim_prim.GetPath() in
+                 UsdSkel.BindingAPI(p).GetAnimationSourceRel().GetTargets()), None)
+    joints = [str(j) for j in (anim.GetJointsAttr().Get() or [])]
+    shapes = [str(n) for n in (anim.GetBlendShapesAttr().Get() or [])]
+    if skel is None:
+        return [Mismatch(str(anim_prim.GetPath()), "skel:animationSource", float("nan"), None,
+                         f"a Skeleton under {root} bound to {anim_prim.GetPath()}", 1,
+                         "no Skeleton plays usdgaze's eye animation")]
+    skel_joints = [str(j) for j in (skel.GetJointsAttr().Get() or [])]
+    rest = skel.GetRestTransformsAttr().Get()
+    neutral = {k: profile.neutral(k) for k in ("up", "facing")}
+    eyes = rig.get("eyes") if isinstance(rig.get("eyes"), dict) else {}
+    for side, samples in eyes_samples.items():
+        times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
+        joint = eyes.get(side)
+        if joint in joints and joint in skel_joints and rest is not None:
+            i = joints.index(joint)
+            _, q, _ = UsdSkel.DecomposeTransform(rest[skel_joints.index(joint)])
+            rest_m = mapping.quat_to_matrices(np.array([[*q.GetImaginary(), q.GetReal()]]))[0]
+            attr = anim.GetRotationsAttr()
+            quats = np.array([[*(r := attr.Get(float(t))[i]).GetImaginary(), r.GetReal()]
+                              for t in times], dtype=np.float64)
+            fick = mapping.quat_to_matrices(quats) @ np.linalg.inv(rest_m)
+            facing = np.asarray(neutral["facing"], np.float64)
+            got = fick @ (facing / np.linalg.norm(facing))
+            want = mapping.gaze_directions(profile.sign("yaw") * yaw,
+                                           profile.sign("pitch") * pitch, neutral["up"],
+                                           neutral["facing"])
+            with np.errstate(invalid="ignore"):
+                angle = _angle_deg(got, want)
+            bad = ~(angle <= tol)
+            if bad.any():
+                out.append(_first(times, bad, lambda k: round(float(angle[k]), 4),
+                                  lambda k: f"the direction of yaw {yaw[k]:.4g}, pitch "
+                                            f"{pitch[k]:.4g} (within {tol:g} deg)",
+                                  str(anim_prim.GetPath()), f"rotations[{joint}]",
+                                  f"the {side} eye joint's rotation turns it elsewhere than "
+                                  "usdgaze:yaw / usdgaze:pitch (degrees off)"))
+        if shapes:
+            weights = anim.GetBlendShapeWeightsAttr()
+
+            def at(name, times, weights=weights):
+                if name not in shapes:
+                    return None
+                j = shapes.index(name)
+                return np.array([weights.Get(float(t))[j] for t in times], dtype=np.float64)
+            found = _weights_check(side, samples, profile, prov, at, str(anim_prim.GetPath()),
+                                   lambda n: f"blendShapeWeights[{n}]")
+            if found is not None:
+                out.append(found)
+    return out
+
+
+def check(data, tolerance_deg: float) -> list[Mismatch]:
+    """Every rig output of ``data`` (a GazeData) that disagrees with its channels."""
+    from usdgaze.usd.composed import path_map
+
+    if data.mode == "stage":
+        stage = data.stage
+        layers = list(data.gaze_layers)
+    else:
+        stage, layers = None, [data.source]
+    out: list[Mismatch] = []
+    for layer_path in layers:
+        layer = Sdf.Layer.FindOrOpen(layer_path)
+        prov = _provenance(layer) if layer is not None else None
+        if prov is None:
+            continue
+        eyes = [e for e in data.eyes if data.mode == "layer" or e.layer == layer_path]
+        by_side = {e.side: e for e in eyes if e.side in SIDES}
+        samples = {s: _samples(e) for s, e in by_side.items()}
+        samples = {s: v for s, v in samples.items() if v is not None}
+        if not samples:
+            continue
+        rig = prov.get("rig") if isinstance(prov.get("rig"), dict) else None
+        mode = str(rig.get("mode")) if rig else "default"
+        profile = _profile(prov) if rig else None
+        if rig and profile is None:
+            continue  # the profile is not found: nothing to map the channels with
+        if stage is None:
+            stage = _stage_for_layer(layer, rig)
+            if stage is None:
+                continue
+        mapping_fn = (path_map(data.eyes, layer_path) if data.mode == "stage"
+                      else (lambda p: p))
+        if mapping_fn is None:
+            continue
+        root = mapping_fn(Sdf.Path(f"/{layer.defaultPrim}")) if layer.defaultPrim else None
+        tol = tolerance_deg
+        if mode in ("default", "xform"):
+            neutral = DEFAULT_NEUTRAL if profile is None else {
+                k: profile.neutral(k) for k in ("up", "facing", "eye_forward")}
+            signs = (1.0, 1.0) if profile is None else (profile.sign("yaw"), profile.sign("pitch"))
+            for side, s in samples.items():
+                path = by_side[side].path if mode == "default" else \
+                    str(mapping_fn(Sdf.Path(str((rig.get("eyes") or {}).get(side, "")))))
+                prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
+                found = _xform_eye(prim, s, neutral, signs, tol) if prim else None
+                if found is not None:
+                    out.append(found)
+        elif mode in ("usdskel", "arkit") and root is not None:
+            out += _skel(stage, root, rig, profile, samples, prov, tol)
+        elif mode == "metahuman" and root is not None:
+            at, where = _curves(stage, root, profile)
+            for side, s in samples.items():
+                found = _weights_check(side, s, profile, prov, at, where, lambda n: n)
+                if found is not None:
+                    out.append(found)
+        if data.mode == "layer":
+            stage = None
+    return out
+
+
+def _stage_for_layer(layer: Sdf.Layer, rig: dict | None) -> Usd.Stage | None:
+    """The layer as it plays: alone (the default character), or over its recorded asset."""
+    import usdgaze.usd.schema  # noqa: F401 - GazeAPI known before the stage composes
+
+    if rig is None:
+        return Usd.Stage.Open(layer)
+    from usdgaze.usd.rigs import find_asset
+
+    asset = find_asset(str(rig.get("asset", "")), layer.realPath)
+    if asset is None:
+        return None
+    shot = Sdf.Layer.CreateAnonymous(".usda")
+    shot.subLayerPaths = [layer.identifier, str(Path(asset).resolve())]
+    shot.timeCodesPerSecond = layer.timeCodesPerSecond
+    try:
+        return Usd.Stage.Open(shot)
+    except Tf.ErrorException:  # an asset USD cannot compose: the rig cannot be checked
+        return None
+
+
+__all__ = ["Mismatch", "check"]
