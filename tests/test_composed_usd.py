@@ -331,3 +331,30 @@ def test_a_rig_output_that_disagrees_with_the_channels_is_an_error_alone_and_in_
     assert alone[0].severity == "error" and alone[0].time == 1020.0
     assert composed[0].prim.startswith("/World/Alice_01") or composed[0].prim.startswith(
         "/World/Hero_01")  # named where the shot has it
+
+
+# -- 4: the asset's own ops, dropped by the gaze layer's copy of their order -------------------
+
+
+def test_an_op_added_to_the_asset_after_generation_is_a_warning_alone_and_in_a_shot(
+        run_usdgaze, tmp_path):
+    from pxr import Gf, Usd, UsdGeom
+
+    from tests.rig_assets import shot_with_character
+
+    gaze, asset = rigged(tmp_path, "xform")
+    shot = shot_with_character(tmp_path, gaze, asset, "reference")
+    for path in (gaze, shot):
+        assert run_usdgaze("validate", path, "--strict", "--no-usd-validators").code == 0
+    stage = Usd.Stage.Open(str(asset))
+    UsdGeom.Xformable(stage.GetPrimAtPath("/Alice/Head/Eye_L")).AddScaleOp().Set(
+        Gf.Vec3f(1.1, 1.1, 1.1))
+    stage.Save()
+    for path, prim in ((gaze, "/Alice/Head/Eye_L"), (shot, "/World/Alice_01/Head/Eye_L")):
+        r = run_usdgaze("validate", path, "--json", "--no-usd-validators")
+        report = strict_json(r.out)
+        assert r.code == 0 and report["errors"] == 0  # a warning: the eyes still turn right
+        (finding,) = [f for f in report["findings"] if f["rule"] == "GZ016"]
+        assert finding["severity"] == "warning" and finding["prim"] == prim
+        assert "xformOp:scale" in finding["message"]
+        assert run_usdgaze("validate", path, "--strict", "--no-usd-validators").code == 3

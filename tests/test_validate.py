@@ -106,8 +106,31 @@ def a_shot(folder, gaze, fps=24.0):
 
 
 #: rules about how a shot composes gaze layers: (shot builder, expected clean on a good shot)
+def _asset_edited_after_generation(folder, gaze):
+    """An xform-rigged layer, then a scale op added to the asset's left eye."""
+    from pxr import Gf, UsdGeom
+
+    from tests.rig_assets import composed, xform_asset
+
+    asset = xform_asset(folder / "alice.usda")
+    rigged = folder / "alice_gaze.usda"
+    spec = ShotSpec(shot="sh010", character="Alice", seed=7, emotion="sad",
+                    model=load_builtin("sad"), frame_start=1001, frame_end=1072,
+                    fps=FrameRate.parse("24"))
+    generate_to_file(spec, rigged, asset=str(asset), rig="xform",
+                     eyes=("Head/Eye_L", "Head/Eye_R"))
+    stage = Usd.Stage.Open(str(asset))
+    UsdGeom.Xformable(stage.GetPrimAtPath("/Alice/Head/Eye_L")).AddScaleOp().Set(
+        Gf.Vec3f(1.1, 1.1, 1.1))
+    stage.Save()
+    shot = composed(rigged, asset).GetRootLayer()
+    shot.Export(str(folder / "shot.usda"))
+    return folder / "shot.usda"
+
+
 STAGE_BREAKS = {
     "GZ014": lambda folder, gaze: a_shot(folder, gaze, fps=25.0),
+    "GZ016": _asset_edited_after_generation,
 }
 
 

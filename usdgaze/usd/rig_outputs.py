@@ -291,3 +291,49 @@ def _stage_for_layer(layer: Sdf.Layer, rig: dict | None) -> Usd.Stage | None:
 
 
 __all__ = ["Mismatch", "check"]
+
+
+def dropped_ops(data) -> list[Mismatch]:
+    """Eye prims whose composed ``xformOpOrder`` comes from a gaze layer (an ``xform`` rig
+    that appended its op) and no longer lists the ops the weaker layers (the asset) order:
+    an asset edited after generation whose new ops the gaze layer's copy of the order
+    silently drops, or an op it orders that the asset no longer has."""
+    if data.mode == "stage":
+        stages = [(data.stage, set(data.gaze_layers))]
+    else:
+        layer = Sdf.Layer.FindOrOpen(data.source)
+        prov = _provenance(layer) if layer is not None else None
+        rig = prov.get("rig") if prov and isinstance(prov.get("rig"), dict) else None
+        if rig is None or rig.get("mode") != "xform":
+            return []
+        stage = _stage_for_layer(layer, rig)
+        stages = [(stage, {layer.realPath})] if stage is not None else []
+    out = []
+    for stage, gaze_layers in stages:
+        seen = set()
+        for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
+            attr = prim.GetAttribute(UsdGeom.Tokens.xformOpOrder)
+            if not attr or not attr.HasAuthoredValue():
+                continue
+            specs = [s for s in attr.GetPropertyStack() if s.HasDefaultValue()]
+            if len(specs) < 2 or (specs[0].layer.realPath or specs[0].layer.identifier) \
+                    not in gaze_layers:
+                continue
+            key = (specs[0].layer.identifier, str(specs[0].path))
+            if key in seen:
+                continue
+            seen.add(key)
+            strong = [str(t) for t in specs[0].default]
+            weak = [str(t) for t in specs[1].default]
+            dropped = [op for op in weak if op not in strong]
+            stale = [op for op in strong if op not in weak and not op.endswith(":gaze")]
+            if dropped or stale:
+                source = specs[1].layer.realPath or specs[1].layer.identifier
+                what = (f"drops {', '.join(dropped)}" if dropped else
+                        f"orders {', '.join(stale)}, which {source} no longer orders")
+                out.append(Mismatch(str(prim.GetPath()), "xformOpOrder", float("nan"),
+                                    ", ".join(strong), f"{', '.join(weak)} and usdgaze's op "
+                                    f"(the order of {source})", 1,
+                                    f"the gaze layer's xformOpOrder {what}: the asset changed "
+                                    "after generation; regenerate the gaze layer"))
+    return out

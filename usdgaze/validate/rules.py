@@ -254,6 +254,14 @@ def check_rig_outputs(data, rule, ctx):
     return out
 
 
+def check_xform_op_order(data, rule, ctx):
+    """The gaze layer's copy of an eye's xformOpOrder still lists the asset's ops."""
+    from usdgaze.usd.rig_outputs import dropped_ops
+
+    return [Finding(rule["severity"], rule["id"], m.message, m.prim, m.attribute, None,
+                    m.value, m.expected) for m in dropped_ops(data)]
+
+
 def check_every_frame(data, rule, ctx):
     out = []
     if ctx.get("time_scale"):
@@ -552,6 +560,7 @@ CHECKS: dict[str, Callable] = {
     "upper_lid": check_upper_lid,
     "time_scale": check_time_scale,
     "rig_outputs": check_rig_outputs,
+    "xform_op_order": check_xform_op_order,
 }
 
 
