@@ -358,3 +358,96 @@ def test_an_op_added_to_the_asset_after_generation_is_a_warning_alone_and_in_a_s
         assert finding["severity"] == "warning" and finding["prim"] == prim
         assert "xformOp:scale" in finding["message"]
         assert run_usdgaze("validate", path, "--strict", "--no-usd-validators").code == 3
+
+
+# -- 8: small stumbles ------------------------------------------------------------------------
+
+
+def test_render_refuses_to_overwrite_another_layers_frames_without_force(run_usdgaze,
+                                                                          tmp_path):
+    import shutil
+
+    layer = a_layer(run_usdgaze, tmp_path / "sh010_gaze.usda", "--shot", "sh010")
+    edited = tmp_path / "edited.usda"
+    shutil.copy(layer, edited)
+    renders = tmp_path / "renders"
+    common = ("-o", renders, "--frames", "1001-1002", "--size", "64x36", "--quiet")
+    assert run_usdgaze("render", layer, *common).code == 0
+    before = (renders / "sh010.1001.exr").read_bytes()
+    assert run_usdgaze("render", layer, *common).code == 0  # the same layer again: a retry
+    r = run_usdgaze("render", edited, *common)
+    assert r.code == 2 and "sh010_gaze.usda" in r.err and "--force" in r.err
+    assert len(r.err.strip().splitlines()) == 1
+    assert (renders / "sh010.1001.exr").read_bytes() == before
+    assert run_usdgaze("render", edited, *common, "--force").code == 0
+
+
+def test_inspect_plots_creates_its_folder_and_keeps_whole_headers(run_usdgaze, tmp_path):
+    pytest.importorskip("matplotlib", reason="--plots needs the [plots] extra")
+    r = run_usdgaze("inspect", "sad", "--plots", tmp_path / "new" / "plots")
+    assert r.code == 0, r.err
+    assert list((tmp_path / "new" / "plots").glob("*.png"))
+    assert "saccade fixation" in r.out
+
+
+def test_inspect_prints_whole_state_names(run_usdgaze):
+    r = run_usdgaze("inspect", "sad")
+    header = next(line for line in r.out.splitlines() if line.startswith("states"))
+    assert header.split()[1:] == ["saccade", "fixation", "blink"]
+
+
+def test_generate_says_what_emotion_control_it_used(run_usdgaze, tmp_path):
+    base = ("generate", "--seed", "7", "--frames", "1001-1060", "--fps", "24")
+    r = run_usdgaze(*base, "--emotion-timeline", "1001:happy,1030:sad@1.5",
+                    "-o", tmp_path / "tl.usda")
+    assert r.code == 0 and "happy -> sad @ 1.5 from frame 1030" in r.out
+    r = run_usdgaze(*base, "--emotion", "sad", "--intensity", "2", "--mode", "listening",
+                    "-o", tmp_path / "m.usda")
+    assert r.code == 0 and "sad @ 2, listening mode" in r.out
+
+
+def test_generate_help_keeps_its_examples_on_their_lines_and_every_option_has_help(
+        run_usdgaze):
+    r = run_usdgaze("generate", "--help")
+    lines = r.out.splitlines()
+    assert any(line.strip().startswith("--asset alice.usd --rig xform") for line in lines)
+    assert not any("--fps 24       --" in line for line in lines)
+    text = " ".join(lines)
+    assert "--individuality-seed N  " in r.out or "--individuality-seed N\n" in r.out
+    after = text.split("--individuality-seed N", 2)[-1].split("--saccade-scale")[0]
+    assert "manner" in after
+
+
+def test_render_says_one_frame(run_usdgaze, tmp_path):
+    layer = a_layer(run_usdgaze, tmp_path / "sh010.usda")
+    r = run_usdgaze("render", layer, "-o", tmp_path / "r", "--frames", "1001-1001",
+                    "--size", "64x36")
+    assert r.code == 0 and "wrote 1 frame," in r.out
+
+
+def test_an_audit_missing_a_fitted_model_says_to_pass_its_folder(run_usdgaze, tmp_path):
+    from dataclasses import replace
+
+    from usdgaze.io.model_file import write_model
+    from usdgaze.model.builtin import load_builtin
+
+    (tmp_path / "models").mkdir()
+    model = load_builtin("sad")
+    model = replace(model, provenance={**model.provenance, "fitted": "by us"})
+    write_model(model, tmp_path / "models" / "mine.json")
+    layer = tmp_path / "m.usda"
+    assert run_usdgaze("generate", "--model", tmp_path / "models" / "mine.json", "--seed", "1",
+                       "--frames", "1-24", "--fps", "24", "-o", layer, "--quiet").code == 0
+    r = run_usdgaze("audit", layer)
+    assert r.code == 3 and "unverifiable" in r.out and "--models DIR" in r.out
+    assert run_usdgaze("audit", layer, "--models", tmp_path / "models").code == 0
+
+
+def test_an_audit_names_a_hundredth_of_a_degree_as_such(run_usdgaze, tmp_path):
+    layer = a_layer(run_usdgaze, tmp_path / "sh010.usda")
+    edited = Sdf.Layer.FindOrOpen(str(layer))
+    path = Sdf.Path(EYE_L).AppendProperty("usdgaze:yaw")
+    edited.SetTimeSample(path, 1020.0, edited.QueryTimeSample(path, 1020.0) + 0.01)
+    edited.Save()
+    r = run_usdgaze("audit", layer)
+    assert r.code == 3 and "differs by 0.01 " in r.out

@@ -95,7 +95,8 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         found[name] = models.get(sha)
         if found[name] is None:
             raise InputError(f"model '{name}' (sha256 {str(sha)[:12]}...) is not among the "
-                             "built-ins or the --models folders")
+                             "built-ins or the --models folders (a fitted model: pass the "
+                             "folder holding its JSON with --models DIR)")
     control = None
     if "emotionControl" in prov:
         from usdgaze.errors import ModelError

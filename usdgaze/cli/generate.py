@@ -1,4 +1,4 @@
-"""usdgaze generate: one shot's gaze and blinks as a USD layer.
+r"""usdgaze generate: one shot's gaze and blinks as a USD layer.
 
 example:
   usdgaze generate --emotion sad --seed 7 --frames 1001-1240 --fps 24 -o sh010_gaze.usda
@@ -109,7 +109,9 @@ def register(sub) -> None:
                          metavar="SIGMA",
                          help="perturb the model per character (0 = none, 0.1 = subtle, max 1); "
                          "the same character name and --individuality-seed give the same person")
-    emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N")
+    emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N",
+                         help="which person --individuality makes of the character (default "
+                         "0); another seed, another manner, the same from shot to shot")
     style = p.add_argument_group("stylisation")
     style.add_argument("--saccade-scale", type=_number("--saccade-scale"), default=1.0,
                        metavar="S", help="scale the gaze shifts (0-3; 1 = as the model says)")
@@ -295,6 +297,24 @@ def _check_inputs_are_not_the_output(args) -> None:
             raise UsageError(f"{flag}: has no effect without {needs}")
 
 
+def describe_emotion(spec) -> str:
+    """The emotion as the summary line shows it: a timeline's changes, an intensity, a mode
+    and individuality, not only the first emotion."""
+    control = spec.control
+    if control is None:
+        return spec.emotion
+    parts = []
+    for i, key in enumerate(control.keys):
+        text = key.emotion + (f" @ {key.intensity:g}" if key.intensity != 1.0 else "")
+        parts.append(text if i == 0 else f"{text} from frame {key.frame}")
+    text = " -> ".join(parts)
+    if control.mode is not None:
+        text += f", {control.mode.name} mode"
+    if control.individuality:
+        text += f", individuality {control.individuality:g}"
+    return text
+
+
 def run(args) -> int:
     from usdgaze.generate import generate_to_file
     from usdgaze.usd.writer import check_output_path
@@ -307,7 +327,7 @@ def run(args) -> int:
                               usd_format=args.usd_format)
     if not args.quiet:
         n = len(result.time_codes)
-        print(f"wrote {args.output}: shot {spec.shot}, {spec.emotion}, seed {spec.seed}, "
+        print(f"wrote {args.output}: shot {spec.shot}, {describe_emotion(spec)}, seed {spec.seed}, "
               f"frames {spec.frame_start}-{spec.frame_end} at {spec.fps.text} fps, "
               f"{n} samples per channel"
               + (f", over {args.asset} ({args.rig} rig)" if args.asset else ""), file=sys.stdout)

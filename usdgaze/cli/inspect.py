@@ -31,20 +31,22 @@ def load(name_or_path: str):
     return read_model(name_or_path)
 
 
-def _row(values) -> str:
-    return " ".join(f"{v:6.3f}" for v in values)
+def _row(values, widths=None) -> str:
+    widths = widths or [6] * len(values)
+    return " ".join(f"{v:{w}.3f}" for v, w in zip(values, widths))
 
 
 def format_tables(model) -> str:
     from usdgaze.model.literature import mean_value
     from usdgaze.model.markov import ELEMENTS, STATES
 
+    widths = [max(6, len(s)) for s in STATES]  # whole state names, never cut
     out = [f"model {model.name} (emotion {model.emotion})  sha256 {model.sha256}",
            model.description, "",
-           "states             " + " ".join(f"{s[:6]:>6}" for s in STATES),
-           "initial            " + _row(model.initial)]
+           "states             " + " ".join(f"{s:>{w}}" for s, w in zip(STATES, widths)),
+           "initial            " + _row(model.initial, widths)]
     for i, s in enumerate(STATES):
-        out.append(f"from {s:<14}" + _row(model.transitions[i]))
+        out.append(f"from {s:<14}" + _row(model.transitions[i], widths))
     for state, names in ELEMENTS.items():
         for name in names:
             c = model.element(state, name)
@@ -66,8 +68,15 @@ def run(args) -> int:
     model = load(args.model)
     print(format_tables(model), file=sys.stdout)
     if args.plots:
+        from usdgaze.errors import WriteError
         from usdgaze.render.model_plots import write_model_plots
 
-        for path in write_model_plots(model, Path(args.plots)):
+        folder = Path(args.plots)
+        if not folder.exists():  # as render -o does
+            try:
+                folder.mkdir(parents=True)
+            except OSError as exc:
+                raise WriteError(f"{folder}: cannot create the folder ({exc.strerror})") from None
+        for path in write_model_plots(model, folder):
             print(f"wrote {path}", file=sys.stdout)
     return 0

@@ -6,6 +6,8 @@ example:
 
 Writes <shot>.<frame>.exr (RGBA plus data channels gaze.L.yaw ... gaze.R.blink, usdgaze:*
 header attributes, ZIP by default), <shot>.contact.exr / .png and <shot>.curves.png.
+Files are named after the recorded shot: frames of that shot another layer file rendered
+into DIR (an edited copy of the delivery, say) are refused unless --force.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ def register(sub) -> None:
                    help="RGBA storage (data channels are always float)")
     p.add_argument("--compression", default="zip", help="EXR compression (default zip, lossless)")
     p.add_argument("--font", help="burn-in font: a bundled name or a full path to a .ttf")
+    p.add_argument("--force", action="store_true",
+                   help="replace frames of this shot that another layer file rendered into DIR")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(run=run)
 
@@ -69,8 +73,9 @@ def run(args) -> int:
             print(f"rendered {done}/{total} frames", file=sys.stderr, flush=True)
 
     result = render_layer(args.path, args.output, frames, args.step, size, args.jobs,
-                          args.pixel_type, args.compression, progress, args.font)
+                          args.pixel_type, args.compression, progress, args.font, args.force)
     if not args.quiet:
-        print(f"wrote {len(result['frames'])} frames, {result['contact_sheet'][0]}, "
+        n = len(result["frames"])
+        print(f"wrote {n} frame{'' if n == 1 else 's'}, {result['contact_sheet'][0]}, "
               f"{result['curves']}")
     return 0

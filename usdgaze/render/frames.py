@@ -112,6 +112,29 @@ def header_attributes(data) -> dict[str, Any]:
     }
 
 
+def _refuse_other_layers_frames(out: Path, shot: str, frames: list[int], layer: str) -> None:
+    """A frame of this shot already in ``out`` that another layer file rendered."""
+    import OpenImageIO as oiio
+
+    for frame in frames:
+        existing = out / f"{shot}.{frame:04d}.exr"
+        if not existing.is_file():
+            continue
+        spec = oiio.ImageInput.open(str(existing))
+        if spec is None:
+            oiio.geterror()  # not an image of ours (a partial one): rendering replaces it
+            continue
+        try:
+            other = spec.spec().get_string_attribute("usdgaze:layer", "")
+        finally:
+            spec.close()
+        if other and other != layer:
+            raise UsageError(f"{existing}: holds frame {frame} of shot {shot} rendered from "
+                             f"{other}, not {layer}; render into another folder, or pass "
+                             "--force to replace it")
+        return  # one frame tells: the rest were rendered with it
+
+
 def _lid_closed(options: dict) -> float:
     value = options.get("lidClosedDeg", 50.0)
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0 \
@@ -254,8 +277,12 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
                  frames: tuple[int, int] | None = None, step: int = 1,
                  size: tuple[int, int] = (960, 540), jobs: int = 1, pixel_type: str = "half",
                  compression: str = "zip", progress: Callable[[int, int], None] | None = None,
-                 font: str | None = None) -> dict[str, Any]:
-    """Render a layer's frames, its contact sheet and its curve plot into ``out_dir``."""
+                 font: str | None = None, force: bool = False) -> dict[str, Any]:
+    """Render a layer's frames, its contact sheet and its curve plot into ``out_dir``.
+
+    Files are named after the recorded shot, so two layers of one shot (a delivery and an
+    edit of it) would overwrite each other's frames: unless ``force``, frames already there
+    that another layer file rendered are refused (UsageError)."""
     from usdgaze.usd.gaze_data import read_gaze
     from usdgaze.validate.rules import check_samples_sha256
 
@@ -303,6 +330,8 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
     shot = safe_stem(str(prov.get("shot") or Path(path).stem))
     header = header_attributes(data)
+    if not force:
+        _refuse_other_layers_frames(out, shot, wanted, header["usdgaze:layer"])
     options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
