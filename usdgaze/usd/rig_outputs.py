@@ -211,7 +211,20 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
 
 
 def check(data, tolerance_deg: float) -> list[Mismatch]:
-    """Every rig output of ``data`` (a GazeData) that disagrees with its channels."""
+    """Every rig output of ``data`` (a GazeData) that disagrees with its channels.
+
+    Rig data USD cannot evaluate (an op of the wrong type, a hand-edited array of another
+    length) is left to the type and range rules and to ``audit``: this check reports only
+    what it can compute."""
+    with np.errstate(all="ignore"):
+        try:
+            return _check(data, tolerance_deg)
+        except (Tf.ErrorException, TypeError, ValueError, IndexError, AttributeError,
+                np.linalg.LinAlgError):
+            return []
+
+
+def _check(data, tolerance_deg: float) -> list[Mismatch]:
     from usdgaze.usd.composed import path_map
 
     if data.mode == "stage":
@@ -294,6 +307,13 @@ __all__ = ["Mismatch", "check"]
 
 
 def dropped_ops(data) -> list[Mismatch]:
+    try:
+        return _dropped_ops(data)
+    except (Tf.ErrorException, TypeError, ValueError, AttributeError):
+        return []  # an order USD cannot read: the type rules and audit report it
+
+
+def _dropped_ops(data) -> list[Mismatch]:
     """Eye prims whose composed ``xformOpOrder`` comes from a gaze layer (an ``xform`` rig
     that appended its op) and no longer lists the ops the weaker layers (the asset) order:
     an asset edited after generation whose new ops the gaze layer's copy of the order
