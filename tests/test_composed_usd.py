@@ -451,3 +451,29 @@ def test_an_audit_names_a_hundredth_of_a_degree_as_such(run_usdgaze, tmp_path):
     edited.Save()
     r = run_usdgaze("audit", layer)
     assert r.code == 3 and "differs by 0.01 " in r.out
+
+
+def test_a_shot_of_two_characters_validates_and_audits_each_gaze_layer(tmp_path, run_usdgaze):
+    from pxr import Usd, UsdGeom
+
+    from usdgaze.cli import main
+
+    for name, seed in (("Ann", "7"), ("Bob", "8")):  # two default characters, own saccades
+        assert main(["generate", "--emotion", "sad", "--seed", seed, "--frames", "1001-1048",
+                     "--fps", "24", "--character", name, "-o", str(tmp_path / f"{name}.usda"),
+                     "--quiet"]) == 0
+    stage = Usd.Stage.CreateNew(str(tmp_path / "shot.usda"))
+    UsdGeom.Xform.Define(stage, "/World")
+    for name in ("Ann", "Bob"):
+        stage.DefinePrim(f"/World/{name}_01").GetReferences().AddReference(f"{name}.usda")
+    stage.SetTimeCodesPerSecond(24)
+    stage.GetRootLayer().Save()
+    shot = tmp_path / "shot.usda"
+    assert run_usdgaze("validate", shot, "--no-usd-validators").code == 0
+    assert run_usdgaze("audit", shot).code == 0
+    bob = Sdf.Layer.FindOrOpen(str(tmp_path / "Bob.usda"))
+    yaw = Sdf.Path("/Bob/Head/Eye_L.usdgaze:yaw")
+    bob.SetTimeSample(yaw, 1020.0, bob.QueryTimeSample(yaw, 1020.0) + 1.0)
+    bob.Save()
+    r = run_usdgaze("audit", shot)
+    assert r.code == 3 and "different" in r.out and "Bob.usda" in r.out

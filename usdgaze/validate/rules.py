@@ -299,11 +299,17 @@ def check_time_codes(data, rule, ctx):
             tt, _, n = _first_bad(t, bad)
             out.append(Finding(rule["severity"], rule["id"], "time code outside the range",
                                e.path, name, tt, None, f"{start:g} ... {end:g}", n))
-    # The time codes most channels share are the reference; only the odd ones are reported.
-    groups: dict[bytes, list] = {}
+    # Per character (a shot holds several, each with its own saccade times): the time codes
+    # most of its channels share are the reference; only the odd ones are reported.
+    characters: dict[str, list] = {}
     for e, name, t in channels:
-        groups.setdefault(t.tobytes(), []).append((e, name))
-    if len(groups) > 1:
+        characters.setdefault(e.parent, []).append((e, name, t))
+    for members_of_one in characters.values():
+        groups: dict[bytes, list] = {}
+        for e, name, t in members_of_one:
+            groups.setdefault(t.tobytes(), []).append((e, name))
+        if len(groups) < 2:
+            continue
         majority = max(groups.values(), key=len)
         for members in groups.values():
             if members is majority:
@@ -311,7 +317,8 @@ def check_time_codes(data, rule, ctx):
             for e, name in members:
                 out.append(Finding(rule["severity"], rule["id"],
                                    "time codes differ from the other channels", e.path, name,
-                                   expected="the same time codes on every channel"))
+                                   expected="the same time codes on every channel of both "
+                                   "eyes"))
     return out
 
 
