@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
 
 from usdgaze.errors import UsdgazeError
 from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
@@ -93,13 +93,8 @@ def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch |
         return None
     times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
     ops = xf.GetOrderedXformOps()
-    if not any(op.GetNumTimeSamples() for op in ops):  # one static transformation
-        mats = np.repeat(np.array(xf.GetLocalTransformation(Usd.TimeCode.Default()))[None],
-                         times.size, axis=0)
-    else:
-        mats = np.array([xf.GetLocalTransformation(float(t)) for t in times])
     forward = np.asarray(neutral["eye_forward"], np.float64)
-    got = np.einsum("nji,j->ni", mats[:, :3, :3], forward)  # row vectors: v M
+    got = np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
     want = mapping.gaze_directions(signs[0] * yaw, signs[1] * pitch, neutral["up"],
                                    neutral["facing"])
     with np.errstate(invalid="ignore"):
@@ -113,6 +108,60 @@ def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch |
                             f"(within {tol:g} deg)",
                   str(prim.GetPath()), names, "the eye's xform ops turn it elsewhere than "
                   "usdgaze:yaw / usdgaze:pitch (degrees off)")
+
+
+def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
+    """(n, 3) values of a time-sampled vector attribute at ``times`` (stage time codes).
+
+    Read in one call from the layer whose samples win (its sample times map one to one and in
+    order onto the stage's, whatever the offset); a time between samples is asked of USD."""
+    stage_times = np.asarray(attr.GetTimeSamples(), np.float64)
+    spec = next((s for s in attr.GetPropertyStack()
+                 if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
+    out = np.full((times.size, 3), np.nan)
+    exact = np.zeros(times.size, dtype=bool)
+    if spec is not None and spec.layer.GetNumTimeSamplesForPath(spec.path) == stage_times.size \
+            and stage_times.size:
+        samples = spec.GetInfo("timeSamples")
+        keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
+        raw = list(samples.values())
+        try:  # through a VtArray's buffer: ten times faster than numpy on Gf vectors
+            values = np.asarray(Vt.Vec3fArray(raw), np.float64)
+        except (TypeError, Tf.ErrorException):
+            values = np.array(raw, np.float64)
+        values = values[np.argsort(keys, kind="stable")]
+        idx = np.clip(np.searchsorted(stage_times, times), 0, stage_times.size - 1)
+        exact = stage_times[idx] == times
+        out[exact] = values[idx[exact]]
+    query = Usd.AttributeQuery(attr)
+    for k in np.flatnonzero(~exact):
+        out[k] = tuple(query.Get(float(times[k])))
+    return out
+
+
+def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) linear part (column vectors) of the ops' composed transformation at each
+    time: op1 @ op2 @ ... as the order lists them. Static ops are evaluated once and an
+    animated three-axis rotate op from its values in one pass (per-sample
+    GetLocalTransformation costs more than the rest of a validation)."""
+    from usdgaze.usd.rigs import _ROTATE3
+
+    n = times.size
+    lin = np.broadcast_to(np.eye(3), (n, 3, 3))
+    for op in ops:
+        kind = op.GetOpType()
+        if kind == UsdGeom.XformOp.TypeTranslate:
+            continue  # no linear part
+        if op.GetNumTimeSamples() == 0:
+            m = np.array(op.GetOpTransform(Usd.TimeCode.Default()), np.float64)[:3, :3].T
+            lin = lin @ m
+        elif kind in _ROTATE3 and not op.IsInverseOp():
+            lin = lin @ mapping.matrices_from_euler(_vec3_at(op.GetAttr(), times),
+                                                    _ROTATE3[kind])
+        else:  # rare: an animated scale, orient or matrix
+            lin = lin @ np.array([np.array(op.GetOpTransform(float(t)))[:3, :3].T
+                                  for t in times], np.float64)
+    return lin
 
 
 def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
