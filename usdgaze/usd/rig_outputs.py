@@ -94,7 +94,7 @@ def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch |
     times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
     ops = xf.GetOrderedXformOps()
     forward = np.asarray(neutral["eye_forward"], np.float64)
-    got = np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
+    got = _turned_forward(ops, times, forward)
     want = mapping.gaze_directions(signs[0] * yaw, signs[1] * pitch, neutral["up"],
                                    neutral["facing"])
     with np.errstate(invalid="ignore"):
@@ -115,15 +115,17 @@ def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
 
     Read in one call from the layer whose samples win (its sample times map one to one and in
     order onto the stage's, whatever the offset); a time between samples is asked of USD."""
-    stage_times = np.asarray(attr.GetTimeSamples(), np.float64)
     spec = next((s for s in attr.GetPropertyStack()
                  if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
     out = np.full((times.size, 3), np.nan)
     exact = np.zeros(times.size, dtype=bool)
-    if spec is not None and spec.layer.GetNumTimeSamplesForPath(spec.path) == stage_times.size \
-            and stage_times.size:
-        samples = spec.GetInfo("timeSamples")
-        keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
+    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+        "timeSamples") else {}
+    keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
+    # the stage's own root layer plays its samples at their own times (no offset to ask for)
+    own = spec is not None and spec.layer == attr.GetStage().GetRootLayer()
+    stage_times = np.sort(keys) if own else np.asarray(attr.GetTimeSamples(), np.float64)
+    if samples and len(samples) == stage_times.size:
         raw = list(samples.values())
         try:  # through a VtArray's buffer: ten times faster than numpy on Gf vectors
             values = np.asarray(Vt.Vec3fArray(raw), np.float64)
@@ -137,6 +139,37 @@ def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     for k in np.flatnonzero(~exact):
         out[k] = tuple(query.Get(float(times[k])))
     return out
+
+
+def _static_linear(ops) -> np.ndarray:
+    m = np.eye(3)
+    for op in ops:
+        if op.GetOpType() != UsdGeom.XformOp.TypeTranslate:
+            m = m @ np.array(op.GetOpTransform(Usd.TimeCode.Default()), np.float64)[:3, :3].T
+    return m
+
+
+def _turned_forward(ops, times: np.ndarray, forward: np.ndarray) -> np.ndarray:
+    """(n, 3) the eye's forward in its parent's frame at each time. The usual stack (static
+    ops around one animated three-axis rotate op, as the writers make it) turns the vector
+    axis by axis; any other stack goes through :func:`_linear_parts`."""
+    from usdgaze.usd.rigs import _ROTATE3
+
+    animated = [i for i, op in enumerate(ops) if op.GetNumTimeSamples()
+                and op.GetOpType() != UsdGeom.XformOp.TypeTranslate]
+    if len(animated) == 1 and ops[animated[0]].GetOpType() in _ROTATE3 \
+            and not ops[animated[0]].IsInverseOp():
+        k = animated[0]
+        op = ops[k]
+        v = np.broadcast_to(_static_linear(ops[k + 1:]) @ forward, (times.size, 3)).copy()
+        angles = np.radians(_vec3_at(op.GetAttr(), times))
+        for axis in _ROTATE3[op.GetOpType()]:  # the first letter turns first
+            i = "XYZ".index(axis)
+            a, b = (i + 1) % 3, (i + 2) % 3
+            c, s = np.cos(angles[:, i]), np.sin(angles[:, i])
+            v[:, a], v[:, b] = c * v[:, a] - s * v[:, b], s * v[:, a] + c * v[:, b]
+        return v @ _static_linear(ops[:k]).T
+    return np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
 
 
 def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
