@@ -477,3 +477,23 @@ def test_a_shot_of_two_characters_validates_and_audits_each_gaze_layer(tmp_path,
     bob.Save()
     r = run_usdgaze("audit", shot)
     assert r.code == 3 and "different" in r.out and "Bob.usda" in r.out
+
+
+def test_a_difference_inside_a_referenced_gaze_layer_is_named_at_the_shot_path(tmp_path):
+    from pxr import Gf
+
+    from tests.rig_assets import shot_with_character
+    from usdgaze.audit import audit_layer
+
+    gaze, asset = rigged(tmp_path, "xform")
+    shot = shot_with_character(tmp_path, gaze, asset, "payload")
+    layer = Sdf.Layer.FindOrOpen(str(gaze))
+    layer.SetTimeSample(Sdf.Path("/Alice/Head/Eye_R.xformOp:rotateXYZ:gaze"), 1030.0,
+                        Gf.Vec3f(0, 20, 0))
+    layer.Save()
+    result = audit_layer(shot)
+    assert result.verdict == "different"
+    assert result.first_difference["attribute"] == \
+        "/World/Alice_01/Head/Eye_R.xformOp:rotateXYZ:gaze"
+    assert result.first_difference["layer_attribute"] == "/Alice/Head/Eye_R.xformOp:rotateXYZ:gaze"
+    assert result.first_difference["time"] == 1030.0

@@ -272,11 +272,18 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
         return _audit_data(data, model_dirs)
     from pxr import Sdf
 
-    from usdgaze.usd.composed import first_override
+    from usdgaze.usd.composed import first_override, path_map
 
     result = AuditResult("identical")
     for layer_path in data.gaze_layers:
         one = _audit_data(read_gaze(layer_path), model_dirs)
+        where = (one.first_difference or {}).get("attribute")
+        mapping = path_map(data.eyes, layer_path)
+        if isinstance(where, str) and where.startswith("/") and mapping is not None:
+            # named where the shot has it; the gaze layer's own path beside it
+            one.first_difference["layer_attribute"] = where
+            one.first_difference["attribute"] = str(mapping(Sdf.Path(where)))
+            one.notes.append(f"the difference is in {layer_path}")
         if one.ok:
             override = first_override(data.stage, data.eyes, Sdf.Layer.FindOrOpen(layer_path))
             if override is not None:
