@@ -12,6 +12,7 @@ edited). Exit 0 identical or equivalent, 3 different or unverifiable.
 from __future__ import annotations
 
 import argparse
+import math
 
 
 def register(sub) -> None:
@@ -41,7 +42,7 @@ def run(args) -> int:
             who = f"{d['eye']} eye " if d.get("eye") else ""
             time = d.get("time")
             line += f" (first at {who}{d.get('attribute')}"
-            if isinstance(time, (int, float)) and time == time:  # not None, not NaN
+            if isinstance(time, (int, float)) and math.isfinite(time):  # not None, not NaN
                 line += f", time {time:.10g}"
             if "file" in d or "regenerated" in d:
                 line += f": file {d.get('file', '')}, regenerated {d.get('regenerated', '')}"

@@ -10,7 +10,8 @@ else (a stronger layer of the shot, or an asset composed over it).
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from pxr import Sdf
 

@@ -229,7 +229,7 @@ def _gaze_source(prim) -> tuple[Sdf.Layer | None, str]:
     for spec in attr.GetPropertyStack():
         layer = spec.layer
         if layer.GetNumTimeSamplesForPath(spec.path) and \
-                _custom(lambda: layer.customLayerData, layer.identifier) is not None:
+                _custom(lambda layer=layer: layer.customLayerData, layer.identifier) is not None:
             return layer, str(spec.path.GetPrimPath())
     return None, ""
 
@@ -289,7 +289,7 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
             break
     if provenance is None:  # referenced, payloaded ...: the layer the eyes' samples come from
         for source in gaze_layers.values():
-            data = _custom(lambda: source.customLayerData, str(path))
+            data = _custom(lambda source=source: source.customLayerData, str(path))
             if data is not None:
                 provenance, where = data, f"customLayerData of {Path(source.identifier).name}"
                 provenance_layer = source.realPath

@@ -75,10 +75,14 @@ def _samples(eye) -> dict | None:
     return out
 
 
-def _first(times, bad, value, expected, prim, attribute, message) -> Mismatch:
+def _turned_elsewhere(times, bad, angle, yaw, pitch, tol, prim, attribute,
+                     what) -> Mismatch:
+    """The first sample where ``what`` turns the eye ``angle`` degrees off the channels."""
     k = int(np.argmax(bad))
-    return Mismatch(prim, attribute, float(times[k]), value(k), expected(k), int(bad.sum()),
-                    message)
+    return Mismatch(prim, attribute, float(times[k]), round(float(angle[k]), 4),
+                    f"the direction of yaw {yaw[k]:.4g}, pitch {pitch[k]:.4g} (within "
+                    f"{tol:g} deg)", int(bad.sum()),
+                    f"{what} turns it elsewhere than usdgaze:yaw / usdgaze:pitch (degrees off)")
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -103,11 +107,8 @@ def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch |
     if not bad.any():
         return None
     names = ", ".join(op.GetOpName() for op in ops) or "no xform ops"
-    return _first(times, bad, lambda k: round(float(angle[k]), 4),
-                  lambda k: f"the direction of yaw {yaw[k]:.4g}, pitch {pitch[k]:.4g} "
-                            f"(within {tol:g} deg)",
-                  str(prim.GetPath()), names, "the eye's xform ops turn it elsewhere than "
-                  "usdgaze:yaw / usdgaze:pitch (degrees off)")
+    return _turned_elsewhere(times, bad, angle, yaw, pitch, tol, str(prim.GetPath()), names,
+                             "the eye's xform ops")
 
 
 def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
@@ -211,10 +212,11 @@ def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -
         with np.errstate(invalid="ignore"):
             bad = ~(np.abs(got - want[role].astype(np.float32)) <= 1e-4)
         if bad.any():
-            return _first(times, bad, lambda k: float(got[k]),
-                          lambda k: f"{float(want[role][k]):.6g} ({role} of the channels)",
-                          where, attribute(name), f"the {side} eye's {role} weight disagrees "
-                          "with the usdgaze channels")
+            k = int(np.argmax(bad))
+            return Mismatch(where, attribute(name), float(times[k]), float(got[k]),
+                            f"{float(want[role][k]):.6g} ({role} of the channels)",
+                            int(bad.sum()), f"the {side} eye's {role} weight disagrees with "
+                            "the usdgaze channels")
     return None
 
 
@@ -271,12 +273,9 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
                 angle = _angle_deg(got, want)
             bad = ~(angle <= tol)
             if bad.any():
-                out.append(_first(times, bad, lambda k: round(float(angle[k]), 4),
-                                  lambda k: f"the direction of yaw {yaw[k]:.4g}, pitch "
-                                            f"{pitch[k]:.4g} (within {tol:g} deg)",
-                                  str(anim_prim.GetPath()), f"rotations[{joint}]",
-                                  f"the {side} eye joint's rotation turns it elsewhere than "
-                                  "usdgaze:yaw / usdgaze:pitch (degrees off)"))
+                out.append(_turned_elsewhere(times, bad, angle, yaw, pitch, tol,
+                                             str(anim_prim.GetPath()), f"rotations[{joint}]",
+                                             f"the {side} eye joint's rotation"))
         if shapes:
             weights = anim.GetBlendShapeWeightsAttr()
 
