@@ -82,23 +82,33 @@ def _turned_elsewhere(times, bad, angle, yaw, pitch, tol, prim, attribute,
     return Mismatch(prim, attribute, float(times[k]), round(float(angle[k]), 4),
                     f"the direction of yaw {yaw[k]:.4g}, pitch {pitch[k]:.4g} (within "
                     f"{tol:g} deg)", int(bad.sum()),
-                    f"{what} turns it elsewhere than usdgaze:yaw / usdgaze:pitch (degrees off)")
+                    f"{what} elsewhere than usdgaze:yaw / usdgaze:pitch (degrees off)")
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
+    """Angles between rows; ``b`` unit already (gaze directions)."""
+    dot = np.einsum("ij,ij->i", a, b) / np.sqrt(np.einsum("ij,ij->i", a, a))
+    return np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
 
 
-def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch | None:
-    xf = UsdGeom.Xformable(prim)
-    if not xf:
-        return None
+def _xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
+               layer: Sdf.Layer | None = None, path: str = "") -> Mismatch | None:
+    """``prim`` in a stage, or (``layer``, ``path``) for the default character's own layer."""
     times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
-    ops = xf.GetOrderedXformOps()
     forward = np.asarray(neutral["eye_forward"], np.float64)
-    got = _turned_forward(ops, times, forward)
+    got = _layer_forward(layer, path, times, forward) if layer is not None else None
+    if got is not None:
+        names = ", ".join(str(t) for t in layer.GetAttributeAtPath(f"{path}.xformOpOrder").default)
+    else:
+        if layer is not None:
+            prim = _stage_for_layer(layer, None).GetPrimAtPath(path)
+        xf = UsdGeom.Xformable(prim) if prim else None
+        if not xf:
+            return None
+        ops = xf.GetOrderedXformOps()
+        got = _turned_forward(ops, times, forward)
+        names = ", ".join(op.GetOpName() for op in ops) or "no xform ops"
+        path = str(prim.GetPath())
     want = mapping.gaze_directions(signs[0] * yaw, signs[1] * pitch, neutral["up"],
                                    neutral["facing"])
     with np.errstate(invalid="ignore"):
@@ -106,9 +116,8 @@ def _xform_eye(prim: Usd.Prim, samples: dict, neutral, signs, tol) -> Mismatch |
     bad = ~(angle <= tol) & np.isfinite(want).all(axis=1)
     if not bad.any():
         return None
-    names = ", ".join(op.GetOpName() for op in ops) or "no xform ops"
-    return _turned_elsewhere(times, bad, angle, yaw, pitch, tol, str(prim.GetPath()), names,
-                             "the eye's xform ops")
+    return _turned_elsewhere(times, bad, angle, yaw, pitch, tol, path, names,
+                             "the eye's xform ops turn it")
 
 
 def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
@@ -142,6 +151,58 @@ def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     return out
 
 
+def _euler_turn(angles_deg: np.ndarray, order: str, v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` turned by a USD ``rotate<order>`` op's values, axis by axis (the first
+    letter turns first), without building matrices."""
+    v = np.array(v, np.float64)
+    angles = np.radians(angles_deg)
+    for axis in order:
+        i = "XYZ".index(axis)
+        a, b = (i + 1) % 3, (i + 2) % 3
+        c, s = np.cos(angles[:, i]), np.sin(angles[:, i])
+        v[:, a], v[:, b] = c * v[:, a] - s * v[:, b], s * v[:, a] + c * v[:, b]
+    return v
+
+
+_ORDERS = {f"rotate{o}": o for o in ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")}
+
+
+def _layer_forward(layer: Sdf.Layer, prim: str, times: np.ndarray,
+                   forward: np.ndarray) -> np.ndarray | None:
+    """The default character's eye read from its own layer (translates and one animated
+    three-axis rotate op, as the writer makes it), without composing a stage; None for any
+    other stack, which then goes through USD."""
+    order = layer.GetAttributeAtPath(f"{prim}.xformOpOrder")
+    if order is None or not order.HasDefaultValue():
+        return None
+    rotate = None
+    for name in (str(t) for t in order.default):
+        parts = name.split(":")
+        spec = layer.GetAttributeAtPath(f"{prim}.{name}") if Sdf.Path.IsValidNamespacedIdentifier(
+            name) else None
+        if len(parts) < 2 or parts[0] != "xformOp" or spec is None:
+            return None  # an inverse op, a missing one: USD's way
+        if parts[1] == "translate":
+            continue
+        if parts[1] not in _ORDERS or rotate is not None or \
+                not layer.GetNumTimeSamplesForPath(spec.path):
+            return None
+        rotate = (spec, _ORDERS[parts[1]])
+    if rotate is None:
+        return None
+    spec, axes = rotate
+    samples = spec.GetInfo("timeSamples")
+    keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
+    if keys.size != times.size or not np.array_equal(np.sort(keys), times):
+        return None
+    try:
+        values = np.asarray(Vt.Vec3fArray(list(samples.values())), np.float64)
+    except (TypeError, Tf.ErrorException):
+        return None
+    values = values[np.argsort(keys, kind="stable")]
+    return _euler_turn(values, axes, np.broadcast_to(forward, (times.size, 3)))
+
+
 def _static_linear(ops) -> np.ndarray:
     m = np.eye(3)
     for op in ops:
@@ -156,19 +217,14 @@ def _turned_forward(ops, times: np.ndarray, forward: np.ndarray) -> np.ndarray:
     axis by axis; any other stack goes through :func:`_linear_parts`."""
     from usdgaze.usd.rigs import _ROTATE3
 
-    animated = [i for i, op in enumerate(ops) if op.GetNumTimeSamples()
-                and op.GetOpType() != UsdGeom.XformOp.TypeTranslate]
+    animated = [i for i, op in enumerate(ops)
+                if op.GetOpType() != UsdGeom.XformOp.TypeTranslate and op.GetNumTimeSamples()]
     if len(animated) == 1 and ops[animated[0]].GetOpType() in _ROTATE3 \
             and not ops[animated[0]].IsInverseOp():
         k = animated[0]
         op = ops[k]
-        v = np.broadcast_to(_static_linear(ops[k + 1:]) @ forward, (times.size, 3)).copy()
-        angles = np.radians(_vec3_at(op.GetAttr(), times))
-        for axis in _ROTATE3[op.GetOpType()]:  # the first letter turns first
-            i = "XYZ".index(axis)
-            a, b = (i + 1) % 3, (i + 2) % 3
-            c, s = np.cos(angles[:, i]), np.sin(angles[:, i])
-            v[:, a], v[:, b] = c * v[:, a] - s * v[:, b], s * v[:, a] + c * v[:, b]
+        v = np.broadcast_to(_static_linear(ops[k + 1:]) @ forward, (times.size, 3))
+        v = _euler_turn(_vec3_at(op.GetAttr(), times), _ROTATE3[op.GetOpType()], v)
         return v @ _static_linear(ops[:k]).T
     return np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
 
@@ -275,7 +331,7 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
             if bad.any():
                 out.append(_turned_elsewhere(times, bad, angle, yaw, pitch, tol,
                                              str(anim_prim.GetPath()), f"rotations[{joint}]",
-                                             f"the {side} eye joint's rotation"))
+                                             f"the {side} eye joint's rotation turns it"))
         if shapes:
             weights = anim.GetBlendShapeWeightsAttr()
 
@@ -316,7 +372,10 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
     out: list[Mismatch] = []
     for layer_path in layers:
         layer = Sdf.Layer.FindOrOpen(layer_path)
-        prov = _provenance(layer) if layer is not None else None
+        if data.mode == "layer":  # read already, with the layer
+            prov = data.provenance if isinstance(data.provenance, dict) else None
+        else:
+            prov = _provenance(layer) if layer is not None else None
         if prov is None:
             continue
         eyes = [e for e in data.eyes if data.mode == "layer" or e.layer == layer_path]
@@ -330,6 +389,13 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
         profile = _profile(prov) if rig else None
         if rig and profile is None:
             continue  # the profile is not found: nothing to map the channels with
+        if stage is None and mode == "default":  # the layer is the whole character
+            for side, s in samples.items():
+                found = _xform_eye(None, s, DEFAULT_NEUTRAL, (1.0, 1.0), tolerance_deg,
+                                   layer=layer, path=by_side[side].path)
+                if found is not None:
+                    out.append(found)
+            continue
         if stage is None:
             stage = _stage_for_layer(layer, rig)
             if stage is None:
@@ -402,11 +468,11 @@ def _dropped_ops(data) -> list[Mismatch]:
     if data.mode == "stage":
         stages = [(data.stage, set(data.gaze_layers))]
     else:
-        layer = Sdf.Layer.FindOrOpen(data.source)
-        prov = _provenance(layer) if layer is not None else None
+        prov = data.provenance if isinstance(data.provenance, dict) else None
         rig = prov.get("rig") if prov and isinstance(prov.get("rig"), dict) else None
         if rig is None or rig.get("mode") != "xform":
             return []
+        layer = Sdf.Layer.FindOrOpen(data.source)
         stage = _stage_for_layer(layer, rig)
         stages = [(stage, {layer.realPath})] if stage is not None else []
     out = []
