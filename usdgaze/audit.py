@@ -237,8 +237,7 @@ def target_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, A
 
 
 def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> AuditResult:
-    """Regenerate the layer and compare the channels, then what the rig reads (for the
-    default character, its rotate ops and geometry)."""
+    """Regenerate the rigged layer and compare the channels, then what the rig reads."""
     from usdgaze.generate import generate_layer, shot_channels
     from usdgaze.usd.reader import open_layer
     from usdgaze.usd.rigs import compare_rig_data
@@ -249,11 +248,62 @@ def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> 
         return result
     difference, worst = compare_rig_data(open_layer(layer_path), layer, TOLERANCE_DEG)
     if difference is not None:
-        what = "rig data" if "asset" in rig else "eye rotations or geometry"
-        return AuditResult("different", f"the {what} differ ({difference.pop('reason')})",
+        return AuditResult("different", f"the rig data differ ({difference.pop('reason')})",
                            difference)
     if worst > 0 and result.verdict == "identical":
         return AuditResult("equivalent", f"largest rig difference {worst:.3g} <= "
+                           f"{TOLERANCE_DEG:g}", max_abs_difference=worst)
+    return result
+
+
+def _compare_default_rotations(data, regenerated: list[dict], result: AuditResult
+                               ) -> AuditResult:
+    """The default character's ``xformOp:rotateXYZ`` = (-pitch, yaw, 0) of the regenerated
+    channels on every time code, as the writer makes it (float32), read in bulk."""
+    from pxr import Tf, Vt
+
+    from usdgaze.usd.contract import PITCH, YAW
+    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.writer import ROTATE_OP
+
+    layer = open_layer(data.source)
+    worst = 0.0
+    for side, want in zip(SIDES, regenerated):
+        eye = data.eye(side)
+        path = f"{eye.path}.{ROTATE_OP}"
+        where = {"eye": side, "attribute": path}
+        spec = layer.GetAttributeAtPath(path)
+        samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+            "timeSamples") else {}
+        times = np.fromiter(samples.keys(), np.float64, count=len(samples))
+        order = np.argsort(times, kind="stable")
+        t_want = np.asarray(want[YAW][0], np.float64)
+        if not samples or not np.array_equal(times[order], t_want):
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} "
+                               f"{'is missing' if not samples else 'has other time codes'})",
+                               {**where, "time": None, "file_samples": len(samples),
+                                "regenerated_samples": int(t_want.size)})
+        try:
+            got = np.asarray(Vt.Vec3fArray(list(samples.values())), np.float64)[order]
+        except (TypeError, Tf.ErrorException):
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} holds no "
+                               "float3 values)", {**where, "time": None})
+        expected = np.zeros((t_want.size, 3), np.float32)
+        expected[:, 0] = -np.asarray(want[PITCH][1], np.float64)
+        expected[:, 1] = want[YAW][1]
+        diff = np.max(np.abs(got - expected.astype(np.float64)), axis=1)
+        diff[~np.isfinite(diff)] = np.inf
+        beyond = np.flatnonzero(diff > TOLERANCE_DEG)
+        if beyond.size:
+            k = int(beyond[0])
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} by "
+                               f"{diff[k]:.4g} deg)",
+                               {**where, "time": float(t_want[k]), "file": got[k].tolist(),
+                                "regenerated": expected[k].astype(np.float64).tolist()},
+                               max_abs_difference=float(diff[k]))
+        worst = max(worst, float(diff.max()) if diff.size else 0.0)
+    if worst > 0 and result.verdict == "identical":
+        return AuditResult("equivalent", f"largest rotation difference {worst:.3g} <= "
                            f"{TOLERANCE_DEG:g}", max_abs_difference=worst)
     return result
 
@@ -341,15 +391,17 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
                                recorded_version=str(prov.get("version", "")))
         rig = {**(rig or {}), **target}
     try:
-        if data.mode == "stage" and (rig is None or "asset" not in rig):
-            # provenance found only on the eye prims: the channels are all there is to compare
+        if rig is None or "asset" not in rig:  # the default character
             from usdgaze.generate import generate_layer, shot_channels
             from usdgaze.shot import synthesize_shot
 
             curves = synthesize_shot(spec) if rig is None else generate_layer(spec, **rig)[1]
-            result = compare(file_eyes, shot_channels(curves))
-        else:  # the channels, then what turns the eyes (the rotate ops, the rig's data)
-            result = _compare_rigged(data.source, file_eyes, spec, rig or {})
+            regenerated = shot_channels(curves)
+            result = compare(file_eyes, regenerated)
+            if result.ok and data.mode == "layer":  # then the rotate ops that turn its eyes
+                result = _compare_default_rotations(data, regenerated, result)
+        else:  # the channels, then what the rig reads
+            result = _compare_rigged(data.source, file_eyes, spec, rig)
     except (TypeError, ValueError, IndexError, KeyError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)
         return AuditResult("unverifiable", f"the recorded inputs cannot be regenerated "
