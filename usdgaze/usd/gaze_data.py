@@ -55,7 +55,6 @@ class Eye:
     layer: str = ""  # in a stage: the gaze layer whose samples the eye shows
     layer_path: str = ""  # ... and the eye's path in that layer
 
-
     @property
     def parent(self) -> str:
         return self.path.rsplit("/", 1)[0] or "/"
