@@ -229,6 +229,27 @@ def _turned_forward(ops, times: np.ndarray, forward: np.ndarray) -> np.ndarray:
     return np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
 
 
+def _samples_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
+    """Values of a time-sampled attribute at ``times`` (stage time codes) as one array
+    (n, ...): from the winning layer's samples in one call where its times map one to one
+    onto the stage's, else asked of USD per time. Arrays (joint rotations, weights) come
+    through their buffers (quaternions as x y z w)."""
+    spec = next((s for s in attr.GetPropertyStack()
+                 if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
+    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+        "timeSamples") else {}
+    keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
+    own = spec is not None and spec.layer == attr.GetStage().GetRootLayer()
+    stage_times = np.sort(keys) if own else np.asarray(attr.GetTimeSamples(), np.float64)
+    if samples and len(samples) == stage_times.size:
+        values = list(samples.values())
+        order = np.argsort(keys, kind="stable")
+        idx = np.clip(np.searchsorted(stage_times, times), 0, stage_times.size - 1)
+        if np.array_equal(stage_times[idx], times):
+            return np.stack([np.asarray(values[order[k]], np.float64) for k in idx])
+    return np.stack([np.asarray(attr.Get(float(t)), np.float64) for t in times])
+
+
 def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
     """(n, 3, 3) linear part (column vectors) of the ops' composed transformation at each
     time: op1 @ op2 @ ... as the order lists them. Static ops are evaluated once and an
@@ -283,7 +304,7 @@ def _curves(stage, root, profile):
         attr = prim.GetAttribute(name) if prim else None
         if not attr or not attr.HasAuthoredValue():
             return None
-        return np.array([attr.Get(float(t)) for t in times], dtype=np.float64)
+        return _samples_at(attr, times)
     return at, str(prim.GetPath()) if prim else str(root)
 
 
@@ -316,9 +337,7 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
             i = joints.index(joint)
             _, q, _ = UsdSkel.DecomposeTransform(rest[skel_joints.index(joint)])
             rest_m = mapping.quat_to_matrices(np.array([[*q.GetImaginary(), q.GetReal()]]))[0]
-            attr = anim.GetRotationsAttr()
-            quats = np.array([[*(r := attr.Get(float(t))[i]).GetImaginary(), r.GetReal()]
-                              for t in times], dtype=np.float64)
+            quats = _samples_at(anim.GetRotationsAttr(), times)[:, i, :]  # x y z w
             fick = mapping.quat_to_matrices(quats) @ np.linalg.inv(rest_m)
             facing = np.asarray(neutral["facing"], np.float64)
             got = fick @ (facing / np.linalg.norm(facing))
@@ -333,13 +352,10 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
                                              str(anim_prim.GetPath()), f"rotations[{joint}]",
                                              f"the {side} eye joint's rotation turns it"))
         if shapes:
-            weights = anim.GetBlendShapeWeightsAttr()
+            table = _samples_at(anim.GetBlendShapeWeightsAttr(), times)  # (n, shapes)
 
-            def at(name, times, weights=weights):
-                if name not in shapes:
-                    return None
-                j = shapes.index(name)
-                return np.array([weights.Get(float(t))[j] for t in times], dtype=np.float64)
+            def at(name, times, table=table):
+                return table[:, shapes.index(name)] if name in shapes else None
             found = _weights_check(side, samples, profile, prov, at, str(anim_prim.GetPath()),
                                    lambda n: f"blendShapeWeights[{n}]")
             if found is not None:
