@@ -91,11 +91,59 @@ BREAKS = {
     "GZ011": lambda layer: _sample(layer, EYE_L, "usdgaze:blink", 1050.0, 0.01),
     "GZ012": lambda layer: setattr(layer, "timeCodesPerSecond", 12.0),
     "GZ013": _lid_off_pitch,
+    "GZ015": lambda layer: _sample(layer, EYE_L, "xformOp:rotateXYZ", 1050.0, (0.0, 40.0, 0.0)),
+}
+
+
+def a_shot(folder, gaze, fps=24.0):
+    """A shot layer sublayering the gaze layer, at ``fps`` time codes per second."""
+    shot = Sdf.Layer.CreateNew(str(folder / "shot.usda"))
+    shot.subLayerPaths.append(gaze.name)
+    shot.timeCodesPerSecond = shot.framesPerSecond = fps
+    shot.startTimeCode, shot.endTimeCode = 1001, 1072
+    shot.Save()
+    return folder / "shot.usda"
+
+
+#: rules about how a shot composes gaze layers: (shot builder, expected clean on a good shot)
+def _asset_edited_after_generation(folder, gaze):
+    """An xform-rigged layer, then a scale op added to the asset's left eye."""
+    from pxr import Gf, UsdGeom
+
+    from tests.rig_assets import composed, xform_asset
+
+    asset = xform_asset(folder / "alice.usda")
+    rigged = folder / "alice_gaze.usda"
+    spec = ShotSpec(shot="sh010", character="Alice", seed=7, emotion="sad",
+                    model=load_builtin("sad"), frame_start=1001, frame_end=1072,
+                    fps=FrameRate.parse("24"))
+    generate_to_file(spec, rigged, asset=str(asset), rig="xform",
+                     eyes=("Head/Eye_L", "Head/Eye_R"))
+    stage = Usd.Stage.Open(str(asset))
+    UsdGeom.Xformable(stage.GetPrimAtPath("/Alice/Head/Eye_L")).AddScaleOp().Set(
+        Gf.Vec3f(1.1, 1.1, 1.1))
+    stage.Save()
+    shot = composed(rigged, asset).GetRootLayer()
+    shot.Export(str(folder / "shot.usda"))
+    return folder / "shot.usda"
+
+
+STAGE_BREAKS = {
+    "GZ014": lambda folder, gaze: a_shot(folder, gaze, fps=25.0),
+    "GZ016": _asset_edited_after_generation,
 }
 
 
 def test_every_rule_in_the_rules_file_has_a_failing_fixture_here():
-    assert {r["id"] for r in load_rules()} == set(BREAKS)
+    assert {r["id"] for r in load_rules()} == set(BREAKS) | set(STAGE_BREAKS)
+
+
+@pytest.mark.parametrize("rule", sorted(STAGE_BREAKS))
+def test_a_shot_composed_to_break_a_rule_fails_that_rule(rule, tmp_path):
+    gaze = a_good_layer(tmp_path / "gaze.usda")
+    assert rule_ids(a_shot(tmp_path, gaze)) == set()
+    (tmp_path / "shot.usda").unlink()
+    assert rule in rule_ids(STAGE_BREAKS[rule](tmp_path, gaze))
 
 
 @pytest.mark.parametrize("rule", sorted(BREAKS))

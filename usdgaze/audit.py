@@ -95,7 +95,8 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         found[name] = models.get(sha)
         if found[name] is None:
             raise InputError(f"model '{name}' (sha256 {str(sha)[:12]}...) is not among the "
-                             "built-ins or the --models folders")
+                             "built-ins or the --models folders (a fitted model: pass the "
+                             "folder holding its JSON with --models DIR)")
     control = None
     if "emotionControl" in prov:
         from usdgaze.errors import ModelError
@@ -171,7 +172,8 @@ def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
                 k = int(beyond[0]) if beyond.size else int(np.argmax(diff))  # the first one
                 worst = max(worst, float(diff.max()))
                 if diff[k] > TOLERANCE_DEG:
-                    return AuditResult("different", f"{name} differs by {diff[k]:.6g}",
+                    # float32 steps: 0.01 written reads back as 0.00999999; say 0.01
+                    return AuditResult("different", f"{name} differs by {diff[k]:.4g}",
                                        {**where, "time": float(t_got[k]), "file": float(a[k]),
                                         "regenerated": float(b[k])}, max_abs_difference=float(diff[k]))
     if identical:
@@ -254,15 +256,106 @@ def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> 
     return result
 
 
+def _compare_default_rotations(data, regenerated: list[dict], result: AuditResult
+                               ) -> AuditResult:
+    """The default character's ``xformOp:rotateXYZ`` = (-pitch, yaw, 0) of the regenerated
+    channels on every time code, as the writer makes it (float32), read in bulk."""
+    from pxr import Tf, Vt
+
+    from usdgaze.usd.contract import PITCH, YAW
+    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.writer import ROTATE_OP
+
+    layer = open_layer(data.source)
+    worst = 0.0
+    for side, want in zip(SIDES, regenerated):
+        eye = data.eye(side)
+        path = f"{eye.path}.{ROTATE_OP}"
+        where = {"eye": side, "attribute": path}
+        spec = layer.GetAttributeAtPath(path)
+        samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+            "timeSamples") else {}
+        times = np.fromiter(samples.keys(), np.float64, count=len(samples))
+        order = np.argsort(times, kind="stable")
+        t_want = np.asarray(want[YAW][0], np.float64)
+        if not samples or not np.array_equal(times[order], t_want):
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} "
+                               f"{'is missing' if not samples else 'has other time codes'})",
+                               {**where, "time": None, "file_samples": len(samples),
+                                "regenerated_samples": int(t_want.size)})
+        try:
+            got = np.asarray(Vt.Vec3fArray(list(samples.values())), np.float64)[order]
+        except (TypeError, Tf.ErrorException):
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} holds no "
+                               "float3 values)", {**where, "time": None})
+        expected = np.zeros((t_want.size, 3), np.float32)
+        expected[:, 0] = -np.asarray(want[PITCH][1], np.float64)
+        expected[:, 1] = want[YAW][1]
+        diff = np.max(np.abs(got - expected.astype(np.float64)), axis=1)
+        diff[~np.isfinite(diff)] = np.inf
+        beyond = np.flatnonzero(diff > TOLERANCE_DEG)
+        if beyond.size:
+            k = int(beyond[0])
+            return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} by "
+                               f"{diff[k]:.4g} deg)",
+                               {**where, "time": float(t_want[k]), "file": got[k].tolist(),
+                                "regenerated": expected[k].astype(np.float64).tolist()},
+                               max_abs_difference=float(diff[k]))
+        worst = max(worst, float(diff.max()) if diff.size else 0.0)
+    if worst > 0 and result.verdict == "identical":
+        return AuditResult("equivalent", f"largest rotation difference {worst:.3g} <= "
+                           f"{TOLERANCE_DEG:g}", max_abs_difference=worst)
+    return result
+
+
 def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
-    """Regenerate a layer from its recorded inputs and compare."""
-    from usdgaze.generate import shot_channels
-    from usdgaze.shot import synthesize_shot
-    from usdgaze.usd.gaze_data import hashed_channels, read_gaze
+    """Regenerate a layer from its recorded inputs and compare.
+
+    A shot stage is audited through the gaze layers its eyes' samples come from (found
+    through sublayers, references, payloads, variants and instances): each delivered layer
+    against its own inputs, then whether the shot still plays what the layer delivers (no
+    stronger opinion over anything it authors), with the shot's paths named."""
+    from usdgaze.usd.gaze_data import read_gaze
 
     data = read_gaze(path)
-    if data.mode == "stage" and data.provenance_layer:
-        data = read_gaze(data.provenance_layer)  # the delivered gaze layer, not its placement
+    if data.mode != "stage" or not data.gaze_layers:
+        return _audit_data(data, model_dirs)
+    from pxr import Sdf
+
+    from usdgaze.usd.composed import first_override, path_map
+
+    result = AuditResult("identical")
+    for layer_path in data.gaze_layers:
+        one = _audit_data(read_gaze(layer_path), model_dirs)
+        where = (one.first_difference or {}).get("attribute")
+        mapping = path_map(data.eyes, layer_path)
+        if isinstance(where, str) and where.startswith("/") and mapping is not None:
+            # named where the shot has it; the gaze layer's own path beside it
+            one.first_difference["layer_attribute"] = where
+            one.first_difference["attribute"] = str(mapping(Sdf.Path(where)))
+            one.notes.append(f"the difference is in {layer_path}")
+        if one.ok:
+            override = first_override(data.stage, data.eyes, Sdf.Layer.FindOrOpen(layer_path))
+            if override is not None:
+                one = AuditResult("different", f"the shot does not play what {layer_path} "
+                                  f"delivers ({override.pop('reason')})",
+                                  {**override, "time": None}, digest_matches=one.digest_matches,
+                                  recorded_version=one.recorded_version, notes=one.notes)
+        if len(data.gaze_layers) > 1:
+            one.notes.insert(0, f"{len(data.gaze_layers)} gaze layers; this verdict is of "
+                             f"{layer_path}" if not one.ok else "")
+            one.notes = [n for n in one.notes if n]
+        if not one.ok:
+            return one
+        if one.verdict == "equivalent" or result.verdict == "identical":
+            result = one
+    return result
+
+
+def _audit_data(data, model_dirs: list = ()) -> AuditResult:
+    """The audit of one gaze layer's data (or of a stage carrying its provenance)."""
+    from usdgaze.usd.gaze_data import hashed_channels
+
     prov = data.provenance
     if not isinstance(prov, dict):
         return AuditResult("unverifiable", "the layer records no provenance (customLayerData or "
@@ -298,13 +391,16 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
                                recorded_version=str(prov.get("version", "")))
         rig = {**(rig or {}), **target}
     try:
-        if rig is None:
-            result = compare(file_eyes, shot_channels(synthesize_shot(spec)))
-        elif "asset" not in rig:  # the default character looking at a target
-            from usdgaze.generate import generate_layer
+        if rig is None or "asset" not in rig:  # the default character
+            from usdgaze.generate import generate_layer, shot_channels
+            from usdgaze.shot import synthesize_shot
 
-            result = compare(file_eyes, shot_channels(generate_layer(spec, **rig)[1]))
-        else:
+            curves = synthesize_shot(spec) if rig is None else generate_layer(spec, **rig)[1]
+            regenerated = shot_channels(curves)
+            result = compare(file_eyes, regenerated)
+            if result.ok and data.mode == "layer":  # then the rotate ops that turn its eyes
+                result = _compare_default_rotations(data, regenerated, result)
+        else:  # the channels, then what the rig reads
             result = _compare_rigged(data.source, file_eyes, spec, rig)
     except (TypeError, ValueError, IndexError, KeyError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)

@@ -12,8 +12,7 @@ edited). Exit 0 identical or equivalent, 3 different or unverifiable.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
+import math
 
 
 def register(sub) -> None:
@@ -31,8 +30,9 @@ def run(args) -> int:
 
     result = audit_layer(args.layer, args.models)
     if args.json:
-        json.dump({"layer": args.layer, **result.as_dict()}, sys.stdout, indent=2)
-        print()
+        from usdgaze.cli.json_report import emit
+
+        emit({"layer": args.layer, **result.as_dict()})
     else:
         line = f"{args.layer}: {result.verdict}"
         if result.reason:
@@ -40,9 +40,13 @@ def run(args) -> int:
         if result.first_difference:
             d = result.first_difference
             who = f"{d['eye']} eye " if d.get("eye") else ""
-            line += (f" (first at {who}{d.get('attribute')}, time "
-                     f"{d.get('time'):.10g}: file {d.get('file', '')}, regenerated "
-                     f"{d.get('regenerated', '')})")
+            time = d.get("time")
+            line += f" (first at {who}{d.get('attribute')}"
+            if isinstance(time, (int, float)) and math.isfinite(time):  # not None, not NaN
+                line += f", time {time:.10g}"
+            if "file" in d or "regenerated" in d:
+                line += f": file {d.get('file', '')}, regenerated {d.get('regenerated', '')}"
+            line += ")"
         print(line)
         if result.digest_matches is False and result.verdict != "unverifiable":
             print("  the samples do not match their recorded samplesSha256")

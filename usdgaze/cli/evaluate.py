@@ -17,7 +17,6 @@ freeviewing models fitted on the free-viewing recordings (--reference node and m
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -130,8 +129,9 @@ def run(args) -> int:
                       f"blinks {row['blinks_per_min']:.1f}/min ({real['blinks_per_min']:.1f}); "
                       f"targets met: {', '.join(met) if met else 'none'}")
     if args.json:
+        from usdgaze.cli.json_report import dumps
         from usdgaze.io.atomic import write_text_atomic
 
-        write_text_atomic(args.json, json.dumps(results, indent=2, default=float) + "\n")
+        write_text_atomic(args.json, dumps(results, indent=2, default=float) + "\n")
     sys.stdout.flush()
     return 0

@@ -1,4 +1,4 @@
-"""usdgaze generate: one shot's gaze and blinks as a USD layer.
+r"""usdgaze generate: one shot's gaze and blinks as a USD layer.
 
 example:
   usdgaze generate --emotion sad --seed 7 --frames 1001-1240 --fps 24 -o sh010_gaze.usda
@@ -63,7 +63,9 @@ def register(sub) -> None:
     p.add_argument("--fps", required=True, help="frame rate: 24, 25, 30, 24000/1001, ...; "
                    "23.976, 29.97, 59.94 mean the exact NTSC rates (30000/1001 ...)")
     p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="output layer, .usda (text) or .usdc (binary)")
+                   help="output layer: .usd or .usdc (binary crate) or .usda (text)")
+    p.add_argument("--usd-format", choices=("usdc", "usda"), default=None,
+                   help="what a .usd output holds: usdc (crate, USD's default) or usda (text)")
     p.add_argument("--shot", help="shot name (default: the output file's stem)")
     p.add_argument("--character", default="Character",
                    help="character name, the root prim of the layer (default: Character)")
@@ -106,7 +108,9 @@ def register(sub) -> None:
                          metavar="SIGMA",
                          help="perturb the model per character (0 = none, 0.1 = subtle, max 1); "
                          "the same character name and --individuality-seed give the same person")
-    emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N")
+    emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N",
+                         help="which person --individuality makes of the character (default "
+                         "0); another seed, another manner, the same from shot to shot")
     style = p.add_argument_group("stylisation")
     style.add_argument("--saccade-scale", type=_number("--saccade-scale"), default=1.0,
                        metavar="S", help="scale the gaze shifts (0-3; 1 = as the model says)")
@@ -134,18 +138,37 @@ def _number(flag: str):
     return parse
 
 
+def describe_emotion(spec) -> str:
+    """The emotion as the summary line shows it: a timeline's changes, an intensity, a mode
+    and individuality, not only the first emotion."""
+    control = spec.control
+    if control is None:
+        return spec.emotion
+    parts = []
+    for i, key in enumerate(control.keys):
+        text = key.emotion + (f" @ {key.intensity:g}" if key.intensity != 1.0 else "")
+        parts.append(text if i == 0 else f"{text} from frame {key.frame}")
+    text = " -> ".join(parts)
+    if control.mode is not None:
+        text += f", {control.mode.name} mode"
+    if control.individuality:
+        text += f", individuality {control.individuality:g}"
+    return text
+
+
 def run(args) -> int:
     from usdgaze.generate import generate_to_file
     from usdgaze.request import ShotRequest, build_spec
     from usdgaze.usd.writer import check_output_path
 
-    check_output_path(args.output)
+    check_output_path(args.output, args.usd_format)
     spec = build_spec(ShotRequest.from_values(args))
     result = generate_to_file(spec, args.output, asset=args.asset, rig=args.rig, eyes=args.eyes,
-                              target=args.target, target_stage=args.target_stage)
+                              target=args.target, target_stage=args.target_stage,
+                              usd_format=args.usd_format)
     if not args.quiet:
         n = len(result.time_codes)
-        print(f"wrote {args.output}: shot {spec.shot}, {spec.emotion}, seed {spec.seed}, "
+        print(f"wrote {args.output}: shot {spec.shot}, {describe_emotion(spec)}, seed {spec.seed}, "
               f"frames {spec.frame_start}-{spec.frame_end} at {spec.fps.text} fps, "
               f"{n} samples per channel"
               + (f", over {args.asset} ({args.rig} rig)" if args.asset else ""), file=sys.stdout)

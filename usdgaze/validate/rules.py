@@ -213,8 +213,59 @@ def _frame_range(data, ctx):
     return float(data.start), float(data.end)
 
 
+def time_scale_mismatches(data) -> list[tuple[str, float, float]]:
+    """(gaze layer, its timeCodesPerSecond, the stage's) for every gaze layer of a shot stage
+    playing at another rate: USD rescales such a layer's samples into the stage's time."""
+    stage_tcps = float(data.fps or 0.0)
+    layers = getattr(data, "gaze_layers", {}) or {}
+    if data.mode != "stage" or not stage_tcps > 0:
+        return []
+    return [(name, float(tcps), stage_tcps) for name, tcps in layers.items()
+            if tcps > 0 and abs(tcps - stage_tcps) > 1e-9 * stage_tcps]
+
+
+def check_time_scale(data, rule, ctx):
+    out = []
+    start = (ctx.get("provenance") or {}).get("frameStart")
+    for name, tcps, stage_tcps in ctx.get("time_scale", ()):
+        ratio = stage_tcps / tcps
+        moved = (f" (frame {start} plays at time {start * ratio:.6g})"
+                 if isinstance(start, int) and not isinstance(start, bool) else "")
+        out.append(Finding(rule["severity"], rule["id"],
+                           f"the stage plays at {stage_tcps:g} time codes per second but the "
+                           f"gaze layer {name} was made at {tcps:g}: USD rescales its samples "
+                           f"by {ratio:.6g}{moved}; set the shot's timeCodesPerSecond (and "
+                           f"framesPerSecond) to {tcps:g} or generate the layer at "
+                           f"{stage_tcps:g} fps", attribute="timeCodesPerSecond",
+                           value=tcps, expected=f"{stage_tcps:g}, the stage's rate"))
+    return out
+
+
+def check_rig_outputs(data, rule, ctx):
+    """What turns the eyes (xform ops, joint rotations, weights, curves) agrees with the
+    channels (:mod:`usdgaze.usd.rig_outputs`)."""
+    from usdgaze.usd.rig_outputs import check
+
+    out = []
+    for m in check(data, float(rule["tolerance_deg"])):
+        out.append(Finding(rule["severity"], rule["id"], m.message, m.prim, m.attribute,
+                           m.time if math.isfinite(m.time) else None, m.value, m.expected,
+                           m.count))
+    return out
+
+
+def check_xform_op_order(data, rule, ctx):
+    """The gaze layer's copy of an eye's xformOpOrder still lists the asset's ops."""
+    from usdgaze.usd.rig_outputs import dropped_ops
+
+    return [Finding(rule["severity"], rule["id"], m.message, m.prim, m.attribute, None,
+                    m.value, m.expected) for m in dropped_ops(data)]
+
+
 def check_every_frame(data, rule, ctx):
     out = []
+    if ctx.get("time_scale"):
+        return out  # the time-scale rule names the cause once
     start, end = _frame_range(data, ctx)
     if not (math.isfinite(start) and math.isfinite(end)) or end < start or end - start > 5e7:
         return [Finding(rule["severity"], rule["id"], "no usable frame range", expected=
@@ -235,6 +286,8 @@ def check_every_frame(data, rule, ctx):
 
 def check_time_codes(data, rule, ctx):
     out = []
+    if ctx.get("time_scale"):
+        return out  # the time-scale rule names the cause once
     start, end = _frame_range(data, ctx)
     if not (end >= start):
         return out  # reported once, by the frame-coverage rule
@@ -246,11 +299,17 @@ def check_time_codes(data, rule, ctx):
             tt, _, n = _first_bad(t, bad)
             out.append(Finding(rule["severity"], rule["id"], "time code outside the range",
                                e.path, name, tt, None, f"{start:g} ... {end:g}", n))
-    # The time codes most channels share are the reference; only the odd ones are reported.
-    groups: dict[bytes, list] = {}
+    # Per character (a shot holds several, each with its own saccade times): the time codes
+    # most of its channels share are the reference; only the odd ones are reported.
+    characters: dict[str, list] = {}
     for e, name, t in channels:
-        groups.setdefault(t.tobytes(), []).append((e, name))
-    if len(groups) > 1:
+        characters.setdefault(e.parent, []).append((e, name, t))
+    for members_of_one in characters.values():
+        groups: dict[bytes, list] = {}
+        for e, name, t in members_of_one:
+            groups.setdefault(t.tobytes(), []).append((e, name))
+        if len(groups) < 2:
+            continue
         majority = max(groups.values(), key=len)
         for members in groups.values():
             if members is majority:
@@ -258,7 +317,8 @@ def check_time_codes(data, rule, ctx):
             for e, name in members:
                 out.append(Finding(rule["severity"], rule["id"],
                                    "time codes differ from the other channels", e.path, name,
-                                   expected="the same time codes on every channel"))
+                                   expected="the same time codes on every channel of both "
+                                   "eyes"))
     return out
 
 
@@ -505,6 +565,9 @@ CHECKS: dict[str, Callable] = {
     "samples_sha256": check_samples_sha256,
     "layer_metadata": check_layer_metadata,
     "upper_lid": check_upper_lid,
+    "time_scale": check_time_scale,
+    "rig_outputs": check_rig_outputs,
+    "xform_op_order": check_xform_op_order,
 }
 
 
@@ -513,7 +576,7 @@ def apply_rules(data, rules=None) -> list[Finding]:
     rules = load_rules() if rules is None else rules
     prov = data.provenance
     ctx = {"provenance": prov, "options": (prov or {}).get("options") if isinstance(prov, dict)
-           else None}
+           else None, "time_scale": time_scale_mismatches(data)}
     findings: list[Finding] = []
     for rule in rules:
         findings += CHECKS[rule["check"]](data, rule, ctx)
