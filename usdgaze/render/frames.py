@@ -333,15 +333,18 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
         raise WriteError(f"{out}: cannot write renders: not a folder")
     shot = safe_stem(str(prov.get("shot") or Path(path).stem))
     _check_render_writes(data, path, out, shot, wanted)
+    header = header_attributes(data)
+    if not force and out.is_dir():
+        _refuse_other_layers_frames(out, shot, wanted, header["usdgaze:layer"])
     from usdgaze.io.atomic import new_folder
 
     with new_folder(out, "-o"):  # a render that fails before any frame leaves no folder
         return _render_into(data, path, out, shot, samples, size, jobs, pixel_type,
-                            compression, progress, font)
+                            compression, progress, font, header)
 
 
 def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pixel_type: str,
-                 compression: str, progress, font) -> dict[str, Any]:
+                 compression: str, progress, font, header: dict) -> dict[str, Any]:
     from usdgaze.validate.rules import check_samples_sha256
 
     prov = data.provenance or {}
@@ -351,9 +354,6 @@ def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pix
     if edited:
         warning = "WARNING: samples differ from the recorded samplesSha256 (edited by hand?)"
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
-    header = header_attributes(data)
-    if not force:
-        _refuse_other_layers_frames(out, shot, wanted, header["usdgaze:layer"])
     options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
