@@ -64,23 +64,12 @@ def read_manifest_data(path: Path) -> tuple[Any, Locator | None]:
 
 
 def _json(path: Path, text: str) -> Any:
-    def no_constants(name):
-        raise ValueError(f"{name} is not a number JSON allows")
-
-    def no_duplicates(pairs):
-        seen = {}
-        for key, value in pairs:
-            if key in seen:
-                raise ValueError(f"key '{key}' appears twice in one object")
-            seen[key] = value
-        return seen
+    from usdgaze.io import strict_json
 
     try:
-        return json.loads(text, parse_constant=no_constants, object_pairs_hook=no_duplicates)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    except (ValueError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({str(exc)[:80]})") from None
+        return strict_json.loads(text)
+    except strict_json.StrictJSONError as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def _yaml(path: Path, text: str) -> tuple[Any, Locator]:
@@ -172,9 +161,10 @@ def _csv(path: Path, text: str) -> dict:
     if unknown:
         raise InputError(f"{path}: line 1: unknown column '{unknown[0]}' (known: "
                          f"{', '.join(CSV_FIELDS)})")
-    twice = sorted({f for f in reader.fieldnames if reader.fieldnames.count(f) > 1})
-    if twice:
-        raise InputError(f"{path}: line 1: column '{twice[0]}' appears twice")
+    seen: set[str] = set()  # one pass: a header of 200k columns is checked in linear time
+    twice = next((f for f in reader.fieldnames if f in seen or seen.add(f)), None)
+    if twice is not None:
+        raise InputError(f"{path}: line 1: column '{twice}' appears twice")
     shots = []
     try:
         for row in reader:

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 from usdgaze.errors import ModelError, ReadError
+from usdgaze.io import strict_json
 from usdgaze.io.atomic import write_text_atomic
 from usdgaze.model.markov import MarkovModel, model_from_dict, model_to_dict
 
@@ -30,23 +31,12 @@ def read_model(path: str | os.PathLike) -> MarkovModel:
         raise ModelError(f"{path}: is a folder, expected a model JSON file") from None
     except OSError as exc:
         raise ReadError(f"{path}: cannot read model file ({exc.strerror})") from None
-    def no_duplicates(pairs):
-        keys = [k for k, _ in pairs]
-        twice = next((k for k in keys if keys.count(k) > 1), None)
-        if twice is not None:
-            raise ValueError(f"key '{twice}' appears twice in one object")
-        return dict(pairs)
-
     try:
-        data = json.loads(raw.decode("utf-8"), object_pairs_hook=no_duplicates)
+        data = strict_json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise ModelError(f"{path}: not UTF-8 text, expected a model JSON file") from None
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}: line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    except RecursionError:
-        raise ModelError(f"{path}: JSON nested too deeply") from None
-    except ValueError as exc:  # e.g. an integer of thousands of digits
-        raise ModelError(f"{path}: not a valid model JSON file ({str(exc)[:80]})") from None
+    except strict_json.StrictJSONError as exc:
+        raise ModelError(f"{path}: {exc}") from None
     try:
         return model_from_dict(data)
     except ModelError as exc:

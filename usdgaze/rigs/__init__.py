@@ -111,19 +111,6 @@ def _validator():
     return jsonschema.Draft202012Validator(schema)
 
 
-def _no_constants(name: str):
-    raise ValueError(f"{name} is not a number JSON allows")
-
-
-def _reject_duplicates(pairs):
-    out = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"duplicate key '{key}'")
-        out[key] = value
-    return out
-
-
 def profile_from_dict(data: Any, where: str, source: str = "") -> RigProfile:
     """Check a parsed profile; every problem is one InputError naming ``where`` and the key."""
     errors = sorted(_validator().iter_errors(data),
@@ -190,11 +177,12 @@ def read_profile_file(path: str | Path, source: str | None = None) -> RigProfile
         raise InputError(f"{path}: not UTF-8 text") from None
     except OSError as exc:
         raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    from usdgaze.io import strict_json
+
     try:
-        data = json.loads(text, parse_constant=_no_constants,
-                          object_pairs_hook=_reject_duplicates)
-    except (ValueError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({str(exc)[:120]})") from None
+        data = strict_json.loads(text)
+    except strict_json.StrictJSONError as exc:
+        raise InputError(f"{path}: {exc}") from None
     return profile_from_dict(data, str(path), str(path) if source is None else source)
 
 
