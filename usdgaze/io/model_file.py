@@ -32,7 +32,8 @@ def read_model(path: str | os.PathLike) -> MarkovModel:
     except OSError as exc:
         raise ReadError(f"{path}: cannot read model file ({exc.strerror})") from None
     try:
-        data = strict_json.loads(raw.decode("utf-8"))
+        # NaN and infinity parse, so the model check names the field that holds them
+        data = strict_json.loads(raw.decode("utf-8"), allow_constants=True)
     except UnicodeDecodeError:
         raise ModelError(f"{path}: not UTF-8 text, expected a model JSON file") from None
     except strict_json.StrictJSONError as exc:
