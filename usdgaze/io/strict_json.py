@@ -28,7 +28,7 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     for key, value in pairs:
         if key in out:
             shown = key if len(key) <= 60 else key[:57] + "..."
-            raise ValueError(f"key '{shown}' appears twice in one object")
+            raise ValueError(f"duplicate key '{shown}': it appears twice in one object")
         out[key] = value
     return out
 
