@@ -29,6 +29,7 @@ from usdgaze.usd.contract import (
     STATE,
     tf_message,
 )
+from usdgaze.usd.precheck import MAX_NESTING  # noqa: F401 - read from here too
 from usdgaze.usd.reader import all_eye_prims, find_eye_prims, open_layer
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE, *OPTIONAL_CHANNELS)
@@ -85,34 +86,13 @@ class GazeData:
         return [(parent, g.get("left"), g.get("right")) for parent, g in sorted(groups.items())]
 
 
-MAX_NESTING = 200
-
-
-def _check_nesting(path: Path) -> None:
-    """Refuse text layers nested deeper than any real one: USD's parser recurses and a
-    hostile file of thousands of nested dictionaries would crash the process."""
-    with open(path, "rb") as handle:
-        if handle.read(5) != b"#usda":
-            return
-        data = np.frombuffer(path.read_bytes(), dtype=np.uint8)
-    depth = np.cumsum((data == ord("{")).astype(np.int32) + (data == ord("(")).astype(np.int32)
-                      - (data == ord("}")).astype(np.int32) - (data == ord(")")).astype(np.int32))
-    if depth.size and depth.max() > MAX_NESTING:
-        raise ReadError(f"{path}: nested more than {MAX_NESTING} levels deep; not a gaze layer")
-
-
 def check_before_open(path: Path) -> None:
-    """What must hold before USD may parse a file: it exists, is a readable regular file,
-    and (text layers) is not nested deep enough to crash USD's parser."""
-    if not path.exists():
-        raise ReadError(f"{path}: file not found")
-    if path.is_dir():
-        raise ReadError(f"{path}: is a folder, expected a USD layer")
-    if not path.is_file():
-        raise ReadError(f"{path}: not a regular file")
-    if not os.access(path, os.R_OK):
-        raise ReadError(f"{path}: no permission to read")
-    _check_nesting(path)
+    """What must hold before USD may parse a file (:func:`usdgaze.usd.precheck.check_file`):
+    it exists, is a readable regular file within the size limit, and (text layers) is not
+    nested deep enough to crash USD's parser."""
+    from usdgaze.usd.precheck import check_file
+
+    check_file(path)
 
 
 def _plain(value: Any) -> Any:
@@ -205,8 +185,10 @@ def open_stage(path: Path) -> Usd.Stage:
 
     import usdgaze.usd.schema  # noqa: F401 - registers GazeAPI
 
+    from usdgaze.usd.precheck import compose
+
     try:
-        stage = Usd.Stage.Open(str(path))
+        stage = compose(path, load_all=True)
     except Tf.ErrorException as exc:
         raise ReadError(f"{path}: cannot compose the stage ({tf_message(exc)})") from None
     if stage is None:

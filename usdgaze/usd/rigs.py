@@ -249,12 +249,13 @@ def file_sha256(path: str | os.PathLike) -> str:
 def open_asset(asset: str | os.PathLike) -> tuple[Usd.Stage, str]:
     """The composed asset and the sha256 of its file; unreadable -> ReadError (exit 4)."""
     from usdgaze.usd.gaze_data import check_before_open
+    from usdgaze.usd.precheck import compose
 
     path = Path(asset)
     check_before_open(path)
     try:
         digest = file_sha256(path)
-        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+        stage = compose(path)
     except OSError as exc:
         raise ReadError(f"{path}: cannot read the asset ({exc.strerror})") from None
     except Tf.ErrorException as exc:

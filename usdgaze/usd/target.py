@@ -36,13 +36,14 @@ DEFAULT_EYE_HEIGHT_CM, DEFAULT_EYE_DEPTH_CM = 2.5, 7.6  # usdgaze.usd.writer.EYE
 def open_stage(path: str | os.PathLike, what: str = "--target-stage") -> tuple[Usd.Stage, str]:
     """The composed stage and the sha256 of its root file; unreadable -> ReadError (exit 4)."""
     from usdgaze.usd.gaze_data import check_before_open
+    from usdgaze.usd.precheck import compose
     from usdgaze.usd.rigs import file_sha256
 
     path = Path(path)
     check_before_open(path)
     try:
         digest = file_sha256(path)
-        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+        stage = compose(path)
     except OSError as exc:
         raise ReadError(f"{path}: cannot read the {what} stage ({exc.strerror})") from None
     except Tf.ErrorException as exc:
