@@ -28,6 +28,9 @@ from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 
 REFERENCES = ("fixed", "median", "node")
 REFINE_MIN_RATE_HZ = 200.0
+MAX_RESAMPLED = 20_000_000  # node-rate samples of one recording (a day at 60 Hz is 5.2 M)
+MAX_NODE_RATE_HZ = 10_000.0
+MAX_THRESHOLD_DEG = 90.0
 
 
 @dataclass(frozen=True)
@@ -43,10 +46,14 @@ class AnalysisOptions:
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
             raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
-        for name in ("node_rate_hz", "node_ms", "threshold_deg"):
+        for name, most in (("node_rate_hz", MAX_NODE_RATE_HZ), ("node_ms", 10_000.0),
+                           ("threshold_deg", MAX_THRESHOLD_DEG)):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"--{name.replace('_', '-')}: must be a positive number")
+            if value > most:
+                raise InputError(f"--{name.replace('_', '-')}: {value:.6g} is more than "
+                                 f"{most:g}, beyond any recording")
         if not 0 < self.blink_invalid_share <= 1:
             raise InputError("--blink-share: must be in (0, 1]")
         if self.samples_per_node < 1:
@@ -151,6 +158,9 @@ def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     interpolation of slower ones."""
     t0 = rec.t[0]
     n = int(math.floor(rec.duration_s * rate_hz + 1e-9)) + 1
+    if n > MAX_RESAMPLED:  # bounded before allocating: a gap is never materialised past this
+        raise InputError(f"{rec.name}: {rec.duration_s:.6g} s at {rate_hz:g} Hz is {n} resampled "
+                         f"samples, more than analysis holds ({MAX_RESAMPLED})")
     centres = t0 + (np.arange(n) + 0.5) / rate_hz
     if rec.rate_hz >= rate_hz * 0.999:
         k = rec.t - t0

@@ -16,6 +16,9 @@ import numpy as np
 from usdgaze.errors import InputError
 
 MIN_RATE_HZ = 30.0
+MAX_GAZE_DEG = 90.0  # degrees of visual angle from the centre: beyond this the eye looks back
+MAX_RECORDING_S = 24 * 3600.0  # one recording spans at most a day (what analysis resamples)
+MAX_TIME_S = 1e12  # any clock (Unix time in seconds is about 2e9)
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +80,11 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
     bad = ~np.isfinite(t)
     if bad.any():
         raise InputError(f"{source}: {where(int(np.argmax(bad)))}: time is not a finite number")
+    bad = np.abs(t) > MAX_TIME_S
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"{source}: {where(i)}: time {t[i]:.6g} s is beyond any clock "
+                         f"(at most {MAX_TIME_S:g} s)")
     finite = {}
     for name, values in (("x", x), ("y", y)):
         finite[name] = np.isfinite(values)
@@ -92,6 +100,18 @@ def finish(source: str, fmt: str, t, x, y, valid, *, first_line: int | None = 2,
             f"{source}: {where(i)}: time {t[i]:.6g} s does not increase (previous {t[i-1]:.6g} s)"
         )
     valid = valid & finite["x"] & finite["y"]
+    for name, values in (("x", x), ("y", y)):
+        with np.errstate(invalid="ignore"):
+            far = valid & (np.abs(values) > MAX_GAZE_DEG)
+        if far.any():
+            i = int(np.argmax(far))
+            raise InputError(f"{source}: {where(i)}: {name} {values[i]:.6g} degrees is outside "
+                             f"+-{MAX_GAZE_DEG:g} (degrees of visual angle from the centre)")
+    span = float(t[-1] - t[0])
+    if span > MAX_RECORDING_S:
+        i = int(np.argmax(step)) + 1
+        raise InputError(f"{source}: {where(i)}: time jumps by {step[i - 1]:.6g} s; the recording "
+                         f"spans {span:.6g} s, more than a day ({MAX_RECORDING_S:g} s)")
     # The median step of at most ~100k evenly spread intervals: the rate to well within 1 %.
     rate = 1.0 / float(np.median(step[:: max(1, step.size // 100_000)]))
     if check_rate and rate < MIN_RATE_HZ:

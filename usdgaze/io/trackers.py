@@ -32,14 +32,47 @@ EYES = ("average", "left", "right")
 # --- low-level helpers ------------------------------------------------------------------------
 
 
+def _utf16(head: bytes) -> str | None:
+    """'UTF-16 LE' / 'UTF-16 BE' when ``head`` is UTF-16 text (a byte-order mark, or NUL in
+    every other byte of ASCII text, as Windows tools export), else None."""
+    even, odd = head[0:64:2], head[1:64:2]
+    if head[:2] == b"\xff\xfe" or (len(odd) >= 4 and not odd.strip(b"\0") and even.count(0) == 0):
+        return "UTF-16 LE"
+    if head[:2] == b"\xfe\xff" or (len(even) >= 4 and not even.strip(b"\0") and odd.count(0) == 0):
+        return "UTF-16 BE"
+    return None
+
+
+def _not_text(path: Path, head: bytes) -> InputError:
+    encoding = _utf16(head)
+    if encoding:
+        return InputError(f"{path}: {encoding} text; save the recording as UTF-8 (for example "
+                          f"iconv -f UTF-16 -t UTF-8)")
+    return InputError(f"{path}: binary data, expected a text recording")
+
+
+def _scan_for_nul(path: Path) -> None:
+    """Refuse a text recording holding NUL bytes anywhere (a file whose tail is zeros would
+    otherwise be parsed as one enormous line): one pass in 1 MiB blocks, bounded memory."""
+    try:
+        with open(path, "rb") as handle:
+            first = True
+            while block := handle.read(1 << 20):
+                if b"\0" in block:
+                    raise _not_text(path, block if first else b"")
+                first = False
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+
+
 def _read_text(path: Path) -> str:
     _check_file(path)
     try:
         raw = path.read_bytes()
     except OSError as exc:
         raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    if b"\0" in raw[:65536]:
-        raise InputError(f"{path}: binary data, expected a text recording")
+    if b"\0" in raw:
+        raise _not_text(path, raw[:65536])
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -106,7 +139,7 @@ def _head(path: Path) -> str:
     except OSError as exc:
         raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
     if b"\0" in raw:
-        raise InputError(f"{path}: binary data, expected a text recording")
+        raise _not_text(path, raw)
     return raw.decode("utf-8-sig", errors="replace")
 
 
@@ -170,6 +203,7 @@ def _numeric_columns(path: Path, wanted: Sequence[str], delimiter: str = ",",
 
     _check_file(path)
     header, _ = _header(_head(path), path, delimiter)
+    _scan_for_nul(path)
     index = {}
     for name in wanted:
         if name not in header:
@@ -264,7 +298,7 @@ def read_irf_npy(path: str | os.PathLike) -> Recording:
     """IRF structured array: ``t`` (s), ``x``, ``y`` (deg), ``status``, ``evt`` (human labels:
     0 undefined, 1 fixation, 2 saccade, 3 PSO, 4 pursuit, 5 blink)."""
     path = Path(path)
-    _check_file(path)  # the size limit holds for arrays too
+    _check_npy_header(path, _check_file(path))  # the size limit holds for arrays too
     try:
         data = np.load(path, allow_pickle=False)
     except FileNotFoundError:
@@ -282,9 +316,46 @@ def read_irf_npy(path: str | os.PathLike) -> Recording:
     if missing:
         raise InputError(f"{path}: the array has no field {', '.join(missing)} "
                          "(expected t, x, y, status[, evt])")
-    events = np.asarray(data["evt"], dtype=np.int16) if "evt" in names else None
+    events = None
+    if "evt" in names:
+        evt = np.asarray(data["evt"])
+        with np.errstate(invalid="ignore"):
+            bad = ~((evt >= 0) & (evt <= 5) & (evt == np.round(evt)))  # NaN is bad too
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{path}: sample {i}: evt {evt[i].item()!r:.20} is not an event label "
+                             "(0 undefined, 1 fixation, 2 saccade, 3 PSO, 4 pursuit, 5 blink)")
+        events = evt.astype(np.int16)
     return finish(str(path), "irf", data["t"], data["x"], data["y"], data["status"],
                   first_line=None, events=events)
+
+
+def _check_npy_header(path: Path, size: int) -> None:
+    """The shape a ``.npy`` header declares must fit the bytes the file holds: numpy would
+    otherwise allocate the declared size first (a 64-byte file may declare 10^12 rows)."""
+    from numpy.lib import format as npy_format
+
+    try:
+        with open(path, "rb") as handle:
+            version = npy_format.read_magic(handle)
+            if version == (1, 0):
+                shape, _, dtype = npy_format.read_array_header_1_0(handle)
+            elif version in ((2, 0), (3, 0)):
+                shape, _, dtype = npy_format._read_array_header(handle, version)
+            else:
+                raise ValueError(f"numpy file version {version}")
+            offset = handle.tell()
+    except OSError as exc:
+        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
+    except (ValueError, EOFError, SyntaxError, TypeError) as exc:
+        raise InputError(f"{path}: not a readable numpy array ({str(exc)[:80]})") from None
+    if dtype.hasobject:
+        return  # np.load refuses it (allow_pickle=False) with its own message
+    count = math.prod(shape)
+    if count * dtype.itemsize != size - offset:
+        raise InputError(f"{path}: the header declares {count} values of {dtype.itemsize} "
+                         f"bytes ({'x'.join(map(str, shape)) or 'a scalar'}) but the file holds "
+                         f"{size - offset} bytes of data")
 
 
 # --- Tobii Pro Lab ------------------------------------------------------------------------------
@@ -489,6 +560,7 @@ def read_pupil_csv(path: str | os.PathLike, min_confidence: float = 0.6) -> Reco
 
 # --- fixation lists -------------------------------------------------------------------------------
 
+MAX_FIXATION_MS = 60_000.0  # a fixation of a minute is already far beyond a real one
 FIXATION_COLUMNS = ("participant", "label", "segment", "duration_ms", "pause_after_ms",
                     "center_x_px", "center_y_px")
 
@@ -551,6 +623,9 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
             raise InputError(f"{path}: line {k}: a duration, pause or centre is not a number") from None
         if not all(map(math.isfinite, values)) or values[0] <= 0 or values[1] < 0:
             raise InputError(f"{path}: line {k}: durations must be positive finite numbers")
+        if values[0] > MAX_FIXATION_MS:
+            raise InputError(f"{path}: line {k}: duration_ms {values[0]:.6g} is longer than any "
+                             f"fixation (at most {MAX_FIXATION_MS:g} ms)")
         groups.setdefault((pid, row[idx["label"]]), []).append(
             (_segkey(row[idx["segment"]]), k, values))
     if not groups:
@@ -571,12 +646,17 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
 
 
 def _fixations_to_samples(path, arr, geometry, rate_hz, label, participant, segment):
+    from usdgaze.io.recording import MAX_RECORDING_S
+
     dur = arr[:, 0] / 1000.0
     gap_before = np.concatenate([[0.0], arr[1:, 1] / 1000.0])
     cx, cy = geometry.degrees(arr[:, 2], arr[:, 3])
     starts = np.cumsum(gap_before + np.concatenate([[0.0], dur[:-1]]))
     ends = starts + dur
     total = ends[-1]
+    if total > MAX_RECORDING_S:  # bounded before the samples are allocated
+        raise InputError(f"{path}: participant {participant}, {label}: the fixations span "
+                         f"{total:.6g} s without a break, more than a day ({MAX_RECORDING_S:g} s)")
     if total * rate_hz < 12:  # shorter than two nodes: nothing to analyse
         return None
     t = np.arange(0.0, total, 1.0 / rate_hz)
@@ -608,7 +688,10 @@ def sniff_format(path: Path) -> str:
         return "eyelink"
     try:
         with open(path, "rb") as handle:
-            first = handle.readline(MAX_LINE_CHARS).decode("utf-8-sig", "replace").strip()
+            raw = handle.readline(MAX_LINE_CHARS)
+            if b"\0" in raw or raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+                raise _not_text(path, raw + handle.read(64))
+            first = raw.decode("utf-8-sig", "replace").strip()
     except FileNotFoundError:
         raise ReadError(f"{path}: file not found") from None
     except OSError as exc:

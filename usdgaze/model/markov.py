@@ -184,8 +184,13 @@ def _check_model(model: MarkovModel) -> None:
         raise ModelError("field 'emotion' must be a non-empty string")
     if not (math.isfinite(model.node_s) and model.node_s > 0):
         raise ModelError("field 'node_s' must be a positive number")
+    if model.node_s > 10.0:
+        raise ModelError(f"field 'node_s' is {model.node_s:.6g} s; a node lasts at most 10 s")
     if not (math.isfinite(model.threshold_deg) and model.threshold_deg > 0):
         raise ModelError("field 'threshold_deg' must be a positive number")
+    if model.threshold_deg > 90.0:
+        raise ModelError(f"field 'threshold_deg' is {model.threshold_deg:.6g} degrees; a saccade "
+                         "threshold lies within 0 ... 90")
     if model.initial.shape != (len(STATES),):
         raise ModelError(f"field 'initial' must have {len(STATES)} entries ({', '.join(STATES)})")
     _check_probabilities(model.initial, "initial")
