@@ -7,11 +7,40 @@ line; anything that is not a ``UsdgazeError`` is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import re
+
+#: The longest message a user sees: a value echoed from a file or the command line is cut in
+#: the middle (a 100 000-character emotion name gives one short line, not 100 KB).
+MAX_MESSAGE_CHARS = 500
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def one_line(text: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``text`` as one printable line of at most ``limit`` characters: control characters
+    (newlines, tabs, NUL) shown escaped, an over-long middle elided."""
+    text = _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(text))
+    if len(text) > limit:
+        head = (limit * 2) // 3
+        tail = limit - head - 30
+        text = f"{text[:head]} ...[{len(text) - head - tail} characters]... {text[-tail:]}"
+    return text
+
+
+def shown(value: object, limit: int = 60) -> str:
+    """A value echoed inside a message: one line, at most ``limit`` characters."""
+    text = _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(value))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 class UsdgazeError(Exception):
-    """Base of all expected failures."""
+    """Base of all expected failures; its message is one line of bounded length."""
 
     exit_code = 1
+
+    def __init__(self, *args: object) -> None:
+        if len(args) == 1 and isinstance(args[0], str):
+            args = (one_line(args[0]),)
+        super().__init__(*args)
 
 
 class UsageError(UsdgazeError):

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usdgaze.errors import InputError
+from usdgaze.errors import InputError, shown
 from usdgaze.io.recording import Recording
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 
@@ -45,7 +45,7 @@ class AnalysisOptions:
 
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
-            raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
+            raise InputError(f"--reference: '{shown(self.reference)}' is not one of {', '.join(REFERENCES)}")
         for name, most in (("node_rate_hz", MAX_NODE_RATE_HZ), ("node_ms", 10_000.0),
                            ("threshold_deg", MAX_THRESHOLD_DEG)):
             value = getattr(self, name)

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from usdgaze.errors import InputError, ReadError
+from usdgaze.errors import InputError, ReadError, shown
 from usdgaze.io.recording import Recording, ScreenGeometry, finish
 
 MAX_RECORDING_BYTES = 2 * 1024**3
@@ -722,9 +722,9 @@ def read_recordings(path: str | os.PathLike, fmt: str = "auto",
     """Read one file as a list of recordings (fixation lists give one per segment)."""
     path = Path(path)
     if fmt not in FORMATS:
-        raise InputError(f"--format: '{fmt}' is not one of {', '.join(FORMATS)}")
+        raise InputError(f"--format: '{shown(fmt)}' is not one of {', '.join(FORMATS)}")
     if eye not in EYES:
-        raise InputError(f"--eye: '{eye}' is not one of {', '.join(EYES)}")
+        raise InputError(f"--eye: '{shown(eye)}' is not one of {', '.join(EYES)}")
     if not path.exists():
         raise ReadError(f"{path}: file not found")
     if fmt == "auto":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from usdgaze.errors import UsageError
+from usdgaze.errors import UsageError, shown
 from usdgaze.io.model_file import read_model
 from usdgaze.model.markov import MarkovModel
 from usdgaze.resources import builtin_models_dir
@@ -16,7 +16,7 @@ BUILTIN_NAMES = ("neutral", "happy", "angry", "sad", "talking", "listening")
 class UnknownModel(UsageError):
     def __init__(self, name: str) -> None:
         super().__init__(
-            f"unknown emotion '{name}'; built-in models are: {', '.join(BUILTIN_NAMES)} "
+            f"unknown emotion '{shown(name)}'; built-in models are: {', '.join(BUILTIN_NAMES)} "
             "(or give a model file with --model)"
         )
         self.name = name

@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from usdgaze import __version__
-from usdgaze.errors import InputError, UsageError, WriteError
+from usdgaze.errors import InputError, UsageError, WriteError, shown
 from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, UPPER_LID, YAW
 
 DATA_CHANNELS = tuple(f"gaze.{s[0].upper()}.{c.split(':')[1]}" for s in SIDES
@@ -71,6 +71,51 @@ def _value_at(times: np.ndarray, values, frame: float):
 def _held(times: np.ndarray, tokens, frame: float) -> str:
     k = int(np.searchsorted(times, frame, side="right")) - 1
     return str(tokens[k]) if k >= 0 and tokens is not None and len(tokens) else ""
+
+
+MAX_ANGLE_DEG = 180.0  # yaw and pitch a render can draw; a gaze layer stays within +-90
+
+
+def check_layout(data) -> None:
+    """Before anything is written: the samples a render draws have one layout. Each eye's
+    yaw, pitch and blink (and upper lid, where present) are sampled at the same time codes
+    as the left yaw, every time and value is finite, angles (the upper lid's too) within
+    +-180 degrees and blink within 0 ... 1. A layer that breaks this is one InputError line naming the attribute
+    and time, not a crash halfway through the frames."""
+    reference = data.eye("left").attributes.get(YAW) if data.eye("left") else None
+    for side in SIDES:
+        eye = data.eye(side)
+        for name in (YAW, PITCH, BLINK, UPPER_LID):
+            attr = eye.attributes.get(name) if eye is not None else None
+            if attr is None:
+                if name == UPPER_LID:
+                    continue
+                raise InputError(f"{data.source}: no {side} eye {name} to render")
+            where = f"{data.source}: {eye.path}.{name}"
+            times = np.asarray(attr.times, dtype=np.float64)
+            if times.size == 0:
+                raise InputError(f"{where} has no time samples")
+            if not np.isfinite(times).all():
+                raise InputError(f"{where} has a time code that is not a finite number")
+            ref = np.asarray(reference.times, dtype=np.float64)
+            if times.size != ref.size or not np.array_equal(times, ref):
+                extra = np.setdiff1d(times, ref)
+                lost = np.setdiff1d(ref, times)
+                what = (f"has a sample at time {extra[0]:g} that the left yaw has not" if extra.size
+                        else f"has no sample at time {lost[0]:g}" if lost.size
+                        else f"has {times.size} samples, the left yaw {ref.size}")
+                raise InputError(f"{where} {what}; every channel is sampled at the same times")
+            try:
+                values = np.asarray(attr.values, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise InputError(f"{where} holds values that are not numbers") from None
+            low, high = (-1e-6, 1 + 1e-6) if name == BLINK else (-MAX_ANGLE_DEG, MAX_ANGLE_DEG)
+            with np.errstate(invalid="ignore"):
+                bad = ~(np.isfinite(values) & (values >= low) & (values <= high))
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InputError(f"{where}: the sample at time {times[i]:g} is {values[i]:.6g}, "
+                                 f"outside {low:g} ... {high:g}")
 
 
 def frame_samples(data, frames: list[int]) -> list[FrameSamples]:
@@ -264,7 +309,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     if jobs < 1:
         raise UsageError("--jobs: must be at least 1")
     if compression not in COMPRESSIONS:
-        raise UsageError(f"--compression: '{compression}' is not one of {', '.join(COMPRESSIONS)}")
+        raise UsageError(f"--compression: '{shown(compression)}' is not one of {', '.join(COMPRESSIONS)}")
     if pixel_type not in ("half", "float"):
         raise UsageError("--pixel-type: half or float")
     data = read_gaze(path)
@@ -283,6 +328,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
                for v in (first, last)):
         raise InputError(f"{path}: the recorded frame range {first!r}-{last!r} is not numbers")
     first, last = int(first), int(last)
+    check_layout(data)
     lo, hi = (first, last) if frames is None else frames
     if lo < first or hi > last or hi < lo:
         raise UsageError(f"--frames: {lo}-{hi} is outside the layer's range {first}-{last}")

@@ -45,6 +45,18 @@ def _line(img: np.ndarray, xs: np.ndarray, ys: np.ndarray, colour, width: int = 
             img[y, x] = colour
 
 
+def _envelope(xs: np.ndarray, ys: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """At most two points per pixel column (its lowest and highest value): a line of
+    millions of samples costs what one of a few thousand does. ``xs`` ascend."""
+    if xs.size <= 4 * width:
+        return xs, ys
+    col = np.clip(np.floor(xs), 0, width - 1).astype(np.int64)
+    starts = np.flatnonzero(np.concatenate([[True], col[1:] != col[:-1]]))
+    lo = np.minimum.reduceat(ys, starts)
+    hi = np.maximum.reduceat(ys, starts)
+    return np.repeat(col[starts].astype(float), 2), np.column_stack([lo, hi]).ravel()
+
+
 def plot_panels(panels: Sequence[Panel], t_range: tuple[float, float],
                 bands: Sequence[tuple[float, float, str]] = (), title: str = "",
                 x_label: str = "frame", size: tuple[int, int] = (1200, 640)):
@@ -78,7 +90,7 @@ def plot_panels(panels: Sequence[Panel], t_range: tuple[float, float],
         img[y_top : y_top + ph, left] = AXIS
         for t, v, colour in panel.series:
             ys = y_top + (1 - (np.asarray(v, dtype=float) - lo) / (hi - lo)) * (ph - 1)
-            _line(img, x_of(t), np.clip(ys, y_top, y_top + ph - 1), colour)
+            _line(img, *_envelope(x_of(t), np.clip(ys, y_top, y_top + ph - 1), w), colour)
         labels.append((left + 8, y_top + 18, panel.title, 16))
     for frac in np.linspace(0, 1, 6):
         x = int(x_of(t0 + frac * span))
@@ -107,7 +119,10 @@ def plot_gaze_layer(path: str | Path, out_png: str | Path, title: str | None = N
     from usdgaze.usd.contract import BLINK, PITCH, STATE, YAW
     from usdgaze.usd.gaze_data import read_gaze
 
+    from usdgaze.render.frames import check_layout
+
     data = read_gaze(path)  # a gaze layer or a composed shot, as the frames were read
+    check_layout(data)
 
     def channels(side):
         eye = data.eye(side)
