@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from usdgaze import __version__
-from usdgaze.errors import InputError, UsageError
+from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError
 from usdgaze.usd.contract import (
+    FLOAT_CHANNELS,
     HASHED_CHANNELS,
     OPTIONAL_CHANNELS,
     SIDES,
@@ -101,11 +102,18 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         from usdgaze.errors import ModelError
         from usdgaze.model.control import control_from_metadata
 
+        from usdgaze.model.control import MAX_INDIVIDUALITY
+
+        recorded = prov["emotionControl"]
+        for key, most in (("individuality", MAX_INDIVIDUALITY), ("blendSeconds", 60.0)):
+            if isinstance(recorded, dict) and key in recorded:
+                _in_range(f"option emotionControl.{key}", recorded[key], most)
         try:
             control = control_from_metadata(dict(prov["emotionControl"]), prov["emotion"],
                                             prov.get("intensity", 1.0), prov["frameStart"], found)
-        except (ModelError, UsageError, KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"the recorded emotion control is not valid: {exc}") from None
+        except (ModelError, UsageError, KeyError, TypeError, ValueError, ArithmeticError) as exc:
+            raise InputError(f"the recorded emotion control is not valid: "
+                             f"{_option_name(str(exc))}") from None
         model = control.keys[0].model
     elif len(found) != 1:
         raise InputError(f"provenance names {len(found)} models without an emotion control")
@@ -119,6 +127,7 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         snake = "".join("_" + c.lower() if c.isupper() else c for c in key)
         if snake not in fields:
             raise InputError(f"option '{key}' is not known to usdgaze {__version__}")
+        _check_recorded_option(key, snake, value)
         kwargs[snake] = (None if value == "" else value) if snake == "initial_state" else value
     try:
         # the same checks generate makes: a consistent digest does not make inputs valid
@@ -134,6 +143,22 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
     return spec
 
 
+def _check_recorded_option(key: str, snake: str, value: Any) -> None:
+    """The ranges generate checks on the command line, for an option read from a layer."""
+    from usdgaze.cli.generate import MAX_MIN_BLINKS, STYLE_LIMITS
+
+    limits = {"min_blinks": MAX_MIN_BLINKS, **STYLE_LIMITS}
+    _in_range(f"option {key}", value, limits.get(snake))
+
+
+def _in_range(label: str, value: Any, most: float | None) -> None:
+    if isinstance(value, float) and not np.isfinite(value):
+        raise InputError(f"{label} is {value!r}, not a finite number")
+    if most is not None and isinstance(value, (int, float)) and not isinstance(value, bool) \
+            and not 0 <= value <= most:
+        raise InputError(f"{label} is {value!r:.20}, outside 0 ... {most:g}")
+
+
 def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
     identical = True
     worst = 0.0
@@ -147,13 +172,7 @@ def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
             t_want, v_want = want[name]
             where = {"eye": side, "attribute": name}
             if len(t_got) != len(t_want) or not np.allclose(t_got, t_want, rtol=0, atol=1e-9):
-                n = min(len(t_got), len(t_want))
-                bad = np.flatnonzero(np.abs(np.asarray(t_got[:n]) - np.asarray(t_want[:n])) > 1e-9)
-                k = int(bad[0]) if bad.size else n
-                time = float(t_got[k]) if k < len(t_got) else float(t_want[min(k, len(t_want) - 1)])
-                return AuditResult("different", "the time codes differ",
-                                   {**where, "time": time,
-                                    "file_samples": len(t_got), "regenerated_samples": len(t_want)})
+                return _time_difference(where, t_got, v_got, t_want, v_want)
             if name == STATE:
                 if list(map(str, v_got)) != list(map(str, v_want)):
                     k = next(i for i, (a, b) in enumerate(zip(v_got, v_want)) if str(a) != str(b))
@@ -178,6 +197,59 @@ def compare(file_eyes: list[dict], regenerated: list[dict]) -> AuditResult:
         return AuditResult("identical")
     return AuditResult("equivalent", f"largest difference {worst:.3g} <= {TOLERANCE_DEG:g}",
                        max_abs_difference=worst)
+
+
+def _time_difference(where: dict, t_got, v_got, t_want, v_want) -> AuditResult:
+    """The first time code only one side has, named with the value the other side holds
+    there (an erased sample is named by its regenerated time, not its neighbour's)."""
+    t_got, t_want = np.asarray(t_got, dtype=np.float64), np.asarray(t_want, dtype=np.float64)
+    lost = t_want[~np.isin(np.round(t_want, 6), np.round(t_got, 6))]
+    extra = t_got[~np.isin(np.round(t_got, 6), np.round(t_want, 6))]
+    counts = {"file_samples": len(t_got), "regenerated_samples": len(t_want)}
+    if lost.size and (not extra.size or lost[0] <= extra[0]):
+        k = int(np.searchsorted(t_want, lost[0]))
+        return AuditResult("different", f"the file has no sample at time {lost[0]:.10g}",
+                           {**where, "time": float(lost[0]), "file": "(no sample)",
+                            "regenerated": _shown(v_want, k), **counts})
+    if extra.size:
+        k = int(np.searchsorted(t_got, extra[0]))
+        return AuditResult("different", f"the file has a sample at time {extra[0]:.10g} that "
+                           "the regeneration has not",
+                           {**where, "time": float(extra[0]), "file": _shown(v_got, k),
+                            "regenerated": "(no sample)", **counts})
+    return AuditResult("different", "the time codes differ",
+                       {**where, "time": float(t_got[0]) if len(t_got) else float("nan"),
+                        **counts})
+
+
+def _shown(values, k: int):
+    value = values[k] if 0 <= k < len(values) else ""
+    return str(value) if isinstance(value, str) else float(value)
+
+
+#: The value type the writer gives each channel: a retyped channel is not the layer generated.
+WRITTEN_TYPES = {STATE: "token", **{name: "float" for name in (*FLOAT_CHANNELS, *OPTIONAL_CHANNELS)}}
+
+
+def _retyped(data) -> AuditResult | None:
+    for side in SIDES:
+        eye = data.eye(side)
+        for name, want in WRITTEN_TYPES.items():
+            attr = eye.attributes.get(name) if eye is not None else None
+            if attr is not None and attr.type_name != want:
+                return AuditResult("different", f"{name} is {attr.type_name}, generated as {want}",
+                                   {"eye": side, "attribute": name, "time": float("nan"),
+                                    "file": attr.type_name, "regenerated": want})
+    return None
+
+
+def _option_name(message: str) -> str:
+    """``--min-blinks: ...`` -> ``option minBlinks: ...`` (the provenance's spelling)."""
+    if message.startswith("--") and ":" in message:
+        flag, rest = message[2:].split(":", 1)
+        head, *parts = flag.split("-")
+        return f"option {head}{''.join(p.capitalize() for p in parts)}:{rest}"
+    return message
 
 
 def rig_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any] | None:
@@ -271,6 +343,9 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
         file_eyes = hashed_channels(data)
     except InputError as exc:  # an eye or channel its provenance promises is missing
         return AuditResult("different", str(exc))
+    retyped = _retyped(data)
+    if retyped is not None:
+        return retyped
     if not isinstance(prov.get("provenanceSha256"), str):
         return AuditResult("unverifiable", "the provenance has no provenanceSha256, so edits to "
                            "it cannot be ruled out", recorded_version=str(prov.get("version", "")))
@@ -306,7 +381,13 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
             result = compare(file_eyes, shot_channels(generate_layer(spec, **rig)[1]))
         else:
             result = _compare_rigged(data.source, file_eyes, spec, rig)
-    except (TypeError, ValueError, IndexError, KeyError) as exc:
+    except ReadError:
+        raise  # an asset or stage that cannot be read: exit 4, as for the layer itself
+    except UsdgazeError as exc:  # a recorded option generate would refuse (--min-blinks ...)
+        return AuditResult("unverifiable", "the recorded inputs cannot be regenerated: "
+                           f"{_option_name(str(exc))}", digest_matches=digest_ok,
+                           recorded_version=str(prov.get("version", "")))
+    except (TypeError, ValueError, IndexError, KeyError, ArithmeticError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)
         return AuditResult("unverifiable", f"the recorded inputs cannot be regenerated "
                            f"({type(exc).__name__}: {str(exc)[:80]})", digest_matches=digest_ok,

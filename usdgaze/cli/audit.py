@@ -40,9 +40,10 @@ def run(args) -> int:
         if result.first_difference:
             d = result.first_difference
             who = f"{d['eye']} eye " if d.get("eye") else ""
-            line += (f" (first at {who}{d.get('attribute')}, time "
-                     f"{d.get('time'):.10g}: file {d.get('file', '')}, regenerated "
-                     f"{d.get('regenerated', '')})")
+            time = d.get("time")
+            at = f", time {time:.10g}" if isinstance(time, float) and time == time else ""
+            line += (f" (first at {who}{d.get('attribute')}{at}: file {d.get('file', '')}, "
+                     f"regenerated {d.get('regenerated', '')})")
         print(line)
         if result.digest_matches is False and result.verdict != "unverifiable":
             print("  the samples do not match their recorded samplesSha256")
