@@ -33,14 +33,19 @@ def open_layer(path: str | os.PathLike) -> Sdf.Layer:
     """Open a layer for reading; every failure is one ReadError line (exit 4)."""
     from usdgaze.usd.gaze_data import check_before_open
 
+    from usdgaze.usd.diagnostics import captured
+
     path = Path(path)
     check_before_open(path)
-    try:
-        layer = Sdf.Layer.FindOrOpen(str(path))
-    except Tf.ErrorException as exc:
-        raise ReadError(f"{path}: not a readable USD layer ({tf_message(exc)})") from None
+    with captured() as found:  # USD's warnings never reach the console
+        try:
+            layer = Sdf.Layer.FindOrOpen(str(path))
+        except Tf.ErrorException as exc:
+            layer, error = None, tf_message(exc)
+        else:
+            error = found.first
     if layer is None:
-        raise ReadError(f"{path}: not a readable USD layer")
+        raise ReadError(f"{path}: not a readable USD layer" + (f" ({error})" if error else ""))
     return layer
 
 
