@@ -46,14 +46,15 @@ class AnalysisOptions:
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
             raise InputError(f"--reference: '{shown(self.reference)}' is not one of {', '.join(REFERENCES)}")
-        for name, most in (("node_rate_hz", MAX_NODE_RATE_HZ), ("node_ms", 10_000.0),
-                           ("threshold_deg", MAX_THRESHOLD_DEG)):
+        for name, flag, most in (("node_rate_hz", "--node-rate", MAX_NODE_RATE_HZ),
+                                 ("node_ms", "--node-ms", 10_000.0),
+                                 ("threshold_deg", "--threshold-deg", MAX_THRESHOLD_DEG)):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise InputError(f"--{name.replace('_', '-')}: must be a positive number")
+                raise InputError(f"{flag}: must be a positive number")
             if value > most:
-                raise InputError(f"--{name.replace('_', '-')}: {value:.6g} is more than "
-                                 f"{most:g}, beyond any recording")
+                raise InputError(f"{flag}: {value:.6g} is more than {most:g}, beyond any "
+                                 "recording")
         if not 0 < self.blink_invalid_share <= 1:
             raise InputError("--blink-share: must be in (0, 1]")
         if self.samples_per_node < 1:

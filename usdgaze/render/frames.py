@@ -109,9 +109,10 @@ def check_layout(data) -> None:
                 values = np.asarray(attr.values, dtype=np.float64)
             except (TypeError, ValueError):
                 raise InputError(f"{where} holds values that are not numbers") from None
-            low, high = (-1e-6, 1 + 1e-6) if name == BLINK else (-MAX_ANGLE_DEG, MAX_ANGLE_DEG)
+            low, high = (0.0, 1.0) if name == BLINK else (-MAX_ANGLE_DEG, MAX_ANGLE_DEG)
             with np.errstate(invalid="ignore"):
-                bad = ~(np.isfinite(values) & (values >= low) & (values <= high))
+                slack = 1e-6 if name == BLINK else 0.0  # float32 of a closure near 0 or 1
+                bad = ~(np.isfinite(values) & (values >= low - slack) & (values <= high + slack))
             if bad.any():
                 i = int(np.argmax(bad))
                 raise InputError(f"{where}: the sample at time {times[i]:g} is {values[i]:.6g}, "

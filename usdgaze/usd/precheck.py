@@ -65,20 +65,23 @@ def _closing(data, start: int, quote: bytes, multiline: bool) -> tuple[int, int]
 
 
 def _brackets(data, a: int, b: int, depth: int) -> tuple[int, int]:
-    """(depth after, deepest within) for the plain text ``data[a:b]``: counted with
-    ``bytes.count`` while the depth cannot pass the limit, exactly (numpy, in chunks of
-    bounded memory) when it might."""
+    """(depth after, deepest within) for the plain text ``data[a:b]``. A closing bracket
+    never takes the depth below zero (closing first cannot hide nesting that follows).
+    Counted with ``bytes.count`` while the walk can neither pass the limit nor reach zero;
+    walked exactly (numpy, in chunks of bounded memory) when it might."""
     deepest = depth
     for k in range(a, b, _CHUNK):
         seg = data[k:min(b, k + _CHUNK)]
         opens = seg.count(b"{") + seg.count(b"(") + seg.count(b"[")
         closes = seg.count(b"}") + seg.count(b")") + seg.count(b"]")
-        if depth + opens <= MAX_NESTING:
+        if depth + opens <= MAX_NESTING and depth - closes >= 0:
             deepest = max(deepest, depth + opens)  # an upper bound, good enough below the limit
-        else:
-            walk = np.cumsum(_STEP[np.frombuffer(seg, dtype=np.uint8)], dtype=np.int32)
-            deepest = max(deepest, depth + int(walk.max()))
-        depth += opens - closes
+            depth += opens - closes
+        elif opens or closes:
+            walk = depth + np.cumsum(_STEP[np.frombuffer(seg, dtype=np.uint8)], dtype=np.int64)
+            walk -= np.minimum.accumulate(np.minimum(walk, 0))  # clamped at zero
+            deepest = max(deepest, int(walk.max()))
+            depth = int(walk[-1])
     return depth, deepest
 
 
