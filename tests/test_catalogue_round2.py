@@ -12,8 +12,8 @@ so a regression fails the case instead of the test run.
 from __future__ import annotations
 
 import json
-import resource
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,16 @@ from usdgaze.cli import main
 
 LIMIT_S = 60  # a case in a child process must finish within this (a hang fails it)
 CHILD_MEMORY = 2 << 30  # and stay below this much resident memory
+
+
+# Runs argv[2:], passes its output and exit code through, and writes its peak resident memory
+# (KiB) to argv[1]; a death by signal N comes back as the code 128 + N, as a shell says it.
+_MEASURE = """
+import resource, subprocess, sys
+code = subprocess.run(sys.argv[2:]).returncode
+open(sys.argv[1], "w").write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss))
+sys.exit(code if code >= 0 else 128 - code)
+"""
 
 
 def proc(case: Case) -> Case:
@@ -446,14 +456,16 @@ def test_a_hostile_input_gets_its_code_one_line_and_writes_nothing(case, tmp_pat
     if "process" in case.fixtures:
         from tests.conftest import installed_script
 
-        try:
-            run = subprocess.run([installed_script(), *argv], capture_output=True, text=True,
+        peak_file = tmp_path.parent / f"{tmp_path.name}.peak"
+        try:  # through a fresh parent, whose children's peak memory is this command's alone
+            run = subprocess.run([sys.executable, "-c", _MEASURE, str(peak_file),
+                                  installed_script(), *argv], capture_output=True, text=True,
                                  timeout=LIMIT_S)
         except subprocess.TimeoutExpired:
             pytest.fail(f"still running after {LIMIT_S} s")
-        assert run.returncode >= 0, f"killed by signal {-run.returncode}"
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
-        assert peak < CHILD_MEMORY, f"a child used {peak >> 20} MiB"
+        assert run.returncode < 128, f"killed by signal {run.returncode - 128}"
+        peak = int(peak_file.read_text()) * 1024
+        assert peak < CHILD_MEMORY, f"the command used {peak >> 20} MiB"
         code, out, err = run.returncode, run.stdout, run.stderr
     else:
         code = main(argv)
