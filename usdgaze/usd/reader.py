@@ -37,13 +37,13 @@ def open_layer(path: str | os.PathLike) -> Sdf.Layer:
 
     path = Path(path)
     check_before_open(path)
+    error = ""
     with captured() as found:  # USD's warnings never reach the console
         try:
             layer = Sdf.Layer.FindOrOpen(str(path))
         except Tf.ErrorException as exc:
             layer, error = None, tf_message(exc)
-        else:
-            error = found.first
+    error = error or found.first
     if layer is None:
         raise ReadError(f"{path}: not a readable USD layer" + (f" ({error})" if error else ""))
     return layer
