@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError, WriteError, shown
+from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError, WriteError
+from usdgaze.errors import shown as shown_value
 
 DEFAULT_TEMPLATE = "{shot}/{shot}_{character}_gaze.usda"
 #: manifest settings that are ``generate`` options of the same name
@@ -169,8 +170,8 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
         if model_path:
             model_path = _reference(model_path, base, manifest, where, "model file")
         elif emotion not in BUILTIN_NAMES and not (not emotion and "emotion_timeline" in merged):
-            raise InputError(f"{where}: unknown emotion '{shown(emotion)}'; built-in models are: "
-                             f"{', '.join(BUILTIN_NAMES)} (or give 'model')")
+            raise InputError(f"{where}: unknown emotion '{shown_value(emotion)}'; built-in "
+                             f"models are: {', '.join(BUILTIN_NAMES)} (or give 'model')")
         if "seed" in shot:
             seed = shot["seed"]
         elif "seed" in data:
