@@ -26,11 +26,17 @@ def clean(text: str, limit: int = 200) -> str:
 
 
 class Diagnostics(list):
-    """The messages USD raised inside :func:`captured` (warnings and errors), in order."""
+    """The messages USD raised inside :func:`captured` (warnings and errors), in order;
+    ``fatal`` holds those that mean the stage is not what its files say: errors, and the
+    composition errors USD reports as warnings (a missing or unreadable layer, a cycle)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.fatal: list[str] = []
 
     @property
     def first(self) -> str:
-        return self[0] if self else ""
+        return self.fatal[0] if self.fatal else (self[0] if self else "")
 
 
 @contextlib.contextmanager
@@ -46,9 +52,15 @@ def captured() -> Iterator[Diagnostics]:
     finally:
         try:
             for item in delegate.TakeUncoalescedDiagnostics():
-                if "STATUS" not in str(item.diagnosticCodeString):
-                    found.append(clean(item.commentary))
-            found.extend(clean(e.commentary) for e in mark.GetErrors())
+                kind = str(item.diagnosticCodeString)
+                if "STATUS" in kind:
+                    continue
+                found.append(clean(item.commentary))
+                if "ERROR" in kind or str(item.sourceFunction).endswith("_ReportErrors"):
+                    found.fatal.append(found[-1])
+            for error in mark.GetErrors():
+                found.append(clean(error.commentary))
+                found.fatal.append(found[-1])
             mark.Clear()
         finally:
             del delegate

@@ -228,9 +228,9 @@ def _short(text: str, limit: int = 80) -> str:
 
 
 def compose(path: Path, load_all: bool = True, what: str = "stage"):
-    """``Usd.Stage.Open`` after :func:`check_stack`, with USD's diagnostics caught: any
-    warning or error of composition (a missing or unreadable layer, a cycle) is one
-    ``ReadError`` naming the file, never a console line. ``Tf.ErrorException`` passes to
+    """``Usd.Stage.Open`` after :func:`check_stack`, with USD's diagnostics caught: an
+    error of composition (a missing or unreadable layer, a cycle) is one ``ReadError``
+    naming the file, never a console line. ``Tf.ErrorException`` passes to
     the caller, who knows what the file was meant to be."""
     from pxr import Usd
 
@@ -240,7 +240,7 @@ def compose(path: Path, load_all: bool = True, what: str = "stage"):
     check_stack(path)
     with captured() as found:
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll if load_all else Usd.Stage.LoadNone)
-    if found:
-        more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+    if found.fatal:  # other warnings (an unknown field, say) are dropped, never printed
+        more = f" (and {len(found.fatal) - 1} more)" if len(found.fatal) > 1 else ""
         raise ReadError(f"{path}: cannot compose the {what}: {found.first}{more}")
     return stage
