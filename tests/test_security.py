@@ -332,7 +332,7 @@ def test_the_sample_count_limit_of_layers_read_back(tmp_path, capsys, monkeypatc
     layer = tmp_path / "g.usda"
     assert main(["generate", "--emotion", "sad", "--seed", "1", "--frames", "1-48", "--fps", "24",
                  "--quiet", "-o", str(layer)]) == 0
-    monkeypatch.setattr(gaze_data, "MAX_SAMPLES", 20)  # the real one is 50 million
+    monkeypatch.setattr(gaze_data, "MAX_SAMPLES", 20)  # the real one is 2 million
     for cmd in ("validate", "audit", "render"):
         argv = [cmd, layer] + (["-o", tmp_path / "r", "--size", "64x36"] if cmd == "render" else [])
         code, err = run(capsys, *argv)

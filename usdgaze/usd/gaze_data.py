@@ -33,7 +33,9 @@ from usdgaze.usd.precheck import MAX_NESTING  # noqa: F401 - read from here too
 from usdgaze.usd.reader import all_eye_prims, find_eye_prims, open_layer
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE, *OPTIONAL_CHANNELS)
-MAX_SAMPLES = 50_000_000  # per attribute: beyond any shot, and beyond what memory holds
+# Per attribute: a gaze layer holds one sample per frame, so twice MAX_FRAMES (1e6) is beyond
+# any shot; reading is bounded before the samples become Python values (~100 B each).
+MAX_SAMPLES = 2_000_000
 
 
 @dataclass
@@ -211,10 +213,11 @@ def read_stage(path: Path, stage: Usd.Stage | None = None) -> GazeData:
             attr = prim.GetAttribute(name)
             if not attr or not attr.IsAuthored():
                 continue
-            times = np.asarray(attr.GetTimeSamples(), dtype=np.float64)
-            if times.size > MAX_SAMPLES:
-                raise ReadError(f"{path}: {attr.GetPath()} has {times.size} samples, more than "
+            count = attr.GetNumTimeSamples()  # counted before the times are read
+            if count > MAX_SAMPLES:
+                raise ReadError(f"{path}: {attr.GetPath()} has {count} samples, more than "
                                 f"validation reads ({MAX_SAMPLES})")
+            times = np.asarray(attr.GetTimeSamples(), dtype=np.float64)
             query = Usd.AttributeQuery(attr)
             try:
                 raw = [query.Get(float(t)) for t in times]
