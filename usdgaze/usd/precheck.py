@@ -22,8 +22,9 @@ import numpy as np
 from usdgaze.errors import ReadError
 
 MAX_NESTING = 200
-# A layer of MAX_FRAMES (1e6) frames of every channel is about 300 MB of text.
-MAX_LAYER_BYTES = 512 * 1024 * 1024
+# Reading a text layer back takes about 14x its size in memory (USD's values, then ours): 128
+# MiB stays under 2 GB and holds about 360 000 frames (4 h at 24 fps); write longer as .usdc.
+MAX_LAYER_BYTES = 128 * 1024 * 1024
 MAX_STACK_LAYERS = 1000  # layers one stage may bring in (sublayers, references, payloads)
 
 # Strings, comments and paths (and escaped quotes inside strings): a 1e6-frame gaze layer
