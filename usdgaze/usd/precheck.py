@@ -25,6 +25,7 @@ MAX_NESTING = 200
 # Reading a text layer back takes about 14x its size in memory (USD's values, then ours): 128
 # MiB stays under 2 GB and holds about 360 000 frames (4 h at 24 fps); write longer as .usdc.
 MAX_LAYER_BYTES = 128 * 1024 * 1024
+MAX_ASSET_BYTES = 2 * 1024**3  # a character asset or set (meshes) may be far larger
 MAX_STACK_LAYERS = 1000  # layers one stage may bring in (sublayers, references, payloads)
 
 # Strings, comments and paths (and escaped quotes inside strings): a 1e6-frame gaze layer
@@ -157,7 +158,7 @@ def _is_text_layer(path: Path) -> bool:
         return handle.read(5) == b"#usda"
 
 
-def check_file(path: Path, what: str = "") -> None:
+def check_file(path: Path, what: str = "", max_bytes: int = MAX_LAYER_BYTES) -> None:
     """One layer: exists, a readable regular file within the size limit, and not nested
     deep enough to crash USD's parser. ``what`` prefixes the message (the layer that
     brought this one in)."""
@@ -172,9 +173,10 @@ def check_file(path: Path, what: str = "") -> None:
         if not os.access(path, os.R_OK):
             raise ReadError(f"{where}: no permission to read")
         size = path.stat().st_size
-        if size > MAX_LAYER_BYTES:
-            raise ReadError(f"{where}: {size} bytes is larger than a gaze layer or shot may be "
-                            f"({MAX_LAYER_BYTES} bytes)")
+        if size > max_bytes:
+            raise ReadError(f"{where}: {size} bytes is larger than a "
+                            f"{'gaze layer or shot' if max_bytes == MAX_LAYER_BYTES else 'stage'} "
+                            f"may be ({max_bytes} bytes)")
         if size == 0 or not _is_text_layer(path):
             return
         with open(path, "rb") as handle, \
@@ -189,7 +191,7 @@ def check_file(path: Path, what: str = "") -> None:
                         "brackets or parentheses outside strings); not a gaze layer or shot")
 
 
-def check_stack(path: Path) -> None:
+def check_stack(path: Path, max_bytes: int = MAX_LAYER_BYTES) -> None:
     """The root layer and, recursively, every layer it sublayers, references or pays load
     from, before USD composes them (each opened through Sdf only once it passed)."""
     from pxr import Sdf, Tf
@@ -206,7 +208,7 @@ def check_stack(path: Path) -> None:
         seen.add(key)
         if len(seen) > MAX_STACK_LAYERS:
             raise ReadError(f"{path}: brings in more than {MAX_STACK_LAYERS} layers")
-        check_file(layer_path, what)
+        check_file(layer_path, what, max_bytes)
         with captured():
             try:
                 layer = Sdf.Layer.FindOrOpen(str(layer_path))
@@ -228,7 +230,8 @@ def _short(text: str, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def compose(path: Path, load_all: bool = True, what: str = "stage"):
+def compose(path: Path, load_all: bool = True, what: str = "stage",
+            max_bytes: int = MAX_LAYER_BYTES):
     """``Usd.Stage.Open`` after :func:`check_stack`, with USD's diagnostics caught: an
     error of composition (a missing or unreadable layer, a cycle) is one ``ReadError``
     naming the file, never a console line. ``Tf.ErrorException`` passes to
@@ -238,7 +241,7 @@ def compose(path: Path, load_all: bool = True, what: str = "stage"):
     from usdgaze.usd.diagnostics import captured
 
     path = Path(path)
-    check_stack(path)
+    check_stack(path, max_bytes)
     with captured() as found:
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll if load_all else Usd.Stage.LoadNone)
     if found.fatal:  # other warnings (an unknown field, say) are dropped, never printed

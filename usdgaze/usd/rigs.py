@@ -248,14 +248,12 @@ def file_sha256(path: str | os.PathLike) -> str:
 
 def open_asset(asset: str | os.PathLike) -> tuple[Usd.Stage, str]:
     """The composed asset and the sha256 of its file; unreadable -> ReadError (exit 4)."""
-    from usdgaze.usd.gaze_data import check_before_open
-    from usdgaze.usd.precheck import compose
+    from usdgaze.usd.precheck import MAX_ASSET_BYTES, compose
 
     path = Path(asset)
-    check_before_open(path)
-    try:
+    try:  # compose checks the file (and every layer it brings in) before USD reads it
+        stage = compose(path, max_bytes=MAX_ASSET_BYTES)
         digest = file_sha256(path)
-        stage = compose(path)
     except OSError as exc:
         raise ReadError(f"{path}: cannot read the asset ({exc.strerror})") from None
     except Tf.ErrorException as exc:

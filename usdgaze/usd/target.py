@@ -35,15 +35,13 @@ DEFAULT_EYE_HEIGHT_CM, DEFAULT_EYE_DEPTH_CM = 2.5, 7.6  # usdgaze.usd.writer.EYE
 
 def open_stage(path: str | os.PathLike, what: str = "--target-stage") -> tuple[Usd.Stage, str]:
     """The composed stage and the sha256 of its root file; unreadable -> ReadError (exit 4)."""
-    from usdgaze.usd.gaze_data import check_before_open
-    from usdgaze.usd.precheck import compose
+    from usdgaze.usd.precheck import MAX_ASSET_BYTES, compose
     from usdgaze.usd.rigs import file_sha256
 
     path = Path(path)
-    check_before_open(path)
-    try:
+    try:  # compose checks the file (and every layer it brings in) before USD reads it
+        stage = compose(path, max_bytes=MAX_ASSET_BYTES)
         digest = file_sha256(path)
-        stage = compose(path)
     except OSError as exc:
         raise ReadError(f"{path}: cannot read the {what} stage ({exc.strerror})") from None
     except Tf.ErrorException as exc:
