@@ -187,8 +187,22 @@ def class_2() -> list[Case]:
                   names="deep.usda")),
         proc(Case("usd text", "validate: a text layer over the size limit", {"bad.usda": oversized},
                   ["validate", "{d}/bad.usda"], code=4, says="larger than")),
+        proc(Case("usd text", "generate --asset: the asset sublayers a deeply nested layer",
+                  {"deep.usda": deep_file, "alice.usda": lambda d: _asset_over(d, "deep.usda")},
+                  ["generate", "--emotion", "happy", "--seed", "1", "--frames", "1-24", "--fps",
+                   "24", "--asset", "{d}/alice.usda", "--rig", "xform", "-o", "{d}/out/g.usda"],
+                  code=4, says="nested more than 200", names="deep.usda")),
     ]
     return out
+
+
+def _asset_over(d: Path, sublayer: str) -> None:
+    from pxr import Sdf
+
+    make_asset(d)
+    layer = Sdf.Layer.FindOrOpen(str(d / "alice.usda"))
+    layer.subLayerPaths.append(sublayer)
+    layer.Save()
 
 
 # --- class 3: the sample layout checked before render writes anything ------------------------------
@@ -289,6 +303,11 @@ def class_6() -> list[Case]:
         b.Save()
     out.append(Case("usd diagnostics", "audit: an A <-> B sublayer cycle", {"shot.usda": a_b},
                     ["audit", "{d}/shot.usda"], code=4, says="cycle"))
+    out.append(Case("usd diagnostics", "generate --asset: the asset sublayers a missing layer",
+                    {"alice.usda": lambda d: _asset_over(d, "gone.usda")},
+                    ["generate", "--emotion", "happy", "--seed", "1", "--frames", "1-24", "--fps",
+                     "24", "--asset", "{d}/alice.usda", "--rig", "xform", "-o", "{d}/out/g.usda"],
+                    code=4, says="not found", names="gone.usda"))
     out.append(Case("usd diagnostics", "render: a reference to /dev/zero",
                     {"shot.usda": lambda d: _stage_over(d, "shot.usda", "/dev/zero", "reference")},
                     ["render", "{d}/shot.usda", "-o", "{d}/out", "--size", "64x36"], code=4,
