@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError, WriteError
+from usdgaze.errors import shown as shown_value
 
 if TYPE_CHECKING:
     from usdgaze.request import ShotRequest
@@ -204,8 +205,8 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
         if model_path:
             model_path = _reference(model_path, base, manifest, where, "model file")
         elif emotion not in BUILTIN_NAMES and not (not emotion and "emotion_timeline" in merged):
-            raise InputError(f"{where}: unknown emotion '{emotion}'; built-in models are: "
-                             f"{', '.join(BUILTIN_NAMES)} (or give 'model')")
+            raise InputError(f"{where}: unknown emotion '{shown_value(emotion)}'; built-in "
+                             f"models are: {', '.join(BUILTIN_NAMES)} (or give 'model')")
         if "seed" in shot:
             seed = shot["seed"]
         elif "seed" in data:

@@ -22,13 +22,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usdgaze.errors import InputError
+from usdgaze.errors import InputError, shown
 from usdgaze.io.recording import Recording
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 
 REFERENCES = ("fixed", "median", "node")
 DETECTORS = ("pso", "ek2003")  # as usdgaze.analysis.events.DETECTORS
 REFINE_MIN_RATE_HZ = 200.0
+MAX_RESAMPLED = 20_000_000  # node-rate samples of one recording (a day at 60 Hz is 5.2 M)
+MAX_NODE_RATE_HZ = 10_000.0
+MAX_THRESHOLD_DEG = 90.0
 
 
 @dataclass(frozen=True)
@@ -46,14 +49,19 @@ class AnalysisOptions:
 
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
-            raise InputError(f"--reference: '{self.reference}' is not one of {', '.join(REFERENCES)}")
+            raise InputError(f"--reference: '{shown(self.reference)}' is not one of {', '.join(REFERENCES)}")
         if self.detector not in DETECTORS:
-            raise InputError(f"--detector: '{self.detector}' is not one of "
+            raise InputError(f"--detector: '{shown(self.detector)}' is not one of "
                              f"{', '.join(DETECTORS)}")
-        for name in ("node_rate_hz", "node_ms", "threshold_deg"):
+        for name, flag, most in (("node_rate_hz", "--node-rate", MAX_NODE_RATE_HZ),
+                                 ("node_ms", "--node-ms", 10_000.0),
+                                 ("threshold_deg", "--threshold-deg", MAX_THRESHOLD_DEG)):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise InputError(f"--{name.replace('_', '-')}: must be a positive number")
+                raise InputError(f"{flag}: must be a positive number")
+            if value > most:
+                raise InputError(f"{flag}: {value:.6g} is more than {most:g}, beyond any "
+                                 "recording")
         if not 0 < self.blink_invalid_share <= 1:
             raise InputError("--blink-share: must be in (0, 1]")
         if self.samples_per_node < 1:
@@ -166,6 +174,9 @@ def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     interpolation of slower ones."""
     t0 = rec.t[0]
     n = int(math.floor(rec.duration_s * rate_hz + 1e-9)) + 1
+    if n > MAX_RESAMPLED:  # bounded before allocating: a gap is never materialised past this
+        raise InputError(f"{rec.name}: {rec.duration_s:.6g} s at {rate_hz:g} Hz is {n} resampled "
+                         f"samples, more than analysis holds ({MAX_RESAMPLED})")
     centres = t0 + (np.arange(n) + 0.5) / rate_hz
     if rec.rate_hz >= rate_hz * 0.999:
         k = rec.t - t0
