@@ -153,7 +153,7 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     own; outputs must still stay inside it."""
     from usdgaze.io.manifest_file import read_manifest_data
     from usdgaze.model.builtin import BUILTIN_NAMES
-    from usdgaze.io.paths import check_output_name, shown as echo
+    from usdgaze.io.paths import check_output_name
     from usdgaze.shot import FrameRate, check_prim_name, parse_frames
 
     path = Path(path)
@@ -184,7 +184,7 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     seen_shots: set[str] = set()
     outputs: set[str] = set()
     for k, shot in enumerate(data["shots"]):
-        where = f"{path}: shots[{k}] ({echo(shot.get('name', '?'), 60)})"
+        where = f"{path}: shots[{k}] ({shown_value(shot.get('name', '?'), 60)})"
         name = shot["name"]
         try:
             check_prim_name(name, "shot")  # the schema's pattern lets "sh010\n" through
@@ -240,7 +240,7 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
             except UsageError as exc:
                 raise InputError(str(exc)) from None
             if any(part.startswith(".") for part in Path(rel).parts):
-                raise InputError(f"{where}: output '{echo(rel, 80)}' is hidden (a name "
+                raise InputError(f"{where}: output '{shown_value(rel, 80)}' is hidden (a name "
                                  "starting with '.')")
             if os.path.isabs(rel) or ".." in Path(rel).parts:
                 raise InputError(f"{where}: output '{rel}' must stay inside output_root")

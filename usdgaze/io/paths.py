@@ -14,6 +14,7 @@ import os
 import re
 from typing import Iterable
 
+from usdgaze import errors
 from usdgaze.errors import UsageError
 
 #: (what, path): ``what`` says where the path came from, e.g. ``"-o"`` or ``"the asset"``
@@ -39,9 +40,8 @@ _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def shown(text: str, limit: int = 120) -> str:
-    """A value as a message echoes it: control characters escaped, long ones cut."""
-    text = _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(text))
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    """A path as a message echoes it (``usdgaze.errors.shown`` with room for a path)."""
+    return errors.shown(text, limit)
 
 
 def has_control_character(text: str) -> bool:
