@@ -7,7 +7,15 @@ example:
 detection   event F1 against the human labels of the IRF recordings (saccades >= 2 deg, blinks)
 coherency   held-out log-likelihood per event, first-order chains against order-0
 recovery    fit -> generate 10 h -> analyse -> refit: total-variation distance per row
-realism     synthetic against real participants: KS distances and time near the partner
+sequences   synthetic against real participants at the paper's level: KS distances of
+            sequences and time near the partner
+realism     at the level a viewer sees: 10-minute shots of --models written as layers, every
+            sample read back, a plain I-VT fixation detector (30 deg/s, merge < 75 ms and
+            < 0.5 deg, >= 60 ms) against the real conversation fixation lists
+            (talking / happy vs SPEAK, listening vs LISTEN); --layers measures given layers
+            instead; --plots DIR draws the histograms and the main sequence
+
+  usdgaze evaluate realism --seeds 1,2,3 --plots figures/
 """
 
 from __future__ import annotations
@@ -17,7 +25,7 @@ import json
 import sys
 from pathlib import Path
 
-KINDS = ("detection", "coherency", "recovery", "realism", "all")
+KINDS = ("detection", "coherency", "recovery", "sequences", "realism", "all")
 
 
 def register(sub) -> None:
@@ -29,6 +37,16 @@ def register(sub) -> None:
     p.add_argument("--model", default="talking", help="model for recovery (default talking)")
     p.add_argument("--hours", type=float, default=10.0, help="recovery length (default 10)")
     p.add_argument("--json", metavar="OUT", help="write the full results as JSON")
+    p.add_argument("--models", default="talking,listening",
+                   help="realism: models to shoot, comma-separated (default talking,listening)")
+    p.add_argument("--seeds", default="1,2,3", help="realism: seeds, comma-separated (default 1,2,3)")
+    p.add_argument("--minutes", type=float, default=10.0, help="realism: shot length (default 10)")
+    p.add_argument("--fps", default="60", help="realism: shot frame rate (default 60)")
+    p.add_argument("--layers", nargs="+", metavar="LAYER",
+                   help="realism: measure these gaze layers (compared with --label) instead")
+    p.add_argument("--label", default="SPEAK", choices=("SPEAK", "LISTEN"),
+                   help="realism: the real list --layers are compared with (default SPEAK)")
+    p.add_argument("--plots", metavar="DIR", help="realism: write realism.png here")
     p.set_defaults(run=run)
 
 
@@ -67,6 +85,8 @@ def run(args) -> int:
                   f"{r['max_state_row_tv']:.3f} (target 0.03), element rows weighted mean "
                   f"{r['element_rows_weighted_mean_tv']:.3f} (target 0.05)")
         elif kind == "realism":
+            results[kind] = run_realism(args, data)
+        elif kind == "sequences":
             r = ev.evaluate_realism(data)
             results[kind] = r
             for label, row in r["labels"].items():
@@ -74,7 +94,7 @@ def run(args) -> int:
                          f"{v['ks_between_halves']:.3f}" for k, v in row.items()
                          if k != "share_near_reference"]
                 share = row["share_near_reference"]
-                print(f"realism {label}: " + "; ".join(parts)
+                print(f"sequences {label}: " + "; ".join(parts)
                       + f"; share near partner {share['synthetic']:.3f} vs real "
                         f"{share['real']:.3f}")
     if args.json:
@@ -83,3 +103,118 @@ def run(args) -> int:
         write_text_atomic(args.json, json.dumps(results, indent=2, default=float) + "\n")
     sys.stdout.flush()
     return 0
+
+
+def _list(text: str, flag: str, kind=str) -> list:
+    from usdgaze.errors import UsageError
+
+    try:
+        items = [kind(v.strip()) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        items = []
+    if not items:
+        raise UsageError(f"{flag}: '{text}' is not a comma-separated list")
+    return items
+
+
+def layer_samples(path) -> dict:
+    """Every sample of a gaze layer read back: t (s), yaw / pitch / blink (2, N)."""
+    import numpy as np
+
+    from usdgaze.usd.contract import BLINK, PITCH, YAW
+    from usdgaze.usd.reader import read_gaze_layer
+
+    layer = read_gaze_layer(path)
+    eyes = layer.eyes()
+    times = eyes[0][YAW][0]
+
+    def channel(name):
+        return np.stack([np.interp(times, e[name][0], e[name][1].astype(float))
+                         if e[name][0].size != times.size or not np.array_equal(e[name][0], times)
+                         else e[name][1].astype(float) for e in eyes])
+
+    return {"t": (times - times[0]) / layer.time_codes_per_second, "yaw": channel(YAW),
+            "pitch": channel(PITCH), "blink": channel(BLINK)}
+
+
+def run_realism(args, data: Path) -> dict:
+    import tempfile
+
+    import numpy as np
+
+    from usdgaze.analysis import realism as rl
+    from usdgaze.errors import ReadError, UsageError
+
+    lists = data / "conversation_dembinsky2024" / "fixations_all.csv"
+    if not lists.is_file():
+        raise ReadError(f"{lists}: the conversation fixation lists are not there")
+    if not 0 < args.minutes <= 60:
+        raise UsageError("--minutes: give a shot length from 0 to 60 minutes")
+    real_cache: dict[str, dict] = {}
+
+    def real(label):
+        if label not in real_cache:
+            real_cache[label] = rl.real_reference(lists, label)
+        return real_cache[label]
+
+    results: dict[str, dict] = {}
+    if args.layers:
+        r = real(args.label)
+        results["layers"] = {"label": args.label, "real": r,
+                             "seeds": [rl.compare_shot(layer_samples(p), r) for p in args.layers]}
+    else:
+        from usdgaze.cli.inspect import load
+        from usdgaze.generate import generate_to_file
+        from usdgaze.shot import FrameRate, ShotSpec
+
+        fps = FrameRate.parse(args.fps)
+        frames = int(round(args.minutes * 60 * float(fps.value)))
+        seeds = _list(args.seeds, "--seeds", int)
+        for name in _list(args.models, "--models"):
+            model = load(name)
+            label = rl.REAL_LABEL.get(model.name, rl.REAL_LABEL.get(name, "SPEAK"))
+            per_seed = []
+            for seed in seeds:
+                spec = ShotSpec(shot=f"realism_{model.name}", character="Character", seed=seed,
+                                emotion=model.emotion, model=model, frame_start=1,
+                                frame_end=frames, fps=fps)
+                with tempfile.TemporaryDirectory(prefix="usdgaze-realism-") as tmp:
+                    out = Path(tmp) / f"{spec.shot}_s{seed}.usdc"
+                    shot = generate_to_file(spec, out)
+                    samples = layer_samples(out)
+                # kinematics need the curves between samples: the same shot at 1 kHz
+                t = np.arange(0.0, spec.duration_s, 0.001)
+                c = shot.motion.evaluate(t)
+                dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg,
+                         "blink": np.stack([c.blink, c.blink])}
+                m = rl.compare_shot(samples, real(label), dense)
+                m["seed"] = seed
+                m["samples_per_channel"] = int(samples["t"].size)
+                per_seed.append(m)
+            results[name] = {"label": label, "real": real(label), "seeds": per_seed}
+    print("realism at the fixation level (synthetic range over seeds; real lists on the "
+          "same measures):")
+    for line in rl.table_lines(results):
+        print(line)
+    if args.plots:
+        folder = Path(args.plots)
+        if not folder.is_dir():
+            raise ReadError(f"{folder}: --plots folder not found")
+        rl.plot(results, folder / "realism.png")
+        print(f"wrote {folder / 'realism.png'}")
+    return _plain(results)
+
+
+def _plain(value):
+    """JSON-ready: arrays become lists of their summary, not every value."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return {"n": int(value.size), "median": float(np.median(value)) if value.size else None}
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value

@@ -1,0 +1,97 @@
+"""Realism at the fixation level (issue 15): the outsider's detector and the table."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.conftest import SHARED_DATA
+from usdgaze.analysis import realism as rl
+
+LISTS = SHARED_DATA / "conversation_dembinsky2024" / "fixations_all.csv"
+needs_data = pytest.mark.skipif(not LISTS.is_file(),
+                                reason=f"conversation fixation lists not found at {LISTS}")
+
+
+def _steps(points, durations_s, rate_hz=60.0, move_s=0.02):
+    """Gaze holding each point for its duration, with a straight move of ``move_s`` between."""
+    t, x, y, now = [], [], [], 0.0
+    for k, ((px, py), d) in enumerate(zip(points, durations_s)):
+        n = int(round(d * rate_hz))
+        ts = now + np.arange(n) / rate_hz
+        t.append(ts), x.append(np.full(n, px)), y.append(np.full(n, py))
+        now = ts[-1] + move_s
+    return np.concatenate(t), np.concatenate(x), np.concatenate(y)
+
+
+def test_the_detector_finds_each_held_point_as_one_fixation_of_its_length():
+    points = [(0, 0), (5, 0), (5, 5), (-3, 2)]
+    durations = [0.3, 0.2, 0.5, 0.25]
+    t, x, y = _steps(points, durations)
+    f = rl.detect_fixations(t, x, y, np.zeros(t.size, bool))
+    assert f.start_s.size == 4
+    np.testing.assert_allclose(f.x_deg, [p[0] for p in points], atol=1e-9)
+    np.testing.assert_allclose(f.duration_s, np.array(durations) - 1 / 60, atol=1e-9)
+
+
+def test_fixations_closer_than_half_a_degree_merge_and_short_ones_are_dropped():
+    # 0.3 deg apart (merged across the 20 ms move), then a 50 ms glance (dropped)
+    t, x, y = _steps([(0, 0), (0.3, 0), (8, 0), (0, 0)], [0.2, 0.2, 0.05, 0.3])
+    f = rl.detect_fixations(t, x, y, np.zeros(t.size, bool))
+    assert f.start_s.size == 2
+    assert f.duration_s[0] == pytest.approx(2 * (0.2 - 1 / 60) + 0.02)
+
+
+def test_lost_samples_split_fixations_and_never_join_one():
+    t, x, y = _steps([(0, 0)], [1.0])
+    lost = np.zeros(t.size, bool)
+    lost[20:30] = True
+    f = rl.detect_fixations(t, x, y, lost)
+    assert f.start_s.size == 2 and f.end_s[0] <= t[20] < t[29] <= f.start_s[1]
+
+
+def test_a_channel_held_still_while_the_eye_is_open_is_measured_and_blinks_are_not_counted():
+    t = np.arange(0, 10, 0.1)
+    c = np.sin(t)
+    c[10:40] = 1.0  # 3 s constant: samples 10..39
+    blink = np.zeros(t.size)
+    assert rl.longest_constant_open_s(t, [c], blink) == pytest.approx(2.9)
+    blink[20] = 0.5
+    assert rl.longest_constant_open_s(t, [c], blink) == pytest.approx(1.8)
+
+
+@needs_data
+@pytest.mark.parametrize("label, median_ms, near", [("SPEAK", 178, 0.35), ("LISTEN", 211, 0.64)])
+def test_the_real_lists_give_the_published_medians_and_time_near_the_partner(label, median_ms, near):
+    r = rl.real_reference(LISTS, label)
+    assert r["median_fixation_ms"] == pytest.approx(median_ms, abs=1.5)
+    assert r["share_time_near_partner"] == pytest.approx(near, abs=0.01)
+    assert 0.0 < r["ks_halves_fixation_duration"] < 0.15
+    assert r["same_sector_next_aversion"] > 1.5 * r["same_sector_chance"]
+
+
+@needs_data
+def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usdgaze, tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "r.json"
+    r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, "--models", "listening",
+                    "--seeds", "2", "--minutes", "1", "--plots", tmp_path, "--json", out)
+    assert r.code == 0, r.err
+    assert "| fixations per minute |" in r.out and "real LISTEN" in r.out
+    assert (tmp_path / "realism.png").stat().st_size > 10_000
+    seed = json.loads(out.read_text())["realism"]["listening"]["seeds"][0]
+    assert seed["seed"] == 2 and seed["fixations"] > 10
+    assert seed["samples_per_channel"] >= 3600
+
+
+@needs_data
+@pytest.mark.parametrize("args, code, words", [
+    (["--seeds", "x"], 2, "--seeds"),
+    (["--minutes", "0"], 2, "--minutes"),
+    (["--models", "nosuch"], 2, "nosuch"),
+])
+def test_evaluate_realism_refuses_bad_values_in_one_line(run_usdgaze, args, code, words):
+    r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, *args)
+    assert r.code == code and words in r.err and "Traceback" not in r.err

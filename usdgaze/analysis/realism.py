@@ -1,0 +1,474 @@
+"""Realism at the fixation level: the outsider's view of written gaze (issue 15).
+
+A plain, Tobii-like fixation detector, kept apart from the synthesis code on purpose: it
+knows nothing of sequences, timelines or models, only samples (time, per-eye yaw / pitch,
+blink). It is the way the conversation fixation lists were made (METHOD.md sec. 6):
+
+* cyclopean gaze = the mean of the two eyes' yaw and pitch;
+* a sample is lost while the lid covers the pupil (blink >= 0.5);
+* I-VT: an inter-sample interval is a fixation interval when its angular velocity is below
+  30 deg/s; runs of them are fixations;
+* fixations separated by less than 75 ms whose centres lie less than 0.5 deg apart merge;
+* fixations shorter than 60 ms are dropped.
+
+The same measures then run on detected fixations and on the real lists, so synthetic and
+real are compared on one footing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+IVT_DEG_PER_S = 30.0
+MERGE_GAP_S = 0.075
+MERGE_ANGLE_DEG = 0.5
+MIN_FIXATION_S = 0.060
+NEAR_PARTNER_DEG = 2.0
+LONG_FIXATION_S = 1.0
+SMALL_SHIFT_DEG = (0.5, 2.0)
+POSITION_SHIFT_DEG = 1.0
+SECTOR_DEG = 45.0
+#: the real lists' screen: 2250 x 1500 px, 637 x 439 mm at 675 mm
+CONVERSATION_GEOMETRY = (2250, 1500, 637, 439, 675)
+#: a loss longer than this separates two stretches of a real list (decision 005)
+MAX_GAP_S = 1.0
+
+
+@dataclass(frozen=True)
+class Fixations:
+    """Fixations of one stretch of time, in order: start, end (s), centre (deg)."""
+
+    start_s: np.ndarray
+    end_s: np.ndarray
+    x_deg: np.ndarray
+    y_deg: np.ndarray
+    span_s: float  # the observed time (what fixations per minute divide by)
+    group: str = ""  # stretches of one group (a participant) share one reference
+
+    @property
+    def duration_s(self) -> np.ndarray:
+        return self.end_s - self.start_s
+
+
+def angle_deg(x0, y0, x1, y1) -> np.ndarray:
+    """Angle between gaze directions given as (yaw, pitch) in degrees."""
+    x0, y0, x1, y1 = np.broadcast_arrays(*(np.radians(np.asarray(v, dtype=float))
+                                           for v in (x0, y0, x1, y1)))
+    a = np.stack([np.sin(x0) * np.cos(y0), np.sin(y0), np.cos(x0) * np.cos(y0)])
+    b = np.stack([np.sin(x1) * np.cos(y1), np.sin(y1), np.cos(x1) * np.cos(y1)])
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b, axis=0), axis=0),
+                                 np.sum(a * b, axis=0)))
+
+
+def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
+                     lost: np.ndarray) -> Fixations:
+    """I-VT fixations of cyclopean samples at times ``t`` (s, increasing, any spacing).
+
+    ``lost``: samples the tracker would not see (closed lids). Centres are time-weighted
+    means of the samples over each fixation's intervals.
+    """
+    t = np.asarray(t, dtype=float)
+    yaw, pitch = np.asarray(yaw, dtype=float), np.asarray(pitch, dtype=float)
+    lost = np.asarray(lost, dtype=bool)
+    dt = np.diff(t)
+    speed = angle_deg(yaw[:-1], pitch[:-1], yaw[1:], pitch[1:]) / np.where(dt > 0, dt, np.inf)
+    slow = (speed < IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:] & (dt > 0)
+    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
+    run_start = np.flatnonzero(edges == 1)
+    run_end = np.flatnonzero(edges == -1)  # interval indices [start, end)
+    # time-weighted centre of each run: trapezoid over its intervals
+    w = dt * slow
+    cx = np.concatenate([[0.0], np.cumsum(w * 0.5 * (yaw[:-1] + yaw[1:]))])
+    cy = np.concatenate([[0.0], np.cumsum(w * 0.5 * (pitch[:-1] + pitch[1:]))])
+    cw = np.concatenate([[0.0], np.cumsum(w)])
+    fixes = []
+    for a, b in zip(run_start, run_end):
+        weight = cw[b] - cw[a]
+        fixes.append([t[a], t[b], cx[b] - cx[a], cy[b] - cy[a], weight])
+    merged: list[list[float]] = []
+    for f in fixes:
+        if merged:
+            p = merged[-1]
+            px, py = p[2] / p[4], p[3] / p[4]
+            fx, fy = f[2] / f[4], f[3] / f[4]
+            if (f[0] - p[1] < MERGE_GAP_S
+                    and float(angle_deg(px, py, fx, fy)) < MERGE_ANGLE_DEG):
+                p[1] = f[1]
+                p[2] += f[2]
+                p[3] += f[3]
+                p[4] += f[4]
+                continue
+        merged.append(list(f))
+    arr = np.asarray([m for m in merged if m[1] - m[0] >= MIN_FIXATION_S]).reshape(-1, 5)
+    span = float(t[-1] - t[0]) if t.size else 0.0
+    return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4], span)
+
+
+def real_fixations(path, label: str, participants: tuple[int, int] | None = None) -> list[Fixations]:
+    """The conversation lists of ``label`` (SPEAK / LISTEN): one :class:`Fixations` per
+    stretch of a participant's time, cut at losses longer than :data:`MAX_GAP_S`.
+
+    Each row's ``pause_after_ms`` is the gap before its fixation (decision 005)."""
+    import csv
+
+    from usdgaze.errors import InputError
+    from usdgaze.io.recording import ScreenGeometry
+    from usdgaze.io.trackers import _segkey
+
+    path = Path(path)
+    geometry = ScreenGeometry(*map(float, CONVERSATION_GEOMETRY))
+    rows: dict[int, list] = {}
+    try:
+        with open(path, newline="") as fh:
+            for k, row in enumerate(csv.DictReader(fh), start=2):
+                if row["label"] != label:
+                    continue
+                pid = int(row["participant"])
+                if participants and not participants[0] <= pid <= participants[1]:
+                    continue
+                rows.setdefault(pid, []).append(
+                    (_segkey(row["segment"]), k, float(row["duration_ms"]),
+                     float(row["pause_after_ms"]), float(row["center_x_px"]),
+                     float(row["center_y_px"])))
+    except (KeyError, ValueError) as exc:
+        raise InputError(f"{path}: not a conversation fixation list ({exc})") from None
+    out = []
+    for pid in sorted(rows):
+        r = sorted(rows[pid], key=lambda v: (v[0], v[1]))
+        arr = np.asarray([v[2:] for v in r], dtype=float)
+        cuts = np.flatnonzero(arr[1:, 1] / 1000.0 > MAX_GAP_S) + 1
+        for piece in np.split(arr, cuts):
+            dur = piece[:, 0] / 1000.0
+            gap = np.concatenate([[0.0], piece[1:, 1] / 1000.0])
+            start = np.cumsum(gap + np.concatenate([[0.0], dur[:-1]]))
+            x, y = geometry.degrees(piece[:, 2], piece[:, 3])
+            out.append(Fixations(start, start + dur, x, y, float(start[-1] + dur[-1]), str(pid)))
+    return out
+
+
+def _sector(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    a = np.degrees(np.arctan2(dy, dx)) % 360.0
+    return (np.floor((a + SECTOR_DEG / 2) / SECTOR_DEG) % (360 / SECTOR_DEG)).astype(int)
+
+
+def fixation_measures(stretches: list[Fixations], reference: str = "median") -> dict:
+    """The issue's table over stretches of fixations.
+
+    ``reference``: ``median`` takes each group's median fixation centre as the partner
+    (what the real lists allow); ``zero`` the origin (a layer's offsets from the reference).
+    """
+    durations, shifts, positions, same, near_time, total_time, span = [], [], [], [], 0.0, 0.0, 0.0
+    sectors_all = []
+    count = 0
+    centres: dict[str, tuple[float, float]] = {}
+    for g in {f.group for f in stretches}:
+        xs = np.concatenate([f.x_deg for f in stretches if f.group == g])
+        ys = np.concatenate([f.y_deg for f in stretches if f.group == g])
+        centres[g] = (float(np.median(xs)), float(np.median(ys))) if xs.size else (0.0, 0.0)
+    for f in stretches:
+        n = f.start_s.size
+        span += f.span_s
+        count += n
+        if n == 0:
+            continue
+        d = f.duration_s
+        durations.append(d)
+        rx, ry = centres[f.group] if reference == "median" else (0.0, 0.0)
+        if n > 1:
+            shifts.append(angle_deg(f.x_deg[:-1], f.y_deg[:-1], f.x_deg[1:], f.y_deg[1:]))
+        ecc = angle_deg(rx, ry, f.x_deg, f.y_deg)
+        near = ecc < NEAR_PARTNER_DEG
+        near_time += float(d[near].sum())
+        total_time += float(d.sum())
+        # aversions: runs of fixations away from the partner
+        edges = np.diff(np.concatenate([[0], (~near).astype(np.int8), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        prev = None
+        for a, b in zip(starts, ends):
+            if b - a > 1:
+                hop = angle_deg(f.x_deg[a:b - 1], f.y_deg[a:b - 1], f.x_deg[a + 1:b], f.y_deg[a + 1:b])
+                positions.append(1 + int(np.sum(hop >= POSITION_SHIFT_DEG)))
+            else:
+                positions.append(1)
+            # an aversion's direction: its time-weighted mean offset from the partner
+            w = d[a:b]
+            dx = float(np.sum(w * (f.x_deg[a:b] - rx)) / w.sum())
+            dy = float(np.sum(w * (f.y_deg[a:b] - ry)) / w.sum())
+            s = int(_sector(np.asarray(dx), np.asarray(dy)))
+            sectors_all.append(s)
+            if prev is not None:
+                same.append(s == prev)
+            prev = s
+    d = np.concatenate(durations) if durations else np.empty(0)
+    sh = np.concatenate(shifts) if shifts else np.empty(0)
+    p = np.bincount(np.asarray(sectors_all, dtype=int), minlength=8) / max(len(sectors_all), 1)
+    return {
+        "fixations": int(count),
+        "fixations_per_min": 60.0 * count / span if span else math.nan,
+        "median_fixation_ms": 1000.0 * float(np.median(d)) if d.size else math.nan,
+        "share_time_in_long_fixations": float(d[d > LONG_FIXATION_S].sum() / d.sum()) if d.size else math.nan,
+        "share_small_shifts": float(np.mean((sh >= SMALL_SHIFT_DEG[0]) & (sh < SMALL_SHIFT_DEG[1]))) if sh.size else math.nan,
+        "positions_per_aversion": float(np.mean(positions)) if positions else math.nan,
+        "same_sector_next_aversion": float(np.mean(same)) if same else math.nan,
+        "same_sector_chance": float(np.sum(p * p)),
+        "share_time_near_partner": near_time / total_time if total_time else math.nan,
+        "durations_s": d,
+        "shifts_deg": sh,
+    }
+
+
+def longest_constant_open_s(t: np.ndarray, channels: list[np.ndarray], blink: np.ndarray) -> float:
+    """Longest time any channel keeps exactly one value while the lid is open (blink == 0)."""
+    t = np.asarray(t, dtype=float)
+    open_ = np.asarray(blink) == 0
+    best = 0.0
+    for c in channels:
+        c = np.asarray(c)
+        still = (c[1:] == c[:-1]) & open_[1:] & open_[:-1]
+        edges = np.diff(np.concatenate([[0], still.astype(np.int8), [0]]))
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            best = max(best, float(t[b] - t[a]))
+    return best
+
+
+def blink_measures(t: np.ndarray, left: np.ndarray, right: np.ndarray) -> dict:
+    """Blinks of the lid channels: per minute, duration CV (lid moving), share that never
+    close fully (peak closure < 0.95), and whether left and right curves are identical."""
+    t = np.asarray(t, dtype=float)
+    left, right = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
+    moving = left > 0
+    edges = np.diff(np.concatenate([[0], moving.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    durations, peaks = [], []
+    for a, b in zip(starts, ends):
+        t0 = t[a - 1] if a > 0 else t[a]
+        t1 = t[b] if b < t.size else t[b - 1]
+        durations.append(t1 - t0)
+        peaks.append(float(left[a:b].max()))
+    durations, peaks = np.asarray(durations), np.asarray(peaks)
+    minutes = (t[-1] - t[0]) / 60.0 if t.size > 1 else math.nan
+    return {
+        "blinks_per_min": starts.size / minutes if minutes else math.nan,
+        "blink_duration_cv": float(durations.std() / durations.mean()) if durations.size > 1 else math.nan,
+        "incomplete_blink_share": float(np.mean(peaks < 0.95)) if peaks.size else math.nan,
+        "left_right_identical": bool(np.array_equal(left, right)),
+    }
+
+
+def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: np.ndarray,
+                       min_amplitude_deg: float = 1.0, points: int = 21) -> dict:
+    """Saccades of densely sampled cyclopean gaze (runs above the I-VT threshold): amplitude,
+    duration, peak velocity, and how alike their normalised velocity profiles are."""
+    t = np.asarray(t, dtype=float)
+    dt = np.diff(t)
+    speed = angle_deg(yaw[:-1], pitch[:-1], yaw[1:], pitch[1:]) / np.where(dt > 0, dt, np.inf)
+    fast = (speed >= IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:]
+    edges = np.diff(np.concatenate([[0], fast.astype(np.int8), [0]]))
+    amps, durs, peaks, profiles = [], [], [], []
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        amp = float(angle_deg(yaw[a], pitch[a], yaw[b], pitch[b]))
+        if amp < min_amplitude_deg or b - a < 4:
+            continue
+        v = speed[a:b]
+        tm = 0.5 * (t[a:b] + t[a + 1:b + 1])
+        u = (tm - t[a]) / (t[b] - t[a])
+        profiles.append(np.interp(np.linspace(0, 1, points), u, v / v.max()))
+        amps.append(amp)
+        durs.append(float(t[b] - t[a]))
+        peaks.append(float(v.max()))
+    amps, durs, peaks = np.asarray(amps), np.asarray(durs), np.asarray(peaks)
+    out = {"saccades": int(amps.size), "amplitude_deg": amps, "duration_s": durs,
+           "peak_velocity": peaks}
+    if amps.size >= 3:
+        prof = np.asarray(profiles)
+        mean = prof.mean(axis=0)
+        corr = np.array([np.corrcoef(p, mean)[0, 1] for p in prof])
+        out["profile_correlation_median"] = float(np.median(corr))
+        out["profile_correlation_p10"] = float(np.percentile(corr, 10))
+        slope, intercept = np.polyfit(amps, durs, 1)
+        out["duration_slope_ms_per_deg"] = 1000.0 * float(slope)
+        out["duration_intercept_ms"] = 1000.0 * float(intercept)
+        out["peak_velocity_max"] = float(peaks.max())
+        out["main_sequence_v_c"] = _fit_main_sequence(amps, peaks)
+    return out
+
+
+def _fit_main_sequence(amps: np.ndarray, peaks: np.ndarray) -> tuple[float, float]:
+    """Least-squares V, C of peak = V (1 - exp(-A / C)), C on a grid (plain, no optimiser)."""
+    best = (math.inf, math.nan, math.nan)
+    for c in np.linspace(1.0, 30.0, 291):
+        g = 1.0 - np.exp(-amps / c)
+        v = float(np.dot(g, peaks) / np.dot(g, g))
+        err = float(np.sum((peaks - v * g) ** 2))
+        if err < best[0]:
+            best = (err, v, float(c))
+    return best[1], best[2]
+
+
+def ks_distance(a, b) -> float:
+    a, b = np.sort(np.asarray(a, float)), np.sort(np.asarray(b, float))
+    if not a.size or not b.size:
+        return math.nan
+    grid = np.concatenate([a, b])
+    return float(np.max(np.abs(np.searchsorted(a, grid, side="right") / a.size
+                               - np.searchsorted(b, grid, side="right") / b.size)))
+
+
+#: model -> the real list it is compared with
+REAL_LABEL = {"talking": "SPEAK", "happy": "SPEAK", "listening": "LISTEN"}
+
+TABLE_ROWS = (
+    ("fixations_per_min", "fixations per minute", "{:.0f}"),
+    ("median_fixation_ms", "median fixation (ms)", "{:.0f}"),
+    ("share_time_in_long_fixations", "share of fixation time in fixations > 1 s", "{:.2f}"),
+    ("share_small_shifts", "share of fixation-to-fixation shifts of 0.5-2 deg", "{:.2f}"),
+    ("positions_per_aversion", "gaze positions per aversion (shifts >= 1 deg + 1)", "{:.2f}"),
+    ("same_sector_next_aversion", "next aversion in the same 45 deg sector", "{:.2f}"),
+    ("share_time_near_partner", "fixation time within 2 deg of the partner", "{:.2f}"),
+)
+
+
+def real_reference(fixations_csv, label: str) -> dict:
+    """The real lists' measures for ``label`` and the two-halves fixation-duration KS."""
+    every = real_fixations(fixations_csv, label)
+    first = real_fixations(fixations_csv, label, (0, 9))
+    second = real_fixations(fixations_csv, label, (10, 18))
+    m = fixation_measures(every)
+    m["ks_halves_fixation_duration"] = ks_distance(
+        fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
+    return m
+
+
+def compare_shot(samples: dict, real: dict, dense: dict | None = None) -> dict:
+    """Measures of one written shot against the real ones.
+
+    ``samples``: ``t`` (s), ``yaw`` / ``pitch`` (2, N) as read back from the layer (left,
+    right), ``blink`` (2, N). ``dense``: the same keys at a lab tracker's rate, for the
+    saccade kinematics (a layer at 24-60 fps holds too few samples inside a saccade)."""
+    t, yaw, pitch, blink = samples["t"], samples["yaw"], samples["pitch"], samples["blink"]
+    lost = blink.max(axis=0) >= 0.5
+    fix = detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0), lost)
+    m = fixation_measures([fix])
+    m["ks_fixation_duration"] = ks_distance(m["durations_s"], real["durations_s"])
+    m["longest_constant_open_s"] = longest_constant_open_s(
+        t, [yaw[0], yaw[1], pitch[0], pitch[1]], blink.max(axis=0))
+    m.update(blink_measures(t, blink[0], blink[1]))
+    if dense is not None:
+        dl = dense["blink"].max(axis=0) >= 0.05
+        m["kinematics"] = saccade_kinematics(dense["t"], dense["yaw"].mean(axis=0),
+                                             dense["pitch"].mean(axis=0), dl)
+    return m
+
+
+def table_lines(results: dict) -> list[str]:
+    """The issue's table as text: one column pair (synthetic, real) per model."""
+    names = list(results)
+    head = "| figure | " + " | ".join(f"{n} | real {results[n]['label']}" for n in names) + " |"
+    lines = [head, "|---|" + "---|---|" * len(names)]
+    for key, title, fmt in TABLE_ROWS:
+        cells = []
+        for n in names:
+            r = results[n]
+            cells.append(_range(r["seeds"], key, fmt))
+            cells.append(fmt.format(r["real"][key]))
+        lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    extra = (
+        ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",
+         "ks_halves_fixation_duration", "halves {:.3f}"),
+        ("same_sector_chance", "same-sector chance (sum of squared sector shares)", "{:.2f}",
+         "same_sector_chance", "{:.2f}"),
+        ("longest_constant_open_s", "longest constant open-eye channel (s)", "{:.2f}", None, "-"),
+        ("blinks_per_min", "blinks per minute", "{:.1f}", None, "-"),
+        ("blink_duration_cv", "blink duration CV", "{:.2f}", None, "-"),
+        ("incomplete_blink_share", "incomplete blinks (peak closure < 0.95)", "{:.2f}", None, "-"),
+        ("left_right_identical", "left and right blink curves identical", "{}", None, "-"),
+    )
+    for key, title, fmt, real_key, real_fmt in extra:
+        cells = []
+        for n in names:
+            r = results[n]
+            cells.append(_range(r["seeds"], key, fmt))
+            cells.append(real_fmt.format(r["real"][real_key]) if real_key else real_fmt)
+        lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    kin = (("profile_correlation_median", "velocity profile: median correlation with the mean", "{:.3f}"),
+           ("peak_velocity_max", "largest saccade peak velocity (deg/s)", "{:.0f}"),
+           ("duration_slope_ms_per_deg", "duration slope (ms/deg)", "{:.2f}"),
+           ("duration_intercept_ms", "duration intercept (ms)", "{:.1f}"))
+    if all("kinematics" in s for n in names for s in results[n]["seeds"]):
+        for key, title, fmt in kin:
+            cells = []
+            for n in names:
+                vals = [s["kinematics"].get(key, math.nan) for s in results[n]["seeds"]]
+                cells += [_span(vals, fmt), "-"]
+            lines.append(f"| {title} | " + " | ".join(cells) + " |")
+        cells = []
+        for n in names:
+            vc = [s["kinematics"].get("main_sequence_v_c", (math.nan, math.nan)) for s in results[n]["seeds"]]
+            cells += [_span([v for v, _ in vc], "{:.0f}") + " (1-e^(-A/" + _span([c for _, c in vc], "{:.1f}") + "))", "-"]
+        lines.append("| main sequence: peak = V (1 - e^(-A/C)) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _span(values, fmt: str) -> str:
+    vals = [v for v in values if not (isinstance(v, float) and math.isnan(v))]
+    if not vals:
+        return "-"
+    lo, hi = min(vals), max(vals)
+    return fmt.format(lo) if lo == hi else f"{fmt.format(lo)}-{fmt.format(hi)}"
+
+
+def _range(seeds: list[dict], key: str, fmt: str) -> str:
+    values = [s[key] for s in seeds]
+    if isinstance(values[0], bool):
+        return "/".join(sorted({str(v) for v in values}))
+    return _span(values, fmt)
+
+
+def plot(results: dict, out_path) -> None:
+    """Fixation-duration and shift-amplitude histograms and the main-sequence scatter,
+    synthetic over real, one row per model (needs matplotlib: ``pip install '.[plots]'``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(results)
+    fig, axes = plt.subplots(len(names), 3, figsize=(13, 3.6 * len(names)), squeeze=False)
+    for row, n in zip(axes, names):
+        r = results[n]
+        synth_d = np.concatenate([s["durations_s"] for s in r["seeds"]])
+        synth_s = np.concatenate([s["shifts_deg"] for s in r["seeds"]])
+        bins = np.geomspace(0.06, 5.0, 40)
+        row[0].hist(r["real"]["durations_s"], bins=bins, density=True, alpha=0.5, label=f"real {r['label']}")
+        row[0].hist(synth_d, bins=bins, density=True, histtype="step", lw=2, label=n)
+        row[0].set_xscale("log")
+        row[0].set_xlabel("fixation duration (s)")
+        row[0].legend()
+        sb = np.linspace(0, 25, 51)
+        row[1].hist(r["real"]["shifts_deg"], bins=sb, density=True, alpha=0.5, label=f"real {r['label']}")
+        row[1].hist(synth_s, bins=sb, density=True, histtype="step", lw=2, label=n)
+        row[1].set_xlabel("fixation-to-fixation shift (deg)")
+        row[1].legend()
+        for s in r["seeds"]:
+            k = s.get("kinematics")
+            if k is not None:
+                row[2].scatter(k["amplitude_deg"], k["peak_velocity"], s=3, alpha=0.4)
+        a = np.linspace(0.1, 30, 100)
+        row[2].plot(a, 575 * (1 - np.exp(-a / 7.8)), "k--", lw=1, label="575 (1 - e^(-A/7.8))")
+        row[2].set_xlabel("saccade amplitude (deg)")
+        row[2].set_ylabel("peak velocity (deg/s)")
+        row[2].set_title(f"{n}: main sequence")
+        row[2].legend()
+    fig.tight_layout()
+    out_path = Path(out_path)
+    tmp = out_path.with_name(f".{out_path.name}.tmp")
+    try:
+        fig.savefig(tmp, dpi=90, format="png")
+        tmp.replace(out_path)  # never a half-written picture
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
