@@ -150,3 +150,25 @@ def test_recorded_inputs_that_generate_would_refuse_are_unverifiable(a_fresh_lay
     r = run_usdgaze("audit", a_fresh_layer)
     assert r.code == 3 and "unverifiable" in r.out and reason in r.out, (r.out, r.err)
     assert "Traceback" not in r.err
+
+
+def test_a_layer_made_by_another_usdgaze_version_is_unverifiable_and_says_which(
+        a_fresh_layer, run_usdgaze):
+    from usdgaze import __version__
+    from usdgaze.usd.contract import provenance_sha256
+
+    layer = Sdf.Layer.FindOrOpen(str(a_fresh_layer))
+    data = dict(layer.customLayerData)
+    prov = dict(data["usdgaze"])
+    prov["version"] = "0.1.0"
+    prov["provenanceSha256"] = provenance_sha256(prov)  # consistent, as 0.1.0 wrote it
+    data["usdgaze"] = prov
+    layer.customLayerData = data
+    layer.Save()
+    result = audit_layer(a_fresh_layer)
+    assert result.verdict == "unverifiable" and result.recorded_version == "0.1.0"
+    assert result.reason == (f"made by usdgaze 0.1.0 (this is {__version__}); install 0.1.0 "
+                             "to reproduce it")
+    assert result.digest_matches  # the samples are untouched: only the version differs
+    r = run_usdgaze("audit", a_fresh_layer)
+    assert r.code == 3 and "unverifiable - made by usdgaze 0.1.0" in r.out

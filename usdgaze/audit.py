@@ -280,6 +280,11 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
                            recorded_version=str(prov.get("version", "")))
     recorded = prov.get("samplesSha256")
     digest_ok = isinstance(recorded, str) and samples_sha256(file_eyes) == recorded
+    made_by = str(prov.get("version", ""))
+    if made_by != __version__:  # another version samples differently (decision 016)
+        return AuditResult("unverifiable", f"made by usdgaze {made_by or '(unknown)'} (this is "
+                           f"{__version__}); install {made_by or 'that version'} to reproduce it",
+                           digest_matches=digest_ok, recorded_version=made_by)
     try:
         spec = spec_from_provenance(prov, find_models(model_dirs))
     except InputError as exc:
