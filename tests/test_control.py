@@ -127,8 +127,11 @@ def test_stylisation_scales_each_layer_on_its_own():
     assert np.abs(still.curves.offset_deg).max() < 1.5  # micro-movement only
     no_micro = synthesize_shot(spec(micro_scale=0.0))
     # between moves the gaze holds perfectly still without drift
-    seq = max(no_micro.motion.timeline.sequences, key=lambda s: s.t_end - s.t_start)
-    t = np.linspace(seq.t_start + 0.3, seq.t_end - 0.05, 50)
+    m = no_micro.motion
+    ends = m._move_onsets + m._move_durations
+    gaps = m._move_onsets[1:] - ends[:-1]
+    k = int(np.argmax(gaps))  # the longest stretch between two moves
+    t = np.linspace(ends[k] + 0.01, m._move_onsets[k + 1] - 0.01, 50)
     held = no_micro.motion.offset(t)
     assert np.ptp(held, axis=1).max() < 1e-9
     no_blinks = synthesize_shot(spec(blink_scale=0.0))

@@ -9,7 +9,14 @@ import pytest
 
 from usdgaze.model import ELEMENTS, FIXATION, SACCADE, model_from_dict, model_to_dict
 from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
-from usdgaze.synth.curves import SynthOptions, saccade_duration_s, synthesize, vergence_angles
+from usdgaze.synth.curves import (
+    SOFT_LIMIT_KNEE_DEG,
+    SynthOptions,
+    saccade_duration_s,
+    soft_limit,
+    synthesize,
+    vergence_angles,
+)
 from usdgaze.synth.rng import Streams
 from usdgaze.synth.timeline import gaze_transition_rows, sample_timeline
 
@@ -123,9 +130,26 @@ def test_angles_stay_inside_the_oculomotor_range():
     options = SynthOptions(yaw_limit_deg=10.0, pitch_up_limit_deg=5.0, pitch_down_limit_deg=8.0)
     motion = synthesize(load_builtin("sad"), 300.0, Streams(4, "sh", "c"), options)
     c = motion.evaluate(np.arange(0.0, 300.0, 1 / 24))
-    assert c.yaw_deg.min() >= -10.0 and c.yaw_deg.max() <= 10.0
-    assert c.pitch_deg.min() >= -8.0 and c.pitch_deg.max() <= 5.0
-    assert c.yaw_deg.max() == 10.0  # the clamp is reached, so it was tested
+    # soft limits (issue 15): strictly inside, never on a limit
+    assert c.yaw_deg.min() > -10.0 and c.yaw_deg.max() < 10.0
+    assert c.pitch_deg.min() > -8.0 and c.pitch_deg.max() < 5.0
+    knee = min(SOFT_LIMIT_KNEE_DEG, 0.25 * 20.0)
+    assert c.yaw_deg.max() > 10.0 - knee  # the saturation is reached, so it was tested
+    # and saturating eyes still move: no channel is constant while the eye is open
+    open_ = c.blink == 0
+    for channel in (c.yaw_deg[0], c.yaw_deg[1], c.pitch_deg[0], c.pitch_deg[1]):
+        still = (np.diff(channel) == 0) & open_[1:] & open_[:-1]
+        assert not still.any()
+
+
+def test_the_soft_limit_is_continuous_monotonic_and_the_identity_well_inside():
+    x = np.linspace(-200.0, 200.0, 400001)
+    y = soft_limit(x, -25.0, 20.0)
+    assert np.all(np.diff(y) >= 0)
+    assert y.min() > -25.0 and y.max() < 20.0
+    inside = (x > -20.0) & (x < 15.0)
+    np.testing.assert_array_equal(y[inside], x[inside])
+    assert np.max(np.abs(np.diff(y))) <= np.max(np.diff(x)) * (1 + 1e-9)  # slope <= 1
 
 
 def test_both_eyes_converge_on_the_reference_at_1_5_m():
@@ -153,9 +177,11 @@ def test_fixations_stay_within_the_threshold_that_defines_them():
 def test_fixational_micro_movement_is_present_and_small():
     motion = synthesize(load_builtin("listening"), 60.0, Streams(6, "sh", "c"),
                         SynthOptions(microsaccade_rate_hz=0.0))
-    seq = max((s for s in motion.timeline.sequences if s.state == FIXATION),
-              key=lambda s: s.t_end - s.t_start)
-    t = np.linspace(seq.t_start + 0.2, seq.t_end - 0.01, 500)
+    # the longest single fixation (a sequence holds several since issue 15)
+    windows = [(a[0], b[0]) for s in motion.timeline.sequences if s.state == FIXATION
+               for a, b in zip(s.fixations, s.fixations[1:] + ((s.t_end, 0.0),))]
+    start, end = max(windows, key=lambda w: w[1] - w[0])
+    t = np.linspace(start + 0.1, end - 0.01, 500)
     off = motion.offset(t)
     wander = np.hypot(off[0] - off[0].mean(), off[1] - off[1].mean())
     assert 0.01 < wander.std() and wander.max() < 0.5

@@ -40,6 +40,9 @@ def still_model():
     fix["magnitude_deg"].update(edges=[0.0, 1e-6], initial=[1.0], transitions=[[1.0]])
     fix["duration_s"].update(edges=[3000.0, 3600.0], initial=[1.0], transitions=[[1.0]])
     data["name"] = "still"
+    # one resting point per sequence: no fixations hopping inside it (a version-1 model)
+    data.pop("fixation_level", None)
+    data["version"] = 1
     return model_from_dict(data)
 
 

@@ -89,7 +89,28 @@ def _reweighted(chain: ElementChain, weights) -> ElementChain:
 def _with(model: MarkovModel, **changes) -> MarkovModel:
     return MarkovModel(**{**{f: getattr(model, f) for f in (
         "name", "emotion", "initial", "transitions", "elements", "node_s", "threshold_deg",
-        "description", "provenance")}, **changes})
+        "description", "provenance", "fixation_level")}, **changes})
+
+
+def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float):
+    """Fixation-level chains (decision 017) fitted on the lists of ``labels``: every
+    fixation's duration and its position from the participant's median gaze (the same
+    reference the sequence chains use)."""
+    from usdgaze.analysis.realism import real_fixations
+    from usdgaze.model.fixation_level import fit_fixation_level
+
+    stretches = []
+    for label in labels:
+        pieces = real_fixations(conv, label)
+        for pid in sorted({p.group for p in pieces}):
+            mine = [p for p in pieces if p.group == pid]
+            cx = float(np.median(np.concatenate([p.x_deg for p in mine])))
+            cy = float(np.median(np.concatenate([p.y_deg for p in mine])))
+            # subject's view (x + right) -> the character's yaw (+ toward its own left)
+            stretches += [(p.duration_s, -(p.x_deg - cx), p.y_deg - cy) for p in mine]
+    return fit_fixation_level(stretches, threshold_deg,
+                              f"Dembinsky et al. 2024 conversation fixation lists "
+                              f"({' and '.join(labels)}), every fixation")
 
 
 def _blink_chains(blinks_per_min: float, blink_model: MarkovModel):
@@ -120,6 +141,7 @@ def build_all(data: Path) -> list[MarkovModel]:
 
     def conversational(name, emotion, recordings, labels, rate, description, notes):
         chains, factor = _blink_chains(rate, blink_model)
+        level_labels = tuple(labels.split(" and "))
         model = fit_recordings(recordings, name, emotion, AnalysisOptions(reference="median"),
                                description=description, blinks_from=_with(
                                    blink_model, elements=_elements_with(blink_model, "blink",
@@ -135,7 +157,8 @@ def build_all(data: Path) -> list[MarkovModel]:
             "built_by": "python -m usdgaze.analysis.builtin_models ../shared/data "
                         "usdgaze/model/builtin",
         })
-        return _with(model, provenance=prov)
+        return _with(model, provenance=prov, fixation_level=fixation_level_of(
+            conv, level_labels, model.threshold_deg))
 
     talking = conversational(
         "talking", "talking", speak, "SPEAK", TALKING_BLINKS_PER_MIN,

@@ -119,7 +119,27 @@ def combine(models: Sequence[MarkovModel], weights: Sequence[float], name: str,
                        elements=elements, node_s=first.node_s, threshold_deg=threshold,
                        description=f"combined from {', '.join(m.name for m in models)}",
                        provenance={"combined_from": {m.name: m.sha256 for m in models},
-                                   "weights": [float(w) for w in weights]})
+                                   "weights": [float(w) for w in weights]},
+                       fixation_level=_combine_levels(models, weights))
+
+
+def _combine_levels(models: Sequence[MarkovModel], weights: Sequence[float]):
+    """The fixation-level chains combined like the others when every model has them with
+    the same classes; otherwise the first model's (None for a version-1 model)."""
+    from usdgaze.model.fixation_level import CHAINS, FixationLevel
+
+    levels = [m.fixation_level for m in models]
+    if levels[0] is None or any(lv is None for lv in levels):
+        return levels[0]
+    if any(not np.array_equal(lv.chain(g, n).edges, levels[0].chain(g, n).edges)
+           for lv in levels for g, names in CHAINS.items() for n in names):
+        return levels[0]
+    chains = {g: {n: ElementChain(
+        edges=levels[0].chain(g, n).edges.copy(), scale=levels[0].chain(g, n).scale,
+        initial=_combine_rows([lv.chain(g, n).initial for lv in levels], weights),
+        transitions=_combine_rows([lv.chain(g, n).transitions for lv in levels], weights))
+        for n in names} for g, names in CHAINS.items()}
+    return FixationLevel(chains, levels[0].source)
 
 
 def individualize(model: MarkovModel, sigma: float, stream) -> MarkovModel:
@@ -148,7 +168,7 @@ def individualize(model: MarkovModel, sigma: float, stream) -> MarkovModel:
     return MarkovModel(name=f"{model.name}~", emotion=model.emotion, initial=rows(model.initial),
                        transitions=transitions, elements=elements, node_s=model.node_s,
                        threshold_deg=model.threshold_deg, description=model.description,
-                       provenance=model.provenance)
+                       provenance=model.provenance, fixation_level=model.fixation_level)
 
 
 def check_intensity(value: float, where: str = "--intensity") -> float:

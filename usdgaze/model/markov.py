@@ -29,8 +29,10 @@ import numpy as np
 from usdgaze.errors import ModelError
 
 FORMAT_NAME = "usdgaze-model"
-FORMAT_VERSION = 1
-READABLE_VERSIONS = (1,)
+#: version 2 adds the fixation level (``fixation_level``, decision 017); a model without it
+#: is written as version 1, byte for byte as before, so its sha256 and its layers stay
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 STATES: tuple[str, ...] = ("saccade", "fixation", "blink")
 SACCADE, FIXATION, BLINK = range(3)
@@ -51,7 +53,7 @@ ROW_TOLERANCE = 1e-6
 _EDGE_RANGES = {"duration_s": (0.01, 3600.0), "interval_s": (0.01, 3600.0),
                 "magnitude_deg": (0.0, 180.0)}
 _TOP_KEYS = {"format", "version", "name", "emotion", "description", "node_s", "threshold_deg",
-             "states", "initial", "transitions", "elements", "provenance"}
+             "states", "initial", "transitions", "elements", "provenance", "fixation_level"}
 _ELEMENT_KEYS = {"scale", "edges", "initial", "transitions"}
 _DIGITS = 12  # probabilities and edges are stored rounded to 12 significant digits
 
@@ -122,6 +124,8 @@ class MarkovModel:
     threshold_deg: float = 2.0
     description: str = ""
     provenance: dict[str, Any] = field(default_factory=dict)
+    #: fixations inside sequences (:mod:`usdgaze.model.fixation_level`); None: version 1
+    fixation_level: Any = None
 
     def __post_init__(self) -> None:
         _check_model(self)
@@ -208,6 +212,13 @@ def _check_model(model: MarkovModel) -> None:
             _check_chain(model.elements[state][name], f"elements.{state}.{name}")
     if model.element("saccade", "direction_deg").scale != "circular":
         raise ModelError("field 'elements.saccade.direction_deg.scale' must be 'circular'")
+    if model.fixation_level is not None:
+        from usdgaze.model.fixation_level import CHAINS
+
+        for group, names in CHAINS.items():
+            for name in names:
+                _check_chain(model.fixation_level.chain(group, name),
+                             f"fixation_level.{group}.{name}")
 
 
 # --- dictionary form ----------------------------------------------------------------------
@@ -222,10 +233,13 @@ def _matrix(values: np.ndarray) -> list:
 
 
 def model_to_dict(model: MarkovModel) -> dict[str, Any]:
-    """The JSON-ready dictionary of ``schemas/model.schema.json`` (floats rounded)."""
-    return {
+    """The JSON-ready dictionary of ``schemas/model.schema.json`` (floats rounded).
+
+    A model without fixation-level tables is version 1 (as it always was); with them,
+    version 2 and the key ``fixation_level``."""
+    out = {
         "format": FORMAT_NAME,
-        "version": FORMAT_VERSION,
+        "version": 1 if model.fixation_level is None else FORMAT_VERSION,
         "name": model.name,
         "emotion": model.emotion,
         "description": model.description,
@@ -248,6 +262,11 @@ def model_to_dict(model: MarkovModel) -> dict[str, Any]:
         },
         "provenance": model.provenance,
     }
+    if model.fixation_level is not None:
+        from usdgaze.model.fixation_level import to_dict
+
+        out["fixation_level"] = to_dict(model.fixation_level, _floats, _matrix)
+    return out
 
 
 def _get(d: Mapping[str, Any], key: str, where: str, kind: type | tuple[type, ...]) -> Any:
@@ -330,16 +349,17 @@ def model_from_dict(data: Any) -> MarkovModel:
         elements[state] = {}
         for name in names:
             where = f"elements.{state}.{name}"
-            raw = _get(state_in, name, f"elements.{state}", dict)
-            _known_keys(raw, _ELEMENT_KEYS, where + ".")
-            elements[state][name] = ElementChain(
-                edges=_array(_get(raw, "edges", where, list), f"{where}.edges", 1),
-                scale=_get(raw, "scale", where, str),
-                initial=_array(_get(raw, "initial", where, list), f"{where}.initial", 1),
-                transitions=_array(
-                    _get(raw, "transitions", where, list), f"{where}.transitions", 2
-                ),
-            )
+            elements[state][name] = _read_chain(_get(state_in, name, f"elements.{state}", dict),
+                                                where)
+    fixation_level = None
+    if version >= 2:
+        if "fixation_level" not in data:
+            raise ModelError("field 'fixation_level' is missing (a version-2 model has one)")
+        from usdgaze.model.fixation_level import from_dict
+
+        fixation_level = from_dict(data["fixation_level"], _read_chain)
+    elif "fixation_level" in data:
+        raise ModelError("field 'fixation_level' needs model version 2 (this file says 1)")
     return MarkovModel(
         name=_get(data, "name", "", str),
         emotion=_get(data, "emotion", "", str),
@@ -350,6 +370,19 @@ def model_from_dict(data: Any) -> MarkovModel:
         transitions=_array(_get(data, "transitions", "", list), "transitions", 2),
         elements=elements,
         provenance=_provenance(data),
+        fixation_level=fixation_level,
+    )
+
+
+def _read_chain(raw: Any, where: str) -> ElementChain:
+    if not isinstance(raw, Mapping):
+        raise ModelError(f"field '{where}' must be an object")
+    _known_keys(raw, _ELEMENT_KEYS, where + ".")
+    return ElementChain(
+        edges=_array(_get(raw, "edges", where, list), f"{where}.edges", 1),
+        scale=_get(raw, "scale", where, str),
+        initial=_array(_get(raw, "initial", where, list), f"{where}.initial", 1),
+        transitions=_array(_get(raw, "transitions", where, list), f"{where}.transitions", 2),
     )
 
 

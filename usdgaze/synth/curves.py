@@ -10,8 +10,8 @@
   in the rest; the lid covers the pupil (closure >= 0.5) for the model's blink duration, the
   time a tracker loses the eye; the eye turns a little nasal-down while the lid is closed.
 * Both eyes: the same gaze offset from the reference, plus vergence on the point the
-  cyclopean gaze hits at the reference distance; final angles clamped to the oculomotor
-  range, zero torsion.
+  cyclopean gaze hits at the reference distance; final angles saturate smoothly inside the
+  oculomotor range (never on a limit), zero torsion.
 
 All of it is a pure function of the timeline and the named random streams, evaluated at any
 times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
@@ -26,7 +26,12 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.timeline import CLOSING_FRACTION, Timeline, sample_timeline
+from usdgaze.synth.timeline import (
+    CLOSING_FRACTION,
+    MIN_MUTUAL_RADIUS_DEG,
+    Timeline,
+    sample_timeline,
+)
 
 # Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
 MAIN_SEQUENCE_INTERCEPT_S = 0.025
@@ -179,14 +184,19 @@ class Motion:
 
     # -- construction ---------------------------------------------------------------------
 
-    def _resting_point(self, seq, threshold_deg: float) -> tuple[float, float]:
-        x, y = self._model_resting_point(seq, threshold_deg)
+    def _resting_point(self, seq, threshold_deg: float,
+                       direction_deg: float | None = None) -> tuple[float, float]:
+        x, y = self._model_resting_point(seq, threshold_deg, direction_deg)
         s = self.options.saccade_scale
         return (x * s, y * s)
 
-    def _model_resting_point(self, seq, threshold_deg: float) -> tuple[float, float]:
+    def _model_resting_point(self, seq, threshold_deg: float,
+                             direction_deg: float | None = None) -> tuple[float, float]:
+        if direction_deg is None:
+            direction_deg = seq.direction_deg
         if seq.state == SACCADE:
-            return seq.offset_deg
+            a = math.radians(direction_deg)
+            return (seq.magnitude_deg * math.cos(a), seq.magnitude_deg * math.sin(a))
         # A fixation's sampled magnitude is its RMS distance from the reference: the resting
         # point sits where drift and microsaccades on top make up that RMS, and far enough
         # inside the threshold that the micro-movement never crosses it.
@@ -194,8 +204,10 @@ class Motion:
         drift, radius = o.drift_rms_deg * o.micro_scale, o.microsaccade_radius_deg * o.micro_scale
         spread2 = drift**2 + 0.5 * radius**2
         r = math.sqrt(max(seq.magnitude_deg**2 - spread2, 0.0))
+        if seq.fixations:  # fixations inside the sequence hop on the partner's face
+            r = max(r, MIN_MUTUAL_RADIUS_DEG)
         r = min(r, max(threshold_deg - radius - 2 * drift, 0.0))
-        a = math.radians(seq.direction_deg)
+        a = math.radians(direction_deg)
         return (r * math.cos(a), r * math.sin(a))
 
     def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
@@ -206,44 +218,68 @@ class Motion:
         landed = []  # per sequence: when the saccade into it ends
         position = None
         for seq in self.timeline.sequences:
-            rest = self._resting_point(seq, threshold_deg)
-            start = seq.t_start
-            if position is None:
-                position = rest  # the shot opens with the gaze already there
-                move_end = start
-                landed.append(start)
-            else:
-                rest, d = _reachable(position, rest, seq.t_end - seq.t_start)
-                onsets.append(start)
-                durations.append(d)
-                sources.append(position)
-                targets.append(rest)
-                is_gaze.append(True)
-                position = rest
-                move_end = start + d
-                landed.append(move_end)
-            if o.microsaccade_rate_hz > 0:
-                t = move_end + 0.15
-                while True:
-                    t += -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
-                    if t > seq.t_end - 0.1:
-                        break
-                    # A new point inside a disc around the resting point (sqrt: uniform area).
-                    radius = (o.microsaccade_radius_deg * o.micro_scale
-                              * math.sqrt(micro_points.uniform()))
-                    angle = 2.0 * math.pi * micro_points.uniform()
-                    point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
-                    amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
-                    duration = float(saccade_duration_s(amplitude))
-                    onsets.append(t)
-                    durations.append(duration)
+            # one resting point per sequence (version-1 models), or its fixations
+            windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
+                       if not seq.fixations else
+                       [(t0, self._resting_point(seq, threshold_deg, a)) for t0, a in seq.fixations])
+            for w, (start, rest) in enumerate(windows):
+                end = windows[w + 1][0] if w + 1 < len(windows) else seq.t_end
+                if position is None:
+                    position = rest  # the shot opens with the gaze already there
+                    move_end = start
+                else:
+                    rest, d = _reachable(position, rest, end - start)
+                    onsets.append(start)
+                    durations.append(d)
                     sources.append(position)
-                    targets.append(point)
-                    # refractory period: the next microsaccade starts after this one ends
-                    t += duration + MICROSACCADE_REFRACTORY_S
-                    is_gaze.append(False)
-                    position = point
-        first = self._resting_point(self.timeline.sequences[0], threshold_deg)
+                    targets.append(rest)
+                    is_gaze.append(True)
+                    position = rest
+                    move_end = start + d
+                if w == 0:
+                    landed.append(move_end)
+                position = self._microsaccades(position, rest, move_end, end, micro_times,
+                                               micro_points, onsets, durations, sources,
+                                               targets, is_gaze)
+        first = self._resting_point(self.timeline.sequences[0], threshold_deg,
+                                    *self._first_direction())
+        self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
+                           threshold_deg)
+
+    def _first_direction(self) -> tuple:
+        seq = self.timeline.sequences[0]
+        return (seq.fixations[0][1],) if seq.fixations else ()
+
+    def _microsaccades(self, position, rest, move_end: float, end: float, micro_times,
+                       micro_points, onsets, durations, sources, targets, is_gaze):
+        """Microsaccades around ``rest`` from ``move_end`` to ``end``; returns the position."""
+        o = self.options
+        if o.microsaccade_rate_hz > 0:
+            t = move_end + 0.15
+            while True:
+                t += -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+                if t > end - 0.1:
+                    break
+                # A new point inside a disc around the resting point (sqrt: uniform area).
+                radius = (o.microsaccade_radius_deg * o.micro_scale
+                          * math.sqrt(micro_points.uniform()))
+                angle = 2.0 * math.pi * micro_points.uniform()
+                point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
+                amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
+                duration = float(saccade_duration_s(amplitude))
+                onsets.append(t)
+                durations.append(duration)
+                sources.append(position)
+                targets.append(point)
+                # refractory period: the next microsaccade starts after this one ends
+                t += duration + MICROSACCADE_REFRACTORY_S
+                is_gaze.append(False)
+                position = point
+        return position
+
+    def _finish_moves(self, first, onsets, durations, sources, targets, is_gaze, landed,
+                      threshold_deg: float) -> None:
+        o = self.options
         self._start = np.asarray(first, dtype=float)
         self._move_onsets = np.asarray(onsets, dtype=float)
         self._move_durations = np.asarray(durations, dtype=float)
@@ -369,10 +405,30 @@ class Motion:
         # (which sits at +X, the character's left) and toward +yaw for the right eye.
         yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * blink
         pitch = pitch - o.blink_down_deg * blink
-        yaw = np.clip(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
-        pitch = np.clip(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
+        yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
+        pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
         upper = lids.upper_lid(pitch, blink, o) if o.lids == "follow" else None
         return EyeCurves(t, yaw, pitch, blink, self.state(t, blink), offset, upper)
+
+
+#: the oculomotor range saturates smoothly over this last stretch before each limit
+SOFT_LIMIT_KNEE_DEG = 5.0
+#: the saturation approaches the limit to this share of the knee, never reaching it
+_SOFT_LIMIT_REACH = 0.98
+
+
+def soft_limit(angle: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Angles inside ``(low, high)``: unchanged up to :data:`SOFT_LIMIT_KNEE_DEG` before a
+    limit, then an exponential saturation, continuous with continuous slope, that stays
+    ``0.02 x knee`` inside it (an eye does not stop dead at its range, and no sample sits
+    exactly on a limit)."""
+    knee = min(SOFT_LIMIT_KNEE_DEG, 0.25 * (high - low))
+    a = np.asarray(angle, dtype=float)
+    hi_k, lo_k = high - knee, low + knee
+    with np.errstate(over="ignore"):
+        up = hi_k + _SOFT_LIMIT_REACH * knee * -np.expm1(-(a - hi_k) / (_SOFT_LIMIT_REACH * knee))
+        down = lo_k - _SOFT_LIMIT_REACH * knee * -np.expm1((a - lo_k) / (_SOFT_LIMIT_REACH * knee))
+    return np.where(a > hi_k, up, np.where(a < lo_k, down, a))
 
 
 def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,

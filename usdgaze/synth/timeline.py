@@ -40,6 +40,9 @@ class GazeSequence:
     magnitude_deg: float
     direction_deg: float
     classes: dict[str, int] = field(default_factory=dict)
+    #: fixations inside the sequence (a version-2 model): (start s, direction deg) of each,
+    #: the first at ``t_start``; empty: one resting point (a version-1 model)
+    fixations: tuple[tuple[float, float], ...] = ()
 
     @property
     def offset_deg(self) -> tuple[float, float]:
@@ -75,6 +78,22 @@ class Timeline:
     state_path: list[int]  # states walked: a leading blink (if any), then each sequence's and the next
 
 
+#: time a hop between two fixations of one sequence takes out of the fixation it leads to
+#: (a small saccade: 25 ms + 2.4 ms/deg), so the drawn durations are the fixations' own
+HOP_S = 0.03
+#: a sequence's last fixation is at least this long, or the one before it runs on instead
+MIN_LAST_FIXATION_S = 0.06
+#: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart
+MIN_HOP_DEG = 0.6
+HOP_REDRAWS = 4
+#: an aversion wanders at most this far either side of where it began (reflected back), so
+#: the direction the sequence chain chose is still the direction one measures
+MAX_WANDER_DEG = 25.0
+#: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
+#: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
+MIN_MUTUAL_RADIUS_DEG = 0.4
+
+
 class _ElementWalker:
     """The class chain of one element: initial class, then one transition per occurrence.
 
@@ -88,10 +107,13 @@ class _ElementWalker:
         self._rows: dict[int, tuple] = {}
         self.current: int | None = None
 
+    def _chain(self, model: MarkovModel):
+        return model.element(self.state, self.name)
+
     def next(self, model: MarkovModel) -> tuple[int, float]:
         cached = self._rows.get(id(model))
         if cached is None:
-            chain = model.element(self.state, self.name)
+            chain = self._chain(model)
             cached = (model, chain, chain.initial / chain.initial.sum(),
                       normalized_rows(chain.transitions))
             self._rows[id(model)] = cached
@@ -99,6 +121,78 @@ class _ElementWalker:
         row = initial if self.current is None else rows[self.current]
         self.current = self._classes.choice(row)
         return self.current, chain.value_in_class(self.current, self._values.uniform())
+
+
+class _LevelWalker(_ElementWalker):
+    """A fixation-level chain (``model.fixation_level``); restarts in every sequence, as the
+    chains were fitted one run of fixations at a time."""
+
+    def __init__(self, group: str, name: str, streams: Streams) -> None:
+        super().__init__(f"fixation_level.{group}", name, streams)
+        self.group = group
+
+    def _chain(self, model: MarkovModel):
+        return model.fixation_level.chain(self.group, self.name)
+
+
+def _reflected(angle: float, bound: float) -> float:
+    """``angle`` reflected back into [-bound, bound] (a walk that keeps its sector)."""
+    if angle > bound:
+        angle = 2.0 * bound - angle
+    elif angle < -bound:
+        angle = -2.0 * bound - angle
+    return max(-bound, min(bound, angle))
+
+
+def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: float,
+                    direction_deg: float, model: MarkovModel, walkers: dict,
+                    ) -> tuple[tuple[float, float], ...]:
+    """The fixations of one sequence: (start, direction) each, durations and directions from
+    the model's fixation-level chains; every fixation keeps the sequence's distance from
+    the partner (its magnitude), so the paper's sequence statistics hold.
+
+    Mutual gaze: each fixation's direction from the partner's eyes comes from the
+    direction chain (where on the face it rests). An aversion: the gaze moves along the
+    circle around the partner by the arc chain, and the walk is centred (duration-weighted)
+    on the sequence's own direction, so the sequence keeps the direction its chain chose.
+    A hop a fixation filter would not resolve (below :data:`MIN_HOP_DEG`) is drawn again
+    (up to :data:`HOP_REDRAWS` times), else the fixation runs on."""
+    mutual = state == FIXATION
+    group = "mutual" if mutual else "aversion"
+    durations = walkers[(group, "duration_s")]
+    values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
+    durations.current = values.current = None
+    threshold = model.threshold_deg
+    if mutual:
+        radius = max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
+        angle = values.next(model)[1]
+    else:
+        radius = magnitude_deg
+        angle = 0.0
+        # the straight hop between two points of the circle keeps clear of the threshold
+        max_turn = 2.0 * math.degrees(math.acos(min(1.0, 1.05 * threshold / radius)))
+    starts, angles = [t_start], [angle]
+    t = t_start
+    while True:
+        t += durations.next(model)[1] + HOP_S
+        if t > t_end - MIN_LAST_FIXATION_S:
+            break
+        for _ in range(HOP_REDRAWS):
+            step = values.next(model)[1]
+            new = step if mutual else _reflected(angle + max(-max_turn, min(max_turn, math.degrees(
+                step / radius))), MAX_WANDER_DEG)
+            if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) >= MIN_HOP_DEG:
+                break
+        else:
+            continue  # no resolvable hop: the fixation runs on
+        starts.append(t)
+        angles.append(new)
+        angle = new
+    if not mutual:
+        w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
+        centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
+        angles = [direction_deg + a - centre for a in angles]
+    return tuple((float(a), float(b % 360.0)) for a, b in zip(starts, angles))
 
 
 def gaze_transition_rows(model: MarkovModel) -> np.ndarray:
@@ -161,6 +255,10 @@ def sample_timeline(
         for state, names in ELEMENTS.items()
         for name in names
     }
+    from usdgaze.model.fixation_level import CHAINS
+
+    level_walkers = {(group, name): _LevelWalker(group, name, streams)
+                     for group, names in CHAINS.items() for name in names}
 
     blinks = _sample_blinks(walkers, schedule, duration_s, streams, starts_closed=first == BLINK)
     if min_blinks:
@@ -192,7 +290,9 @@ def sample_timeline(
         else:
             # A fixation rests near the reference in a direction of no preference.
             direction = 360.0 * rest_direction.uniform()
-        sequences.append(GazeSequence(current, t, t + dur, mag, direction, classes))
+        inner = () if now.fixation_level is None else inner_fixations(
+            current, t, t + dur, mag, direction, now, level_walkers)
+        sequences.append(GazeSequence(current, t, t + dur, mag, direction, classes, inner))
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
         state_path.append(current)

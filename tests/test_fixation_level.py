@@ -1,0 +1,139 @@
+"""Fixations inside sequences (issue 15, decision 017): model format 2 and its synthesis."""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import replace
+
+import jsonschema
+import numpy as np
+import pytest
+
+from tests.conftest import SHARED_DATA
+from usdgaze.errors import ModelError
+from usdgaze.io.model_file import read_model, write_model
+from usdgaze.model import model_from_dict, model_to_dict
+from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
+from usdgaze.model.fixation_level import CHAINS, fit_fixation_level
+from usdgaze.model.markov import FIXATION, SACCADE
+from usdgaze.resources import schemas_dir
+from usdgaze.synth.curves import synthesize
+from usdgaze.synth.rng import Streams
+
+
+def the_schema():
+    return json.loads((schemas_dir() / "model.schema.json").read_text())
+
+
+def a_version_1(model):
+    return replace(model, fixation_level=None)
+
+
+@pytest.mark.parametrize("name", BUILTIN_NAMES)
+def test_every_builtin_is_a_version_2_model_with_fixation_level_chains(name):
+    data = model_to_dict(load_builtin(name))
+    assert data["version"] == 2
+    jsonschema.validate(data, the_schema())
+    for group, names in CHAINS.items():
+        for element in names:
+            chain = load_builtin(name).fixation_level.chain(group, element)
+            np.testing.assert_allclose(chain.transitions.sum(axis=1), 1.0, atol=1e-9)
+
+
+def test_a_version_1_file_still_loads_keeps_its_digest_and_generates_one_point_per_sequence(
+        tmp_path):
+    old = a_version_1(load_builtin("talking"))
+    data = model_to_dict(old)
+    assert data["version"] == 1 and "fixation_level" not in data
+    jsonschema.validate(data, the_schema())
+    write_model(old, tmp_path / "v1.json")
+    back = read_model(tmp_path / "v1.json")
+    assert back.fixation_level is None and back.sha256 == old.sha256
+    motion = synthesize(back, 120.0, Streams(1, "sh", "C"))
+    assert all(s.fixations == () for s in motion.timeline.sequences)
+    # the moves are the sequence saccades and microsaccades only: one target per sequence
+    gaze_moves = int(motion._move_is_gaze.sum())
+    assert gaze_moves == len(motion.timeline.sequences) - 1
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d.pop("fixation_level"), "fixation_level' is missing"),
+    (lambda d: d.update(version=1), "needs model version 2"),
+    (lambda d: d["fixation_level"]["aversion"].pop("arc_deg"), "fixation_level.aversion.arc_deg"),
+    (lambda d: d["fixation_level"]["mutual"].update(extra={}), "fixation_level.mutual.extra"),
+    (lambda d: d["fixation_level"]["mutual"]["duration_s"].update(scale="linear"), "must be 'log'"),
+    (lambda d: d["fixation_level"]["aversion"]["duration_s"]["initial"].__setitem__(0, 5.0),
+     "fixation_level.aversion.duration_s.initial"),
+])
+def test_a_broken_fixation_level_is_refused_naming_the_field(edit, words):
+    data = copy.deepcopy(model_to_dict(load_builtin("listening")))
+    edit(data)
+    with pytest.raises(ModelError, match=words.replace(".", r"\.").replace("'", "'")):
+        model_from_dict(data)
+
+
+def test_a_version_2_model_round_trips_with_the_same_digest(tmp_path):
+    model = load_builtin("sad")
+    write_model(model, tmp_path / "m.json")
+    assert read_model(tmp_path / "m.json").sha256 == model.sha256
+
+
+def test_fitting_finds_mutual_runs_and_aversions_and_their_durations():
+    # 3 fixations near the partner, 4 away wandering counter-clockwise at 10 deg, 2 near
+    d = np.array([0.2, 0.3, 0.2, 0.4, 0.5, 0.4, 0.5, 0.25, 0.25])
+    ang = np.radians([0, 0, 0, 90, 100, 110, 120, 0, 0])
+    r = np.array([1.0, 1.0, 0.5, 10, 10, 10, 10, 0.5, 1.0])
+    x, y = r * np.cos(ang), r * np.sin(ang)
+    x[:3] = [1.0, -1.0, 0.0]
+    y[:3] = [0.0, 0.0, -0.5]
+    level = fit_fixation_level([(d, x, y)] * 50, 2.0, "test", alpha=0.01)
+    arc = level.chain("aversion", "arc_deg")
+    # every arc is +10 deg x 0.1745 rad = +1.75 deg: the class holding 1.75 dominates
+    assert arc.initial[arc.class_of(1.745)] > 0.9
+    dur = level.chain("aversion", "duration_s")
+    assert dur.initial[dur.class_of(0.4)] > 0.9  # each aversion starts with a 0.4 s fixation
+    mutual = level.chain("mutual", "direction_deg")
+    assert mutual.initial[mutual.class_of(0.0)] > 0.9  # mutual runs start at 0 deg (x > 0)
+
+
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_inside_a_sequence_fixations_hop_and_keep_the_state_the_sequence_chose(name):
+    motion = synthesize(load_builtin(name), 300.0, Streams(4, "sh", "C"))
+    seqs = motion.timeline.sequences
+    inner = [s for s in seqs if len(s.fixations) > 1]
+    assert len(inner) > 0.2 * len(seqs)
+    t = np.arange(0.0, 300.0, 0.005)
+    off = motion.offset(t)
+    r = np.hypot(*off)
+    k = np.clip(np.searchsorted([s.t_start for s in seqs], t, side="right") - 1, 0, None)
+    landed = t >= motion._landed[k]
+    state = np.array([s.state for s in seqs])[k]
+    threshold = load_builtin(name).threshold_deg
+    assert np.all(r[landed & (state == FIXATION)] < threshold)
+    assert np.all(r[landed & (state == SACCADE)] > threshold)
+    for s in inner:
+        starts = [f[0] for f in s.fixations]
+        assert starts[0] == s.t_start and all(np.diff(starts) > 0) and starts[-1] < s.t_end
+
+
+def test_the_fixation_level_is_kept_through_intensity_and_individuality():
+    from usdgaze.model.control import combine, individualize
+    from usdgaze.synth.rng import Streams as S
+
+    sad, neutral = load_builtin("sad"), load_builtin("neutral")
+    mixed = combine([neutral, sad], [0.5, 0.5], "sad@0.5", "sad")
+    assert mixed.fixation_level is not None
+    own = individualize(sad, 0.15, S(1, "ind", "Ann")["individuality"])
+    assert own.fixation_level is sad.fixation_level
+
+
+@pytest.mark.skipif(not (SHARED_DATA / "conversation_dembinsky2024").is_dir(),
+                    reason=f"conversation lists not found under {SHARED_DATA}")
+def test_the_fitted_durations_are_the_real_lists_median():
+    from usdgaze.model.literature import mean_value  # noqa: F401  (the module exists)
+
+    talking = load_builtin("talking").fixation_level.chain("mutual", "duration_s")
+    # the 0.14-0.24 s classes hold most starts, as the real median (178 ms) says
+    lo, hi = talking.class_of(0.141), talking.class_of(0.239)
+    assert talking.initial[lo:hi + 1].sum() > 0.4
