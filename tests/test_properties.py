@@ -82,6 +82,15 @@ def random_models(draw):
             n = len(chain["initial"])
             chain["initial"] = _row(rng, n, zero_share)
             chain["transitions"] = [_row(rng, n, zero_share) for _ in range(n)]
+    if draw(st.booleans()):  # a version-1 model: one resting point per sequence
+        base.pop("fixation_level")
+        base["version"] = 1
+    else:  # fixations inside sequences with random chains (decision 017)
+        for group in ("mutual", "aversion"):
+            for chain in base["fixation_level"][group].values():
+                n = len(chain["initial"])
+                chain["initial"] = _row(rng, n, zero_share)
+                chain["transitions"] = [_row(rng, n, zero_share) for _ in range(n)]
     base["name"] = base["emotion"] = "random"
     return model_from_dict(base)
 
@@ -136,8 +145,12 @@ def test_sampling_never_takes_a_zero_probability_transition(model, seed, duratio
     from usdgaze.synth.rng import Streams
     from usdgaze.synth.timeline import gaze_transition_rows, sample_timeline
 
-    timeline = sample_timeline(model, duration, Streams(seed, "sh", "C"), initial_state=initial,
-                               min_blinks=min_blinks)
+    try:
+        timeline = sample_timeline(model, duration, Streams(seed, "sh", "C"),
+                                   initial_state=initial, min_blinks=min_blinks)
+    except UsageError as exc:  # more blinks asked for than the shot holds: refused, one line
+        assert str(exc).startswith("--min-blinks:") and "\n" not in str(exc)
+        return
     rows = gaze_transition_rows(model)
     path = timeline.state_path
     if initial is None:
@@ -192,12 +205,12 @@ def test_curves_stay_within_the_limits_for_any_valid_model(model, seed, frames, 
     except UsageError as exc:  # more blinks asked for than the shot holds: refused, one line
         assert str(exc).startswith("--min-blinks:") and "\n" not in str(exc)
         return
-    eps = 1e-6
     for a in (curves.yaw_deg, curves.pitch_deg, curves.blink):
         assert np.all(np.isfinite(a))
-    assert np.all(np.abs(curves.yaw_deg) <= options.yaw_limit_deg + eps)
-    assert np.all(curves.pitch_deg <= options.pitch_up_limit_deg + eps)
-    assert np.all(curves.pitch_deg >= -options.pitch_down_limit_deg - eps)
+    # soft limits: strictly inside the range, never on a limit (issue 15)
+    assert np.all(np.abs(curves.yaw_deg) < options.yaw_limit_deg)
+    assert np.all(curves.pitch_deg < options.pitch_up_limit_deg)
+    assert np.all(curves.pitch_deg > -options.pitch_down_limit_deg)
     assert np.all((curves.blink >= 0.0) & (curves.blink <= 1.0))
 
 
