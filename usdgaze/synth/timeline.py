@@ -91,7 +91,7 @@ HOP_REDRAWS = 4
 MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
-MIN_MUTUAL_RADIUS_DEG = 0.4
+MIN_MUTUAL_RADIUS_DEG = 0.35
 
 
 class _ElementWalker:
