@@ -222,3 +222,35 @@ def test_listeners_look_at_their_partner_more_than_speakers():
     # turns more (0.41 speaking) -- test_fit checks shots as long as the real turns.
     assert 0.2 < shares["talking"] < 0.4
     assert 0.55 < shares["listening"] < 0.75
+
+
+def test_drift_is_a_random_process_with_a_1_over_f_spectrum_and_no_lines():
+    options = SynthOptions(microsaccade_rate_hz=0.0)
+    motion = synthesize(load_builtin("listening"), 700.0, Streams(8, "sh", "c"), options)
+    t = np.arange(0.0, 655.36, 0.01)
+    d = motion.drift(t)
+    rms = np.sqrt((d**2).sum(axis=0).mean())
+    assert 0.07 < rms < 0.13  # the option's 0.1 deg (2-D RMS)
+    power = np.abs(np.fft.rfft(d[0] - d[0].mean()))[1:] ** 2
+    f = np.fft.rfftfreq(t.size, 0.01)[1:]
+    octaves = [(0.05 * 2**k, 0.1 * 2**k) for k in range(6)]  # 0.05 ... 3.2 Hz
+    per_octave = [power[(f >= lo) & (f < hi)].sum() for lo, hi in octaves]
+    assert max(per_octave) < 3 * min(per_octave)  # about equal power per octave: 1/f
+    for lo, hi in octaves:  # no spectral line: no bin towers over its octave's median
+        band = power[(f >= lo) & (f < hi)]
+        assert band.max() < 40 * np.median(band), (lo, hi)
+
+
+def test_no_sample_steps_at_a_landing():
+    motion = synthesize(load_builtin("talking"), 120.0, Streams(3, "sh", "c"))
+    t = np.arange(0.0, 120.0, 1e-4)
+    off = motion.offset(t)
+    step = np.hypot(*np.diff(off, axis=1))
+    # at 10 kHz even a 700 deg/s saccade moves 0.07 deg a sample
+    assert step.max() < 0.075
+    # and outside the moves (where the gaze only drifts), nothing jumps: 0.1 deg/s of
+    # drift is 1e-5 deg a sample; the holds at the threshold fade in after a landing
+    i = np.searchsorted(motion._move_onsets, t[:-1], side="right") - 1
+    ends = motion._move_onsets + motion._move_durations
+    still = (i < 0) | (t[:-1] > ends[np.maximum(i, 0)] + 1e-4)
+    assert step[still].max() < 0.002

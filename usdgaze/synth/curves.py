@@ -3,9 +3,10 @@
 * Moves between sequence targets are saccades on the main sequence (25 ms + 2.4 ms/deg) with
   a skewed velocity profile (peak at 1/3 of the duration) and peak velocity kept below
   700 deg/s.
-* Fixational micro-movement: a band-limited 1/f-like drift (a sum of sinusoids at
-  log-spaced frequencies, so it can be evaluated at any time) plus microsaccades (< 1 deg,
-  about 1.5 Hz) around each sequence's resting point.
+* Fixational micro-movement: a 1/f-like random drift (a sum of bounded random walks,
+  Ornstein-Uhlenbeck processes with log-spaced time constants, generated on a 100 Hz grid
+  and interpolated, so it can be evaluated at any time) plus microsaccades (< 1 deg,
+  about 1.5 Hz) around each resting point.
 * Blinks: lid closure 0 (open) ... 1 (closed), closing in a quarter of the blink and opening
   in the rest; the lid covers the pupil (closure >= 0.5) for the model's blink duration, the
   time a tracker loses the eye; the eye turns a little nasal-down while the lid is closed.
@@ -44,8 +45,14 @@ PROFILE_PEAK_RATIO = 16.0 / 9.0
 BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
-_DRIFT_COMPONENTS = 16
-_DRIFT_BAND_HZ = (0.1, 10.0)
+#: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
+#: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
+DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
+DRIFT_GRID_HZ = 100.0  # drift is generated on this grid and interpolated linearly
+_DRIFT_BLOCK = 1000  # grid steps generated at once (bounded memory for long shots)
+#: after a landing, the hold inside (or outside) the threshold fades in over this long, so
+#: no sample steps instantly
+LANDING_BLEND_S = 0.02
 _CHUNK = 1 << 16
 
 
@@ -296,17 +303,40 @@ class Motion:
         self._aversion_radius = 1.01 * threshold_deg * o.saccade_scale
 
     def _build_drift(self, streams: Streams) -> None:
+        """Drift on a grid over the timeline: per axis, a sum of OU processes (exact AR(1)
+        steps) started in their stationary state; ``drift_rms_deg`` is the 2-D RMS."""
         s = streams["drift"]
-        k = _DRIFT_COMPONENTS
-        lo, hi = _DRIFT_BAND_HZ
-        # Log-spaced frequencies (jittered inside their band) with equal amplitudes: equal
-        # power per octave, i.e. a 1/f spectrum across the band.
-        edges = np.geomspace(lo, hi, k + 1)
-        u = s.uniforms(2 * k + 2 * k).reshape(4, k)
-        self._drift_freq = np.stack([edges[:-1] * (edges[1:] / edges[:-1]) ** u[0],
-                                     edges[:-1] * (edges[1:] / edges[:-1]) ** u[1]])
-        self._drift_phase = 2.0 * np.pi * u[2:4]
-        self._drift_amp = self.options.drift_rms_deg * self.options.micro_scale / math.sqrt(k)
+        rms = self.options.drift_rms_deg * self.options.micro_scale
+        end = max(self.timeline.duration_s, max((q.t_end for q in self.timeline.sequences),
+                                                default=0.0))
+        n = int(math.ceil(end * DRIFT_GRID_HZ)) + 2
+        self._drift_grid = np.zeros((2, n), dtype=np.float32)
+        if rms == 0.0:
+            return
+        dt = 1.0 / DRIFT_GRID_HZ
+        tau = np.repeat(np.asarray(DRIFT_TIME_CONSTANTS_S), 2)  # (yaw, pitch) per constant
+        a = np.exp(-dt / tau)[:, None]
+        sigma = rms / math.sqrt(2.0 * len(DRIFT_TIME_CONSTANTS_S))  # per axis, per process
+        state = s.normals(tau.size) * sigma
+        steps = np.arange(1, _DRIFT_BLOCK + 1)
+        for b in range(0, n, _DRIFT_BLOCK):
+            m = min(_DRIFT_BLOCK, n - b)
+            w = s.normals(tau.size * m).reshape(tau.size, m) * (sigma * np.sqrt(1.0 - a * a))
+            # x_i = a^i (x_0 + sum_{j<=i} a^-j w_j), exact and O(m); a^-m stays finite
+            pw = a ** steps[None, :m]
+            x = pw * (state[:, None] + np.cumsum(w / pw, axis=1))
+            state = x[:, -1]
+            self._drift_grid[0, b:b + m] = x[0::2].sum(axis=0)
+            self._drift_grid[1, b:b + m] = x[1::2].sum(axis=0)
+
+    def drift(self, t: np.ndarray) -> np.ndarray:
+        """Drift (yaw, pitch) at times ``t``, shape (2, N)."""
+        t = np.asarray(t, dtype=float)
+        i = t * DRIFT_GRID_HZ
+        k = np.clip(np.floor(i).astype(np.int64), 0, self._drift_grid.shape[1] - 2)
+        f = np.clip(i - k, 0.0, 1.0)
+        g = self._drift_grid.astype(float)
+        return g[:, k] * (1.0 - f) + g[:, k + 1] * f
 
     # -- queries ---------------------------------------------------------------------------
 
@@ -347,21 +377,21 @@ class Motion:
             frac = saccade_profile(u)
             src, dst = self._move_sources[i], self._move_targets[i]
             pos[:, moving] = (src + (dst - src) * frac[:, None]).T
-        phase = 2.0 * np.pi * self._drift_freq[:, :, None] * t[None, None, :]
-        drift = np.cos(phase + self._drift_phase[:, :, None]).sum(axis=1) * self._drift_amp
-        pos = pos + drift
+        pos = pos + self.drift(t)
         k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
-        landed = t >= self._landed[k]
+        since = t - self._landed[k]
+        landed = since >= 0.0
+        fade = np.clip(since / LANDING_BLEND_S, 0.0, 1.0)  # no instant step at a landing
         hold = (self._seq_states[k] == FIXATION) & landed
         if hold.any():
             r = np.hypot(pos[0, hold], pos[1, hold])
             scale = np.minimum(1.0, self._fixation_radius / np.maximum(r, 1e-12))
-            pos[:, hold] *= scale
+            pos[:, hold] *= 1.0 + (scale - 1.0) * fade[hold]
         away = (self._seq_states[k] == SACCADE) & landed
         if away.any():
             r = np.hypot(pos[0, away], pos[1, away])
             scale = np.maximum(1.0, self._aversion_radius / np.maximum(r, 1e-12))
-            pos[:, away] *= scale
+            pos[:, away] *= 1.0 + (scale - 1.0) * fade[away]
         return pos
 
     def blink(self, t: np.ndarray) -> np.ndarray:
