@@ -254,3 +254,21 @@ def test_no_sample_steps_at_a_landing():
     ends = motion._move_onsets + motion._move_durations
     still = (i < 0) | (t[:-1] > ends[np.maximum(i, 0)] + 1e-4)
     assert step[still].max() < 0.002
+
+
+def test_blinks_vary_some_stop_short_and_each_still_covers_the_pupil_for_its_duration():
+    from usdgaze.synth.blink import INCOMPLETE_PEAK, OCCLUDING_CLOSURE
+
+    motion = synthesize(load_builtin("talking"), 1200.0, Streams(5, "sh", "c"))
+    blinks = motion.timeline.blinks
+    peaks = np.array([b.peak for b in blinks])
+    assert 0.05 <= np.mean(peaks < 1.0) <= 0.25  # incomplete blinks (issue 15)
+    assert np.all((peaks == 1.0) | ((peaks >= INCOMPLETE_PEAK[0]) & (peaks <= INCOMPLETE_PEAK[1])))
+    lids = np.array([b.lid_duration_s for b in blinks])
+    assert lids.std() / lids.mean() >= 0.2
+    for b in [b for b in blinks if b.peak < 1.0][:5]:
+        tt = np.linspace(b.t_onset, b.t_onset + b.lid_duration_s, 20001)
+        closure = motion.blink(tt)
+        assert closure.max() == pytest.approx(b.peak, abs=1e-4)
+        covered = np.mean(closure >= OCCLUDING_CLOSURE) * b.lid_duration_s
+        assert covered == pytest.approx(b.duration_s, rel=2e-3)

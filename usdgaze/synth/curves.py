@@ -7,9 +7,10 @@
   Ornstein-Uhlenbeck processes with log-spaced time constants, generated on a 100 Hz grid
   and interpolated, so it can be evaluated at any time) plus microsaccades (< 1 deg,
   about 1.5 Hz) around each resting point.
-* Blinks: lid closure 0 (open) ... 1 (closed), closing in a quarter of the blink and opening
-  in the rest; the lid covers the pupil (closure >= 0.5) for the model's blink duration, the
-  time a tracker loses the eye; the eye turns a little nasal-down while the lid is closed.
+* Blinks: the waveform of :mod:`usdgaze.synth.blink` (one module for it and its constants):
+  lid closure 0 (open) ... 1 (closed), some blinks incomplete; the lid covers the pupil
+  (closure >= 0.5) for the model's blink duration, the time a tracker loses the eye; the eye
+  turns a little nasal-down while the lid is closed.
 * Both eyes: the same gaze offset from the reference, plus vergence on the point the
   cyclopean gaze hits at the reference distance; final angles saturate smoothly inside the
   oculomotor range (never on a limit), zero torsion.
@@ -27,8 +28,8 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
+from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform
 from usdgaze.synth.timeline import (
-    CLOSING_FRACTION,
     MIN_MUTUAL_RADIUS_DEG,
     Timeline,
     sample_timeline,
@@ -153,15 +154,6 @@ def saccade_profile(u: np.ndarray) -> np.ndarray:
     return u * u * (6.0 - 8.0 * u + 3.0 * u * u)
 
 
-def blink_waveform(u: np.ndarray) -> np.ndarray:
-    """Lid closure at normalised time u in [0, 1] of a blink; 0 outside."""
-    c = BLINK_CLOSING_FRACTION
-    closing = 0.5 - 0.5 * np.cos(np.pi * np.clip(u / c, 0.0, 1.0))
-    opening = 0.5 + 0.5 * np.cos(np.pi * np.clip((u - c) / (1.0 - c), 0.0, 1.0))
-    out = np.where(u < c, closing, opening)
-    return np.where((u >= 0.0) & (u <= 1.0), out, 0.0)
-
-
 @dataclass(frozen=True)
 class EyeCurves:
     """Curves sampled at ``time_s``; index 0 of the eye axis is the left eye."""
@@ -186,6 +178,7 @@ class Motion:
         self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
+        self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 
@@ -402,7 +395,7 @@ class Motion:
         valid = idx >= 0
         i = np.where(valid, idx, 0)
         u = (t - self._blink_onsets[i]) / self._blink_durations[i]
-        closure = np.where(valid, blink_waveform(u), 0.0)
+        closure = np.where(valid, blink_waveform(u, self._blink_peaks[i]), 0.0)
         return closure * self.options.blink_scale if self.options.blink_scale != 1.0 else closure
 
     def state(self, t: np.ndarray, blink: np.ndarray) -> np.ndarray:
@@ -414,6 +407,7 @@ class Motion:
         self.timeline = replace(self.timeline, blinks=list(blinks))
         self._blink_onsets = np.array([b.t_onset for b in blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in blinks], dtype=float)
+        self._blink_peaks = np.array([b.peak for b in blinks], dtype=float)
 
     def evaluate(self, t: np.ndarray, reference=None) -> EyeCurves:
         """Both eyes' final head-space angles, the lids and the state at times ``t`` (s).

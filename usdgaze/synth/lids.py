@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdgaze.synth.timeline import MIN_BLINK_GAP_S, Blink
+from usdgaze.synth.blink import MIN_BLINK_GAP_S
+from usdgaze.synth.timeline import Blink
 
 GAZE_EVOKED_STREAM = "blink.gaze_evoked"
 

@@ -26,8 +26,15 @@ from usdgaze.model.markov import (
 )
 from usdgaze.synth.rng import Streams
 
+from usdgaze.synth.blink import (  # noqa: F401  (re-exported: the blink's constants)
+    CLOSING_FRACTION,
+    MIN_BLINK_GAP_S,
+    OCCLUDED_FRACTION,
+    draw_peak,
+    lid_duration_s,
+)
+
 GAZE_STATES = (SACCADE, FIXATION)
-MIN_BLINK_GAP_S = 0.05  # lids open at least this long between two blinks
 
 
 @dataclass(frozen=True)
@@ -50,12 +57,6 @@ class GazeSequence:
         return (self.magnitude_deg * math.cos(a), self.magnitude_deg * math.sin(a))
 
 
-#: Share of a blink during which the lid covers the pupil (closure >= 0.5 in the
-#: waveform of ``usdgaze.synth.curves``): the part a tracker loses, and what the model's
-#: blink duration measures, since models are fitted on tracker recordings.
-OCCLUDED_FRACTION = 0.5
-CLOSING_FRACTION = 0.25  # the lids close in a quarter of the blink, open in the rest
-
 
 @dataclass(frozen=True)
 class Blink:
@@ -64,10 +65,11 @@ class Blink:
     t_onset: float
     duration_s: float
     classes: dict[str, int] = field(default_factory=dict)
+    peak: float = 1.0  # below 1: an incomplete blink (:mod:`usdgaze.synth.blink`)
 
     @property
     def lid_duration_s(self) -> float:
-        return self.duration_s / OCCLUDED_FRACTION
+        return lid_duration_s(self.duration_s, self.peak)
 
 
 @dataclass(frozen=True)
@@ -304,6 +306,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     durations = walkers[("blink", "duration_s")]
     intervals = walkers[("blink", "interval_s")]
     phase = streams["blink.phase"]
+    peaks = streams["blink.peak"]
     blinks: list[Blink] = []
     k_int, interval = intervals.next(schedule.at(0.0))
     # A shot starts mid-conversation: the first onset falls at a uniform point of the first
@@ -313,9 +316,12 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     while t is None or t < duration_s:
         now = schedule.at(max(t or 0.0, 0.0))
         k_dur, dur = durations.next(now)
-        if t is None:
+        if t is None:  # fixed to start closed: a full blink at its full closure
             t = -Blink(0.0, dur).lid_duration_s * CLOSING_FRACTION
-        blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int})
+            peak = 1.0
+        else:
+            peak = draw_peak(peaks)
+        blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}, peak)
         blinks.append(blink)
         k_int, interval = intervals.next(now)
         t = t + max(interval, blink.lid_duration_s + MIN_BLINK_GAP_S)
