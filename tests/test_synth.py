@@ -93,9 +93,14 @@ def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
     motion = synthesize(load_builtin("sad"), 300.0, Streams(2, "sh", "c"))
     saccades = motion.saccades()
     assert len(saccades) > 100
+    ratios = []
     for _, duration, amplitude in saccades:
         expected = 0.025 + 0.0024 * amplitude
-        assert expected - 1e-9 <= duration <= max(expected, 16 / 9 * amplitude / 650) + 1e-9
+        # each saccade scatters around the main sequence (issue 15), within exp(+-0.15)
+        low, high = expected * np.exp(-0.15), expected * np.exp(0.15)
+        assert low - 1e-9 <= duration <= max(high, 2.2 * amplitude / 650) + 1e-9
+        ratios.append(duration / expected)
+    assert 0.95 < np.median(ratios) < 1.06 and np.std(np.log(ratios)) > 0.05
     t = np.arange(0.0, 300.0, 0.0005)
     c = motion.evaluate(t)
     speed = np.hypot(np.diff(c.offset_deg[0]), np.diff(c.offset_deg[1])) / 0.0005
@@ -250,9 +255,10 @@ def test_no_sample_steps_at_a_landing():
     assert step.max() < 0.075
     # and outside the moves (where the gaze only drifts), nothing jumps: 0.1 deg/s of
     # drift is 1e-5 deg a sample; the holds at the threshold fade in after a landing
-    i = np.searchsorted(motion._move_onsets, t[:-1], side="right") - 1
+    i = np.searchsorted(motion._move_onsets, t, side="right") - 1
     ends = motion._move_onsets + motion._move_durations
-    still = (i < 0) | (t[:-1] > ends[np.maximum(i, 0)] + 1e-4)
+    # intervals that neither overlap a move nor touch its end
+    still = (i[:-1] == i[1:]) & ((i[:-1] < 0) | (t[:-1] > ends[np.maximum(i[:-1], 0)] + 1e-4))
     assert step[still].max() < 0.002
 
 

@@ -135,23 +135,53 @@ def max_amplitude_deg(duration_s: float) -> float:
     return max(0.0, min(by_main, by_peak))
 
 
-def _reachable(position, target, available_s: float):
-    """The target, pulled toward ``position`` if a saccade to it would outlast the sequence
-    (a brief glance does not travel far); returns (target, saccade duration)."""
-    dx, dy = target[0] - position[0], target[1] - position[1]
-    amplitude = math.hypot(dx, dy)
-    limit = max_amplitude_deg(available_s)
-    if amplitude > limit > 0:
-        k = limit / amplitude
-        target = (position[0] + dx * k, position[1] + dy * k)
-        amplitude = limit
-    return target, float(saccade_duration_s(amplitude))
-
-
 def saccade_profile(u: np.ndarray) -> np.ndarray:
     """Fraction of the move done at normalised time u in [0, 1]."""
     u = np.clip(u, 0.0, 1.0)
     return u * u * (6.0 - 8.0 * u + 3.0 * u * u)
+
+
+# Per-saccade variation (issue 15): real saccades scatter around the main sequence, their
+# velocity profiles vary in skew, and their paths bend a little.
+#: durations scatter by a factor exp(+-DURATION_SCATTER) around the main sequence
+SACCADE_DURATION_SCATTER = 0.15
+#: the profile runs on warped time u**skew: below 1 the peak comes earlier, above later
+SACCADE_SKEW_RANGE = (0.7, 1.4)
+#: paths bow sideways by up to this share of the amplitude (a sine bump; real ~0.06)
+SACCADE_CURVATURE_MAX = 0.1
+SHAPE_STREAM = "saccade.shape"
+_SKEWS = np.linspace(SACCADE_SKEW_RANGE[0], SACCADE_SKEW_RANGE[1], 141)
+
+
+def _profile_peak_ratios(skews: np.ndarray) -> np.ndarray:
+    u = np.linspace(1e-7, 1.0, 20001)[None, :]
+    g = skews[:, None]
+    w = u**g
+    return (12.0 * w * (1.0 - w) ** 2 * g * u ** (g - 1.0)).max(axis=1)
+
+
+_PEAK_RATIOS = _profile_peak_ratios(_SKEWS) * 1.002  # a hair above: the grid's maximum
+
+
+def shaped_move(position, target, available_s: float, u) -> tuple:
+    """A saccade from ``position`` toward ``target`` with its own shape from three uniforms
+    ``u``: (target, duration s, skew, bow). The target is pulled in when the move would
+    not fit in ``available_s``; the peak velocity stays below the limit, bow included."""
+    lo, hi = SACCADE_SKEW_RANGE
+    skew = lo * (hi / lo) ** float(u[0])
+    factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
+    bow = SACCADE_CURVATURE_MAX * (2.0 * float(u[2]) - 1.0)
+    ratio = float(np.interp(skew, _SKEWS, _PEAK_RATIOS)) * math.sqrt(1.0 + (math.pi * bow) ** 2)
+    dx, dy = target[0] - position[0], target[1] - position[1]
+    amplitude = math.hypot(dx, dy)
+    by_main = (available_s / factor - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
+    limit = max(0.0, min(by_main, available_s * PEAK_VELOCITY_LIMIT / ratio))
+    if amplitude > limit > 0:
+        k = limit / amplitude
+        target = (position[0] + dx * k, position[1] + dy * k)
+        amplitude = limit
+    main = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * amplitude
+    return target, max(main * factor, ratio * amplitude / PEAK_VELOCITY_LIMIT), skew, bow
 
 
 @dataclass(frozen=True)
@@ -215,6 +245,8 @@ class Motion:
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
         onsets, durations, sources, targets, is_gaze = [], [], [], [], []
+        shape = streams[SHAPE_STREAM]
+        shapes: list[tuple[float, float]] = []  # (skew, bow) per move
         landed = []  # per sequence: when the saccade into it ends
         position = None
         for seq in self.timeline.sequences:
@@ -228,7 +260,9 @@ class Motion:
                     position = rest  # the shot opens with the gaze already there
                     move_end = start
                 else:
-                    rest, d = _reachable(position, rest, end - start)
+                    rest, d, skew, bow = shaped_move(position, rest, end - start,
+                                                     shape.uniforms(3))
+                    shapes.append((skew, bow))
                     onsets.append(start)
                     durations.append(d)
                     sources.append(position)
@@ -240,18 +274,20 @@ class Motion:
                     landed.append(move_end)
                 position = self._microsaccades(position, rest, move_end, end, micro_times,
                                                micro_points, onsets, durations, sources,
-                                               targets, is_gaze)
+                                               targets, is_gaze, shape, shapes)
         first = self._resting_point(self.timeline.sequences[0], threshold_deg,
                                     *self._first_direction())
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
                            threshold_deg)
+        self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
 
     def _first_direction(self) -> tuple:
         seq = self.timeline.sequences[0]
         return (seq.fixations[0][1],) if seq.fixations else ()
 
     def _microsaccades(self, position, rest, move_end: float, end: float, micro_times,
-                       micro_points, onsets, durations, sources, targets, is_gaze):
+                       micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                       shapes):
         """Microsaccades around ``rest`` from ``move_end`` to ``end``; returns the position."""
         o = self.options
         if o.microsaccade_rate_hz > 0:
@@ -265,8 +301,9 @@ class Motion:
                           * math.sqrt(micro_points.uniform()))
                 angle = 2.0 * math.pi * micro_points.uniform()
                 point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
-                amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
-                duration = float(saccade_duration_s(amplitude))
+                point, duration, skew, bow = shaped_move(position, point, math.inf,
+                                                         shape.uniforms(3))
+                shapes.append((skew, bow))
                 onsets.append(t)
                 durations.append(duration)
                 sources.append(position)
@@ -367,9 +404,13 @@ class Motion:
             i = idx[moving]
             dur = self._move_durations[i]
             u = np.where(dur > 0, (t[moving] - self._move_onsets[i]) / np.where(dur > 0, dur, 1), 1)
-            frac = saccade_profile(u)
+            skew, bow = self._move_shapes[i, 0], self._move_shapes[i, 1]
+            frac = saccade_profile(np.clip(u, 0.0, 1.0) ** skew)
             src, dst = self._move_sources[i], self._move_targets[i]
-            pos[:, moving] = (src + (dst - src) * frac[:, None]).T
+            d = dst - src
+            side = np.stack([-d[:, 1], d[:, 0]], axis=1)  # the path bows sideways
+            path = src + d * frac[:, None] + side * (bow * np.sin(np.pi * frac))[:, None]
+            pos[:, moving] = path.T
         pos = pos + self.drift(t)
         k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
         since = t - self._landed[k]
