@@ -63,7 +63,9 @@ def fitted_edges(spec: ClassSpec, values: np.ndarray) -> np.ndarray:
         if spec.scale == "log":
             edges[-1] = _log_uniform_top(edges[-2], values[values >= edges[-2]], edges[-1])
     if lo < edges[0]:
-        edges[0] = max(lo, 1e-3) if spec.scale == "log" else lo
+        # log scales are durations and intervals: never below the 10 ms a model allows
+        # (a refined sequence can be one sample long at a high tracker rate)
+        edges[0] = max(lo, 0.01) if spec.scale == "log" else lo
     return edges
 
 
