@@ -278,3 +278,13 @@ def test_blinks_vary_some_stop_short_and_each_still_covers_the_pupil_for_its_dur
         assert closure.max() == pytest.approx(b.peak, abs=1e-4)
         covered = np.mean(closure >= OCCLUDING_CLOSURE) * b.lid_duration_s
         assert covered == pytest.approx(b.duration_s, rel=2e-3)
+
+
+def test_a_sad_shot_looks_lower_than_a_happy_one_for_at_least_5_of_6_seeds():
+    t = np.arange(0.0, 600.0, 0.1)
+    lower = 0
+    for seed in range(1, 7):
+        pitch = {name: synthesize(load_builtin(name), 600.0, Streams(seed, "sh", "C"))
+                 .evaluate(t).pitch_deg.mean() for name in ("sad", "happy")}
+        lower += pitch["sad"] < pitch["happy"]
+    assert lower >= 5
