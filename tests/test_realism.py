@@ -95,3 +95,54 @@ def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usd
 def test_evaluate_realism_refuses_bad_values_in_one_line(run_usdgaze, args, code, words):
     r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, *args)
     assert r.code == code and words in r.err and "Traceback" not in r.err
+
+
+@pytest.fixture(scope="module")
+def measured_shots():
+    """10-minute shots at 60 fps of talking and listening (seed 1), written, read back and
+    measured against the real lists, as `evaluate realism` does."""
+    import tempfile
+    from pathlib import Path
+
+    from usdgaze.cli.evaluate import layer_samples
+    from usdgaze.generate import generate_to_file
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.shot import FrameRate, ShotSpec
+
+    out = {}
+    for name, label in (("talking", "SPEAK"), ("listening", "LISTEN")):
+        spec = ShotSpec(shot=f"realism_{name}", character="Character", seed=1, emotion=name,
+                        model=load_builtin(name), frame_start=1, frame_end=36000,
+                        fps=FrameRate.parse("60"))
+        with tempfile.TemporaryDirectory() as tmp:
+            shot = generate_to_file(spec, Path(tmp) / "shot.usdc")
+            samples = layer_samples(Path(tmp) / "shot.usdc")
+        t = np.arange(0.0, spec.duration_s, 0.001)
+        c = shot.motion.evaluate(t)
+        dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg,
+                 "blink": np.stack([c.blink, c.blink])}
+        real = rl.real_reference(LISTS, label)
+        out[name] = (rl.compare_shot(samples, real, dense), real)
+    return out
+
+
+@needs_data
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name, measured_shots):
+    m, real = measured_shots[name]
+    assert abs(m["median_fixation_ms"] / real["median_fixation_ms"] - 1) <= 0.2
+    assert m["share_small_shifts"] >= 0.6 * real["share_small_shifts"]
+    assert m["positions_per_aversion"] >= 1 + 0.6 * (real["positions_per_aversion"] - 1)
+    assert abs(m["share_time_near_partner"] - real["share_time_near_partner"]) <= 0.07
+    assert m["same_sector_next_aversion"] > 1.5 * m["same_sector_chance"]
+    assert m["longest_constant_open_s"] < 1.0
+    assert m["blink_duration_cv"] >= 0.2 and 0.05 <= m["incomplete_blink_share"] <= 0.25
+    k = m["kinematics"]
+    assert k["profile_correlation_median"] <= 0.985 and k["peak_velocity_max"] < 700
+    v, _ = k["main_sequence_v_c"]
+    assert 450 <= v <= 650
+    if name == "talking":
+        assert 20 <= m["blinks_per_min"] <= 32
+        assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]
+    else:
+        assert m["share_time_in_long_fixations"] <= max(3 * real["share_time_in_long_fixations"], 0.06)
