@@ -46,6 +46,7 @@ PROFILE_PEAK_RATIO = 16.0 / 9.0
 BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
+MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
 #: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
 #: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
 DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
@@ -249,6 +250,7 @@ class Motion:
         shapes: list[tuple[float, float]] = []  # (skew, bow) per move
         landed = []  # per sequence: when the saccade into it ends
         position = None
+        micro_wait = None  # what is left of the wait for the next microsaccade
         for seq in self.timeline.sequences:
             # one resting point per sequence (version-1 models), or its fixations
             windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
@@ -272,9 +274,17 @@ class Motion:
                     move_end = start + d
                 if w == 0:
                     landed.append(move_end)
-                position = self._microsaccades(position, rest, move_end, end, micro_times,
-                                               micro_points, onsets, durations, sources,
-                                               targets, is_gaze, shape, shapes)
+                if not seq.fixations:  # one resting point: the 0.1.0 margins, per sequence
+                    position, _ = self._microsaccades(
+                        position, rest, move_end + 0.15, end - 0.1, None, micro_times,
+                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                        shapes)
+                else:  # fixations inside: one Poisson clock over all their free time
+                    position, micro_wait = self._microsaccades(
+                        position, rest, move_end + MICROSACCADE_REFRACTORY_S,
+                        end - MICROSACCADE_END_MARGIN_S, micro_wait, micro_times,
+                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                        shapes)
         first = self._resting_point(self.timeline.sequences[0], threshold_deg,
                                     *self._first_direction())
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
@@ -285,17 +295,23 @@ class Motion:
         seq = self.timeline.sequences[0]
         return (seq.fixations[0][1],) if seq.fixations else ()
 
-    def _microsaccades(self, position, rest, move_end: float, end: float, micro_times,
+    def _microsaccades(self, position, rest, start: float, end: float, wait, micro_times,
                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
                        shapes):
-        """Microsaccades around ``rest`` from ``move_end`` to ``end``; returns the position."""
+        """Microsaccades around ``rest`` starting inside ``[start, end]``, a Poisson process
+        at the option's rate over the free time; ``wait`` is what is left of the wait
+        from an earlier stretch (None: draw afresh). Returns (position, wait left)."""
         o = self.options
         if o.microsaccade_rate_hz > 0:
-            t = move_end + 0.15
+            t = start
             while True:
-                t += -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
-                if t > end - 0.1:
+                if wait is None:
+                    wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+                if t + wait > end:
+                    wait -= max(0.0, end - t)
                     break
+                t += wait
+                wait = None
                 # A new point inside a disc around the resting point (sqrt: uniform area).
                 radius = (o.microsaccade_radius_deg * o.micro_scale
                           * math.sqrt(micro_points.uniform()))
@@ -312,7 +328,7 @@ class Motion:
                 t += duration + MICROSACCADE_REFRACTORY_S
                 is_gaze.append(False)
                 position = point
-        return position
+        return position, wait
 
     def _finish_moves(self, first, onsets, durations, sources, targets, is_gaze, landed,
                       threshold_deg: float) -> None:
