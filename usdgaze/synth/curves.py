@@ -1,8 +1,9 @@
 """Turn a timeline into continuous per-eye curves (METHOD.md sec. 3).
 
-* Moves between sequence targets are saccades on the main sequence (25 ms + 2.4 ms/deg) with
-  a skewed velocity profile (peak at 1/3 of the duration) and peak velocity kept below
-  700 deg/s.
+* Moves between resting points (each sequence's, or each fixation's inside it) are
+  saccades on the main sequence (25 ms + 2.4 ms/deg) with a skewed velocity profile (peak
+  near 1/3 of the duration), each with its own scatter of duration, skew and a slight bow
+  (decision 018), and peak velocity kept below 700 deg/s.
 * Fixational micro-movement: a 1/f-like random drift (a sum of bounded random walks,
   Ornstein-Uhlenbeck processes with log-spaced time constants, generated on a 100 Hz grid
   and interpolated, so it can be evaluated at any time) plus microsaccades (< 1 deg,
@@ -126,14 +127,6 @@ def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
     a = np.asarray(amplitude_deg, dtype=float)
     main = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * a
     return np.maximum(main, PROFILE_PEAK_RATIO * a / PEAK_VELOCITY_LIMIT)
-
-
-def max_amplitude_deg(duration_s: float) -> float:
-    """The largest saccade that fits in ``duration_s`` on the main sequence and below the
-    velocity limit."""
-    by_main = (duration_s - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
-    by_peak = duration_s * PEAK_VELOCITY_LIMIT / PROFILE_PEAK_RATIO
-    return max(0.0, min(by_main, by_peak))
 
 
 def saccade_profile(u: np.ndarray) -> np.ndarray:
