@@ -22,6 +22,7 @@ times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, replace
 
@@ -147,14 +148,15 @@ SHAPE_STREAM = "saccade.shape"
 _SKEWS = np.linspace(SACCADE_SKEW_RANGE[0], SACCADE_SKEW_RANGE[1], 141)
 
 
-def _profile_peak_ratios(skews: np.ndarray) -> np.ndarray:
-    u = np.linspace(1e-7, 1.0, 20001)[None, :]
-    g = skews[:, None]
+@functools.lru_cache(maxsize=1)
+def _peak_ratios() -> np.ndarray:
+    """Peak over mean velocity of the profile on warped time, per skew of :data:`_SKEWS`
+    (made on first use: start-up time matters to a per-shot command)."""
+    u = np.linspace(1e-7, 1.0, 4001)[None, :]
+    g = _SKEWS[:, None]
     w = u**g
-    return (12.0 * w * (1.0 - w) ** 2 * g * u ** (g - 1.0)).max(axis=1)
-
-
-_PEAK_RATIOS = _profile_peak_ratios(_SKEWS) * 1.002  # a hair above: the grid's maximum
+    ratio = (12.0 * w * (1.0 - w) ** 2 * g * u ** (g - 1.0)).max(axis=1)
+    return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
 
 
 def shaped_move(position, target, available_s: float, u) -> tuple:
@@ -165,7 +167,7 @@ def shaped_move(position, target, available_s: float, u) -> tuple:
     skew = lo * (hi / lo) ** float(u[0])
     factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
     bow = SACCADE_CURVATURE_MAX * (2.0 * float(u[2]) - 1.0)
-    ratio = float(np.interp(skew, _SKEWS, _PEAK_RATIOS)) * math.sqrt(1.0 + (math.pi * bow) ** 2)
+    ratio = float(np.interp(skew, _SKEWS, _peak_ratios())) * math.sqrt(1.0 + (math.pi * bow) ** 2)
     dx, dy = target[0] - position[0], target[1] - position[1]
     amplitude = math.hypot(dx, dy)
     by_main = (available_s / factor - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
