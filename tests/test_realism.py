@@ -120,7 +120,7 @@ def measured_shots():
         t = np.arange(0.0, spec.duration_s, 0.001)
         c = shot.motion.evaluate(t)
         dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg,
-                 "blink": np.stack([c.blink, c.blink])}
+                 "blink": c.blink_eyes}
         real = rl.real_reference(LISTS, label)
         out[name] = (rl.compare_shot(samples, real, dense), real)
     return out
@@ -137,6 +137,7 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
     assert m["same_sector_next_aversion"] > 1.5 * m["same_sector_chance"]
     assert m["longest_constant_open_s"] < 1.0
     assert m["blink_duration_cv"] >= 0.2 and 0.05 <= m["incomplete_blink_share"] <= 0.25
+    assert not m["left_right_identical"]
     k = m["kinematics"]
     assert k["profile_correlation_median"] <= 0.985 and k["peak_velocity_max"] < 700
     v, _ = k["main_sequence_v_c"]

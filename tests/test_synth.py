@@ -288,3 +288,20 @@ def test_a_sad_shot_looks_lower_than_a_happy_one_for_at_least_5_of_6_seeds():
                  .evaluate(t).pitch_deg.mean() for name in ("sad", "happy")}
         lower += pitch["sad"] < pitch["happy"]
     assert lower >= 5
+
+
+def test_the_two_lids_blink_together_within_a_few_ms_but_not_identically():
+    from usdgaze.synth.blink import SIDE_OFFSET_MAX_S, SIDE_PEAK_DIFFERENCE_MAX
+
+    motion = synthesize(load_builtin("talking"), 300.0, Streams(2, "sh", "c"))
+    t = np.arange(0.0, 300.0, 0.0005)
+    left, right = motion.blink_eyes(t)
+    assert not np.array_equal(left, right)
+    for b in motion.timeline.blinks[:20]:
+        if b.t_onset <= 0:
+            continue
+        window = (t >= b.t_onset - 0.01) & (t <= b.t_onset + b.lid_duration_s + 0.01)
+        lag = t[window][np.argmax(right[window])] - t[window][np.argmax(left[window])]
+        assert abs(lag) <= SIDE_OFFSET_MAX_S + 0.001
+        ratio = right[window].max() / left[window].max()
+        assert 1 - SIDE_PEAK_DIFFERENCE_MAX - 1e-3 <= ratio <= 1 + 1e-9

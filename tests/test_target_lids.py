@@ -480,8 +480,10 @@ def test_the_eye_turns_nasal_down_by_1_to_2_deg_while_the_blink_closes():
             break
     dyaw, dpitch = a.yaw_deg - b.yaw_deg, a.pitch_deg - b.pitch_deg
     # nasal: the left eye (at +X) turns toward -yaw, the right toward +yaw; down: -pitch
-    assert np.allclose(dyaw[0], -0.75 * a.blink) and np.allclose(dyaw[1], 0.75 * a.blink)
-    assert np.allclose(dpitch, -1.5 * a.blink)
+    # each eye with its own lid (the right a few ms off the left, issue 15)
+    lids = a.blink_eyes
+    assert np.allclose(dyaw[0], -0.75 * lids[0]) and np.allclose(dyaw[1], 0.75 * lids[1])
+    assert np.allclose(dpitch, -1.5 * lids)
     closed = a.blink.argmax()
     assert a.blink[closed] == pytest.approx(1.0, abs=1e-3)
     assert 1.0 <= np.hypot(dyaw[0, closed], dpitch[0, closed]) <= 2.0

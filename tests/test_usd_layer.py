@@ -91,7 +91,7 @@ def test_the_samples_read_back_equal_the_curves_in_memory(a_layer):
         np.testing.assert_array_equal(ch[YAW][0], result.time_codes)
         np.testing.assert_array_equal(ch[YAW][1], c.yaw_deg[i].astype(np.float32))
         np.testing.assert_array_equal(ch[PITCH][1], c.pitch_deg[i].astype(np.float32))
-        np.testing.assert_array_equal(ch[BLINK][1], c.blink.astype(np.float32))
+        np.testing.assert_array_equal(ch[BLINK][1], c.blink_eyes[i].astype(np.float32))
     stage = Usd.Stage.Open(str(path))
     attr = stage.GetPrimAtPath("/hero/Head/Eye_L").GetAttribute(YAW)
     k = len(result.time_codes) // 2

@@ -21,7 +21,8 @@ from usdgaze.usd.contract import (
 def shot_channels(result: ShotCurves) -> list[dict]:
     """Per-eye channel samples exactly as they will be written."""
     c = result.curves
-    return channel_samples(result.time_codes, c.yaw_deg, c.pitch_deg, c.blink, STATES, c.state,
+    blink = c.blink if c.blink_eyes is None else c.blink_eyes  # per eye (left, right)
+    return channel_samples(result.time_codes, c.yaw_deg, c.pitch_deg, blink, STATES, c.state,
                            c.upper_lid_deg)
 
 

@@ -186,7 +186,7 @@ def run_realism(args, data: Path) -> dict:
                 t = np.arange(0.0, spec.duration_s, 0.001)
                 c = shot.motion.evaluate(t)
                 dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg,
-                         "blink": np.stack([c.blink, c.blink])}
+                         "blink": c.blink_eyes}
                 m = rl.compare_shot(samples, real(label), dense)
                 m["seed"] = seed
                 m["samples_per_channel"] = int(samples["t"].size)

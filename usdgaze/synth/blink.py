@@ -28,6 +28,10 @@ OCCLUDED_FRACTION = 0.5
 #: share of blinks that do not close fully, and the range of their peak closure
 INCOMPLETE_SHARE = 0.15  # assumption inside the 5-25 % of issue 15 (S blink literature)
 INCOMPLETE_PEAK = (0.6, 0.9)
+#: the right lid leads or lags the left by up to this (near-synchronous: a few ms) and
+#: closes up to this share less or more (S lid-kinematics studies)
+SIDE_OFFSET_MAX_S = 0.004
+SIDE_PEAK_DIFFERENCE_MAX = 0.04
 
 
 def blink_waveform(u: np.ndarray, peak: np.ndarray | float = 1.0) -> np.ndarray:
@@ -56,6 +60,13 @@ def occluded_fraction(peak: float = 1.0) -> float:
 def lid_duration_s(duration_s: float, peak: float = 1.0) -> float:
     """How long the lids move for a blink that covers the pupil for ``duration_s``."""
     return duration_s / occluded_fraction(peak)
+
+
+def draw_sides(stream) -> tuple[float, float]:
+    """The right lid's (onset offset s, peak factor) for one blink, from two uniforms."""
+    u, v = stream.uniforms(2)
+    return (float(SIDE_OFFSET_MAX_S * (2.0 * u - 1.0)),
+            float(1.0 - SIDE_PEAK_DIFFERENCE_MAX * v))
 
 
 def draw_peak(stream) -> float:

@@ -191,6 +191,7 @@ class EyeCurves:
     state: np.ndarray  # (N,) indices into STATES
     offset_deg: np.ndarray  # (2, N) cyclopean gaze offset (yaw, pitch) from the reference
     upper_lid_deg: np.ndarray | None = None  # (2, N) with options.lids == "follow"
+    blink_eyes: np.ndarray | None = None  # (2, N) each lid's closure; ``blink`` is the left
 
 
 class Motion:
@@ -205,6 +206,7 @@ class Motion:
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
+        self._blink_right = np.array([b.right for b in timeline.blinks], dtype=float).reshape(-1, 2)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 
@@ -394,9 +396,10 @@ class Motion:
         # every move: gaze saccades and microsaccades (a 0.5 deg jump inside one frame
         # would otherwise be smoothed over the frame)
         on = self._move_onsets
-        parts = [on, on + self._move_durations, self._blink_onsets,
-                 self._blink_onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
-                 self._blink_onsets + self._blink_durations]
+        parts = [on, on + self._move_durations]
+        for onsets in (self._blink_onsets, self._blink_onsets + self._blink_right[:, 0]):
+            parts += [onsets, onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
+                      onsets + self._blink_durations]
         return sorted_unique(np.concatenate(parts))
 
     def offset(self, t: np.ndarray) -> np.ndarray:
@@ -439,7 +442,26 @@ class Motion:
             pos[:, away] *= 1.0 + (scale - 1.0) * fade[away]
         return pos
 
+    def blink_eyes(self, t: np.ndarray) -> np.ndarray:
+        """Both lids' closure (left, right), shape (2, N): the right lid a few ms off the
+        left and closing a little less or more (:mod:`usdgaze.synth.blink`)."""
+        t = np.asarray(t, dtype=float)
+        left = self.blink(t)
+        if not self._blink_onsets.size:
+            return np.stack([left, left])
+        shift, factor = self._blink_right[:, 0], self._blink_right[:, 1]
+        onsets = self._blink_onsets + shift
+        idx = np.searchsorted(onsets, t, side="right") - 1
+        valid = idx >= 0
+        i = np.where(valid, idx, 0)
+        u = (t - onsets[i]) / self._blink_durations[i]
+        right = np.where(valid, blink_waveform(u, self._blink_peaks[i] * factor[i]), 0.0)
+        if self.options.blink_scale != 1.0:
+            right = right * self.options.blink_scale
+        return np.stack([left, right])
+
     def blink(self, t: np.ndarray) -> np.ndarray:
+        """The left lid's closure (the reference lid: state, tracker loss), shape (N,)."""
         t = np.asarray(t, dtype=float)
         if not self._blink_onsets.size:
             return np.zeros(t.size)
@@ -460,6 +482,7 @@ class Motion:
         self._blink_onsets = np.array([b.t_onset for b in blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in blinks], dtype=float)
+        self._blink_right = np.array([b.right for b in blinks], dtype=float).reshape(-1, 2)
 
     def evaluate(self, t: np.ndarray, reference=None) -> EyeCurves:
         """Both eyes' final head-space angles, the lids and the state at times ``t`` (s).
@@ -471,7 +494,8 @@ class Motion:
         t = np.asarray(t, dtype=float)
         o = self.options
         offset = self.offset(t)
-        blink = self.blink(t)
+        lids_closure = self.blink_eyes(t)
+        blink = lids_closure[0]
         if reference is None:
             yaw, pitch = vergence_angles(offset[0], offset[1], o.interocular_mm * 1e-3,
                                          o.reference_distance_m)
@@ -479,12 +503,13 @@ class Motion:
             yaw, pitch = reference.eye_angles(offset)
         # Nasal-down turn while the lid closes: the nose is toward -yaw for the left eye
         # (which sits at +X, the character's left) and toward +yaw for the right eye.
-        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * blink
-        pitch = pitch - o.blink_down_deg * blink
+        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * lids_closure
+        pitch = pitch - o.blink_down_deg * lids_closure
         yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
         pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
-        upper = lids.upper_lid(pitch, blink, o) if o.lids == "follow" else None
-        return EyeCurves(t, yaw, pitch, blink, self.state(t, blink), offset, upper)
+        upper = lids.upper_lid(pitch, lids_closure, o) if o.lids == "follow" else None
+        return EyeCurves(t, yaw, pitch, blink, self.state(t, lids_closure.max(axis=0)), offset,
+                         upper, lids_closure)
 
 
 #: the oculomotor range saturates smoothly over this last stretch before each limit

@@ -36,7 +36,7 @@ def lid_closure(blink: np.ndarray) -> np.ndarray:
 
 def upper_lid(pitch_deg: np.ndarray, blink: np.ndarray, options) -> np.ndarray:
     """``usdgaze:upperLid`` (degrees, positive up) per eye from the final pitch (2, N) and
-    the blink closure (N,)."""
+    the blink closure (N,), or each eye's own (2, N)."""
     c = lid_closure(blink)
     return (1.0 - c) * options.lid_pitch_gain * np.asarray(pitch_deg, dtype=float) \
         - c * options.lid_closed_deg

@@ -31,6 +31,7 @@ from usdgaze.synth.blink import (  # noqa: F401  (re-exported: the blink's const
     MIN_BLINK_GAP_S,
     OCCLUDED_FRACTION,
     draw_peak,
+    draw_sides,
     lid_duration_s,
 )
 
@@ -66,6 +67,8 @@ class Blink:
     duration_s: float
     classes: dict[str, int] = field(default_factory=dict)
     peak: float = 1.0  # below 1: an incomplete blink (:mod:`usdgaze.synth.blink`)
+    #: the right lid: onset offset (s) and peak factor against the left
+    right: tuple[float, float] = (0.0, 1.0)
 
     @property
     def lid_duration_s(self) -> float:
@@ -307,6 +310,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     intervals = walkers[("blink", "interval_s")]
     phase = streams["blink.phase"]
     peaks = streams["blink.peak"]
+    sides = streams["blink.sides"]
     blinks: list[Blink] = []
     k_int, interval = intervals.next(schedule.at(0.0))
     # A shot starts mid-conversation: the first onset falls at a uniform point of the first
@@ -321,7 +325,8 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
             peak = 1.0
         else:
             peak = draw_peak(peaks)
-        blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}, peak)
+        blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}, peak,
+                      draw_sides(sides))
         blinks.append(blink)
         k_int, interval = intervals.next(now)
         t = t + max(interval, blink.lid_duration_s + MIN_BLINK_GAP_S)

@@ -85,7 +85,7 @@ def channel_samples(time_codes: np.ndarray, yaw_deg: np.ndarray, pitch_deg: np.n
         eyes.append({
             YAW: (tc, np.asarray(yaw_deg[i], dtype=np.float32)),
             PITCH: (tc, np.asarray(pitch_deg[i], dtype=np.float32)),
-            BLINK: (tc, np.asarray(blink, dtype=np.float32)),
+            BLINK: (tc, np.asarray(blink[i] if np.ndim(blink) == 2 else blink, dtype=np.float32)),
             STATE: (state_times, tokens),
         })
         if upper_lid is not None:
