@@ -9,7 +9,14 @@ import pytest
 
 from usdgaze.model import ELEMENTS, FIXATION, SACCADE, model_from_dict, model_to_dict
 from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
-from usdgaze.synth.curves import SynthOptions, saccade_duration_s, synthesize, vergence_angles
+from usdgaze.synth.curves import (
+    SOFT_LIMIT_KNEE_DEG,
+    SynthOptions,
+    saccade_duration_s,
+    soft_limit,
+    synthesize,
+    vergence_angles,
+)
 from usdgaze.synth.rng import Streams
 from usdgaze.synth.timeline import gaze_transition_rows, sample_timeline
 
@@ -86,9 +93,14 @@ def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
     motion = synthesize(load_builtin("sad"), 300.0, Streams(2, "sh", "c"))
     saccades = motion.saccades()
     assert len(saccades) > 100
+    ratios = []
     for _, duration, amplitude in saccades:
         expected = 0.025 + 0.0024 * amplitude
-        assert expected - 1e-9 <= duration <= max(expected, 16 / 9 * amplitude / 650) + 1e-9
+        # each saccade scatters around the main sequence (issue 15), within exp(+-0.15)
+        low, high = expected * np.exp(-0.15), expected * np.exp(0.15)
+        assert low - 1e-9 <= duration <= max(high, 2.2 * amplitude / 650) + 1e-9
+        ratios.append(duration / expected)
+    assert 0.95 < np.median(ratios) < 1.06 and np.std(np.log(ratios)) > 0.05
     t = np.arange(0.0, 300.0, 0.0005)
     c = motion.evaluate(t)
     speed = np.hypot(np.diff(c.offset_deg[0]), np.diff(c.offset_deg[1])) / 0.0005
@@ -123,9 +135,26 @@ def test_angles_stay_inside_the_oculomotor_range():
     options = SynthOptions(yaw_limit_deg=10.0, pitch_up_limit_deg=5.0, pitch_down_limit_deg=8.0)
     motion = synthesize(load_builtin("sad"), 300.0, Streams(4, "sh", "c"), options)
     c = motion.evaluate(np.arange(0.0, 300.0, 1 / 24))
-    assert c.yaw_deg.min() >= -10.0 and c.yaw_deg.max() <= 10.0
-    assert c.pitch_deg.min() >= -8.0 and c.pitch_deg.max() <= 5.0
-    assert c.yaw_deg.max() == 10.0  # the clamp is reached, so it was tested
+    # soft limits (issue 15): strictly inside, never on a limit
+    assert c.yaw_deg.min() > -10.0 and c.yaw_deg.max() < 10.0
+    assert c.pitch_deg.min() > -8.0 and c.pitch_deg.max() < 5.0
+    knee = min(SOFT_LIMIT_KNEE_DEG, 0.25 * 20.0)
+    assert c.yaw_deg.max() > 10.0 - knee  # the saturation is reached, so it was tested
+    # and saturating eyes still move: no channel is constant while the eye is open
+    open_ = c.blink == 0
+    for channel in (c.yaw_deg[0], c.yaw_deg[1], c.pitch_deg[0], c.pitch_deg[1]):
+        still = (np.diff(channel) == 0) & open_[1:] & open_[:-1]
+        assert not still.any()
+
+
+def test_the_soft_limit_is_continuous_monotonic_and_the_identity_well_inside():
+    x = np.linspace(-200.0, 200.0, 400001)
+    y = soft_limit(x, -25.0, 20.0)
+    assert np.all(np.diff(y) >= 0)
+    assert y.min() > -25.0 and y.max() < 20.0
+    inside = (x > -20.0) & (x < 15.0)
+    np.testing.assert_array_equal(y[inside], x[inside])
+    assert np.max(np.abs(np.diff(y))) <= np.max(np.diff(x)) * (1 + 1e-9)  # slope <= 1
 
 
 def test_both_eyes_converge_on_the_reference_at_1_5_m():
@@ -153,9 +182,11 @@ def test_fixations_stay_within_the_threshold_that_defines_them():
 def test_fixational_micro_movement_is_present_and_small():
     motion = synthesize(load_builtin("listening"), 60.0, Streams(6, "sh", "c"),
                         SynthOptions(microsaccade_rate_hz=0.0))
-    seq = max((s for s in motion.timeline.sequences if s.state == FIXATION),
-              key=lambda s: s.t_end - s.t_start)
-    t = np.linspace(seq.t_start + 0.2, seq.t_end - 0.01, 500)
+    # the longest single fixation (a sequence holds several since issue 15)
+    windows = [(a[0], b[0]) for s in motion.timeline.sequences if s.state == FIXATION
+               for a, b in zip(s.fixations, s.fixations[1:] + ((s.t_end, 0.0),))]
+    start, end = max(windows, key=lambda w: w[1] - w[0])
+    t = np.linspace(start + 0.1, end - 0.01, 500)
     off = motion.offset(t)
     wander = np.hypot(off[0] - off[0].mean(), off[1] - off[1].mean())
     assert 0.01 < wander.std() and wander.max() < 0.5
@@ -196,3 +227,81 @@ def test_listeners_look_at_their_partner_more_than_speakers():
     # turns more (0.41 speaking) -- test_fit checks shots as long as the real turns.
     assert 0.2 < shares["talking"] < 0.4
     assert 0.55 < shares["listening"] < 0.75
+
+
+def test_drift_is_a_random_process_with_a_1_over_f_spectrum_and_no_lines():
+    options = SynthOptions(microsaccade_rate_hz=0.0)
+    motion = synthesize(load_builtin("listening"), 700.0, Streams(8, "sh", "c"), options)
+    t = np.arange(0.0, 655.36, 0.01)
+    d = motion.drift(t)
+    rms = np.sqrt((d**2).sum(axis=0).mean())
+    assert 0.07 < rms < 0.13  # the option's 0.1 deg (2-D RMS)
+    power = np.abs(np.fft.rfft(d[0] - d[0].mean()))[1:] ** 2
+    f = np.fft.rfftfreq(t.size, 0.01)[1:]
+    octaves = [(0.05 * 2**k, 0.1 * 2**k) for k in range(6)]  # 0.05 ... 3.2 Hz
+    per_octave = [power[(f >= lo) & (f < hi)].sum() for lo, hi in octaves]
+    assert max(per_octave) < 3 * min(per_octave)  # about equal power per octave: 1/f
+    for lo, hi in octaves:  # no spectral line: no bin towers over its octave's median
+        band = power[(f >= lo) & (f < hi)]
+        assert band.max() < 40 * np.median(band), (lo, hi)
+
+
+def test_no_sample_steps_at_a_landing():
+    motion = synthesize(load_builtin("talking"), 120.0, Streams(3, "sh", "c"))
+    t = np.arange(0.0, 120.0, 1e-4)
+    off = motion.offset(t)
+    step = np.hypot(*np.diff(off, axis=1))
+    # at 10 kHz even a 700 deg/s saccade moves 0.07 deg a sample
+    assert step.max() < 0.075
+    # and outside the moves (where the gaze only drifts), nothing jumps: 0.1 deg/s of
+    # drift is 1e-5 deg a sample; the holds at the threshold fade in after a landing
+    i = np.searchsorted(motion._move_onsets, t, side="right") - 1
+    ends = motion._move_onsets + motion._move_durations
+    # intervals that neither overlap a move nor touch its end
+    still = (i[:-1] == i[1:]) & ((i[:-1] < 0) | (t[:-1] > ends[np.maximum(i[:-1], 0)] + 1e-4))
+    assert step[still].max() < 0.002
+
+
+def test_blinks_vary_some_stop_short_and_each_still_covers_the_pupil_for_its_duration():
+    from usdgaze.synth.blink import INCOMPLETE_PEAK, OCCLUDING_CLOSURE
+
+    motion = synthesize(load_builtin("talking"), 1200.0, Streams(5, "sh", "c"))
+    blinks = motion.timeline.blinks
+    peaks = np.array([b.peak for b in blinks])
+    assert 0.05 <= np.mean(peaks < 1.0) <= 0.25  # incomplete blinks (issue 15)
+    assert np.all((peaks == 1.0) | ((peaks >= INCOMPLETE_PEAK[0]) & (peaks <= INCOMPLETE_PEAK[1])))
+    lids = np.array([b.lid_duration_s for b in blinks])
+    assert lids.std() / lids.mean() >= 0.2
+    for b in [b for b in blinks if b.peak < 1.0][:5]:
+        tt = np.linspace(b.t_onset, b.t_onset + b.lid_duration_s, 20001)
+        closure = motion.blink(tt)
+        assert closure.max() == pytest.approx(b.peak, abs=1e-4)
+        covered = np.mean(closure >= OCCLUDING_CLOSURE) * b.lid_duration_s
+        assert covered == pytest.approx(b.duration_s, rel=2e-3)
+
+
+def test_a_sad_shot_looks_lower_than_a_happy_one_for_at_least_5_of_6_seeds():
+    t = np.arange(0.0, 600.0, 0.1)
+    lower = 0
+    for seed in range(1, 7):
+        pitch = {name: synthesize(load_builtin(name), 600.0, Streams(seed, "sh", "C"))
+                 .evaluate(t).pitch_deg.mean() for name in ("sad", "happy")}
+        lower += pitch["sad"] < pitch["happy"]
+    assert lower >= 5
+
+
+def test_the_two_lids_blink_together_within_a_few_ms_but_not_identically():
+    from usdgaze.synth.blink import SIDE_OFFSET_MAX_S, SIDE_PEAK_DIFFERENCE_MAX
+
+    motion = synthesize(load_builtin("talking"), 300.0, Streams(2, "sh", "c"))
+    t = np.arange(0.0, 300.0, 0.0005)
+    left, right = motion.blink_eyes(t)
+    assert not np.array_equal(left, right)
+    for b in motion.timeline.blinks[:20]:
+        if b.t_onset <= 0:
+            continue
+        window = (t >= b.t_onset - 0.01) & (t <= b.t_onset + b.lid_duration_s + 0.01)
+        lag = t[window][np.argmax(right[window])] - t[window][np.argmax(left[window])]
+        assert abs(lag) <= SIDE_OFFSET_MAX_S + 0.001
+        ratio = right[window].max() / left[window].max()
+        assert 1 - SIDE_PEAK_DIFFERENCE_MAX - 1e-3 <= ratio <= 1 + 1e-9

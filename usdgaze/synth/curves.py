@@ -1,17 +1,20 @@
 """Turn a timeline into continuous per-eye curves (METHOD.md sec. 3).
 
-* Moves between sequence targets are saccades on the main sequence (25 ms + 2.4 ms/deg) with
-  a skewed velocity profile (peak at 1/3 of the duration) and peak velocity kept below
-  700 deg/s.
-* Fixational micro-movement: a band-limited 1/f-like drift (a sum of sinusoids at
-  log-spaced frequencies, so it can be evaluated at any time) plus microsaccades (< 1 deg,
-  about 1.5 Hz) around each sequence's resting point.
-* Blinks: lid closure 0 (open) ... 1 (closed), closing in a quarter of the blink and opening
-  in the rest; the lid covers the pupil (closure >= 0.5) for the model's blink duration, the
-  time a tracker loses the eye; the eye turns a little nasal-down while the lid is closed.
+* Moves between resting points (each sequence's, or each fixation's inside it) are
+  saccades on the main sequence (25 ms + 2.4 ms/deg) with a skewed velocity profile (peak
+  near 1/3 of the duration), each with its own scatter of duration, skew and a slight bow
+  (decision 018), and peak velocity kept below 700 deg/s.
+* Fixational micro-movement: a 1/f-like random drift (a sum of bounded random walks,
+  Ornstein-Uhlenbeck processes with log-spaced time constants, generated on a 100 Hz grid
+  and interpolated, so it can be evaluated at any time) plus microsaccades (< 1 deg,
+  about 1.5 Hz) around each resting point.
+* Blinks: the waveform of :mod:`usdgaze.synth.blink` (one module for it and its constants):
+  lid closure 0 (open) ... 1 (closed), some blinks incomplete; the lid covers the pupil
+  (closure >= 0.5) for the model's blink duration, the time a tracker loses the eye; the eye
+  turns a little nasal-down while the lid is closed.
 * Both eyes: the same gaze offset from the reference, plus vergence on the point the
-  cyclopean gaze hits at the reference distance; final angles clamped to the oculomotor
-  range, zero torsion.
+  cyclopean gaze hits at the reference distance; final angles saturate smoothly inside the
+  oculomotor range (never on a limit), zero torsion.
 
 All of it is a pure function of the timeline and the named random streams, evaluated at any
 times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
@@ -19,6 +22,7 @@ times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, replace
 
@@ -26,7 +30,12 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.timeline import CLOSING_FRACTION, Timeline, sample_timeline
+from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform
+from usdgaze.synth.timeline import (
+    MIN_MUTUAL_RADIUS_DEG,
+    Timeline,
+    sample_timeline,
+)
 
 # Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
 MAIN_SEQUENCE_INTERCEPT_S = 0.025
@@ -39,8 +48,15 @@ PROFILE_PEAK_RATIO = 16.0 / 9.0
 BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
-_DRIFT_COMPONENTS = 16
-_DRIFT_BAND_HZ = (0.1, 10.0)
+MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
+#: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
+#: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
+DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
+DRIFT_GRID_HZ = 100.0  # drift is generated on this grid and interpolated linearly
+_DRIFT_BLOCK = 1000  # grid steps generated at once (bounded memory for long shots)
+#: after a landing, the hold inside (or outside) the threshold fades in over this long, so
+#: no sample steps instantly
+LANDING_BLEND_S = 0.02
 _CHUNK = 1 << 16
 
 
@@ -114,40 +130,54 @@ def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
     return np.maximum(main, PROFILE_PEAK_RATIO * a / PEAK_VELOCITY_LIMIT)
 
 
-def max_amplitude_deg(duration_s: float) -> float:
-    """The largest saccade that fits in ``duration_s`` on the main sequence and below the
-    velocity limit."""
-    by_main = (duration_s - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
-    by_peak = duration_s * PEAK_VELOCITY_LIMIT / PROFILE_PEAK_RATIO
-    return max(0.0, min(by_main, by_peak))
-
-
-def _reachable(position, target, available_s: float):
-    """The target, pulled toward ``position`` if a saccade to it would outlast the sequence
-    (a brief glance does not travel far); returns (target, saccade duration)."""
-    dx, dy = target[0] - position[0], target[1] - position[1]
-    amplitude = math.hypot(dx, dy)
-    limit = max_amplitude_deg(available_s)
-    if amplitude > limit > 0:
-        k = limit / amplitude
-        target = (position[0] + dx * k, position[1] + dy * k)
-        amplitude = limit
-    return target, float(saccade_duration_s(amplitude))
-
-
 def saccade_profile(u: np.ndarray) -> np.ndarray:
     """Fraction of the move done at normalised time u in [0, 1]."""
     u = np.clip(u, 0.0, 1.0)
     return u * u * (6.0 - 8.0 * u + 3.0 * u * u)
 
 
-def blink_waveform(u: np.ndarray) -> np.ndarray:
-    """Lid closure at normalised time u in [0, 1] of a blink; 0 outside."""
-    c = BLINK_CLOSING_FRACTION
-    closing = 0.5 - 0.5 * np.cos(np.pi * np.clip(u / c, 0.0, 1.0))
-    opening = 0.5 + 0.5 * np.cos(np.pi * np.clip((u - c) / (1.0 - c), 0.0, 1.0))
-    out = np.where(u < c, closing, opening)
-    return np.where((u >= 0.0) & (u <= 1.0), out, 0.0)
+# Per-saccade variation (issue 15): real saccades scatter around the main sequence, their
+# velocity profiles vary in skew, and their paths bend a little.
+#: durations scatter by a factor exp(+-DURATION_SCATTER) around the main sequence
+SACCADE_DURATION_SCATTER = 0.15
+#: the profile runs on warped time u**skew: below 1 the peak comes earlier, above later
+SACCADE_SKEW_RANGE = (0.7, 1.4)
+#: paths bow sideways by up to this share of the amplitude (a sine bump; real ~0.06)
+SACCADE_CURVATURE_MAX = 0.1
+SHAPE_STREAM = "saccade.shape"
+_SKEWS = np.linspace(SACCADE_SKEW_RANGE[0], SACCADE_SKEW_RANGE[1], 141)
+
+
+@functools.lru_cache(maxsize=1)
+def _peak_ratios() -> np.ndarray:
+    """Peak over mean velocity of the profile on warped time, per skew of :data:`_SKEWS`
+    (made on first use: start-up time matters to a per-shot command)."""
+    u = np.linspace(1e-7, 1.0, 4001)[None, :]
+    g = _SKEWS[:, None]
+    w = u**g
+    ratio = (12.0 * w * (1.0 - w) ** 2 * g * u ** (g - 1.0)).max(axis=1)
+    return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
+
+
+def shaped_move(position, target, available_s: float, u) -> tuple:
+    """A saccade from ``position`` toward ``target`` with its own shape from three uniforms
+    ``u``: (target, duration s, skew, bow). The target is pulled in when the move would
+    not fit in ``available_s``; the peak velocity stays below the limit, bow included."""
+    lo, hi = SACCADE_SKEW_RANGE
+    skew = lo * (hi / lo) ** float(u[0])
+    factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
+    bow = SACCADE_CURVATURE_MAX * (2.0 * float(u[2]) - 1.0)
+    ratio = float(np.interp(skew, _SKEWS, _peak_ratios())) * math.sqrt(1.0 + (math.pi * bow) ** 2)
+    dx, dy = target[0] - position[0], target[1] - position[1]
+    amplitude = math.hypot(dx, dy)
+    by_main = (available_s / factor - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
+    limit = max(0.0, min(by_main, available_s * PEAK_VELOCITY_LIMIT / ratio))
+    if amplitude > limit > 0:
+        k = limit / amplitude
+        target = (position[0] + dx * k, position[1] + dy * k)
+        amplitude = limit
+    main = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * amplitude
+    return target, max(main * factor, ratio * amplitude / PEAK_VELOCITY_LIMIT), skew, bow
 
 
 @dataclass(frozen=True)
@@ -161,6 +191,7 @@ class EyeCurves:
     state: np.ndarray  # (N,) indices into STATES
     offset_deg: np.ndarray  # (2, N) cyclopean gaze offset (yaw, pitch) from the reference
     upper_lid_deg: np.ndarray | None = None  # (2, N) with options.lids == "follow"
+    blink_eyes: np.ndarray | None = None  # (2, N) each lid's closure; ``blink`` is the left
 
 
 class Motion:
@@ -174,19 +205,26 @@ class Motion:
         self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
+        self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
+        self._blink_right = np.array([b.right for b in timeline.blinks], dtype=float).reshape(-1, 2)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 
     # -- construction ---------------------------------------------------------------------
 
-    def _resting_point(self, seq, threshold_deg: float) -> tuple[float, float]:
-        x, y = self._model_resting_point(seq, threshold_deg)
+    def _resting_point(self, seq, threshold_deg: float,
+                       direction_deg: float | None = None) -> tuple[float, float]:
+        x, y = self._model_resting_point(seq, threshold_deg, direction_deg)
         s = self.options.saccade_scale
         return (x * s, y * s)
 
-    def _model_resting_point(self, seq, threshold_deg: float) -> tuple[float, float]:
+    def _model_resting_point(self, seq, threshold_deg: float,
+                             direction_deg: float | None = None) -> tuple[float, float]:
+        if direction_deg is None:
+            direction_deg = seq.direction_deg
         if seq.state == SACCADE:
-            return seq.offset_deg
+            a = math.radians(direction_deg)
+            return (seq.magnitude_deg * math.cos(a), seq.magnitude_deg * math.sin(a))
         # A fixation's sampled magnitude is its RMS distance from the reference: the resting
         # point sits where drift and microsaccades on top make up that RMS, and far enough
         # inside the threshold that the micro-movement never crosses it.
@@ -194,8 +232,10 @@ class Motion:
         drift, radius = o.drift_rms_deg * o.micro_scale, o.microsaccade_radius_deg * o.micro_scale
         spread2 = drift**2 + 0.5 * radius**2
         r = math.sqrt(max(seq.magnitude_deg**2 - spread2, 0.0))
+        if seq.fixations:  # fixations inside the sequence hop on the partner's face
+            r = max(r, MIN_MUTUAL_RADIUS_DEG)
         r = min(r, max(threshold_deg - radius - 2 * drift, 0.0))
-        a = math.radians(seq.direction_deg)
+        a = math.radians(direction_deg)
         return (r * math.cos(a), r * math.sin(a))
 
     def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
@@ -203,47 +243,93 @@ class Motion:
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
         onsets, durations, sources, targets, is_gaze = [], [], [], [], []
+        shape = streams[SHAPE_STREAM]
+        shapes: list[tuple[float, float]] = []  # (skew, bow) per move
         landed = []  # per sequence: when the saccade into it ends
         position = None
+        micro_wait = None  # what is left of the wait for the next microsaccade
         for seq in self.timeline.sequences:
-            rest = self._resting_point(seq, threshold_deg)
-            start = seq.t_start
-            if position is None:
-                position = rest  # the shot opens with the gaze already there
-                move_end = start
-                landed.append(start)
-            else:
-                rest, d = _reachable(position, rest, seq.t_end - seq.t_start)
-                onsets.append(start)
-                durations.append(d)
-                sources.append(position)
-                targets.append(rest)
-                is_gaze.append(True)
-                position = rest
-                move_end = start + d
-                landed.append(move_end)
-            if o.microsaccade_rate_hz > 0:
-                t = move_end + 0.15
-                while True:
-                    t += -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
-                    if t > seq.t_end - 0.1:
-                        break
-                    # A new point inside a disc around the resting point (sqrt: uniform area).
-                    radius = (o.microsaccade_radius_deg * o.micro_scale
-                              * math.sqrt(micro_points.uniform()))
-                    angle = 2.0 * math.pi * micro_points.uniform()
-                    point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
-                    amplitude = math.hypot(point[0] - position[0], point[1] - position[1])
-                    duration = float(saccade_duration_s(amplitude))
-                    onsets.append(t)
-                    durations.append(duration)
+            # one resting point per sequence (version-1 models), or its fixations
+            windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
+                       if not seq.fixations else
+                       [(t0, self._resting_point(seq, threshold_deg, a)) for t0, a in seq.fixations])
+            for w, (start, rest) in enumerate(windows):
+                end = windows[w + 1][0] if w + 1 < len(windows) else seq.t_end
+                if position is None:
+                    position = rest  # the shot opens with the gaze already there
+                    move_end = start
+                else:
+                    rest, d, skew, bow = shaped_move(position, rest, end - start,
+                                                     shape.uniforms(3))
+                    shapes.append((skew, bow))
+                    onsets.append(start)
+                    durations.append(d)
                     sources.append(position)
-                    targets.append(point)
-                    # refractory period: the next microsaccade starts after this one ends
-                    t += duration + MICROSACCADE_REFRACTORY_S
-                    is_gaze.append(False)
-                    position = point
-        first = self._resting_point(self.timeline.sequences[0], threshold_deg)
+                    targets.append(rest)
+                    is_gaze.append(True)
+                    position = rest
+                    move_end = start + d
+                if w == 0:
+                    landed.append(move_end)
+                if not seq.fixations:  # one resting point: the 0.1.0 margins, per sequence
+                    position, _ = self._microsaccades(
+                        position, rest, move_end + 0.15, end - 0.1, None, micro_times,
+                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                        shapes)
+                else:  # fixations inside: one Poisson clock over all their free time
+                    position, micro_wait = self._microsaccades(
+                        position, rest, move_end + MICROSACCADE_REFRACTORY_S,
+                        end - MICROSACCADE_END_MARGIN_S, micro_wait, micro_times,
+                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                        shapes)
+        first = self._resting_point(self.timeline.sequences[0], threshold_deg,
+                                    *self._first_direction())
+        self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
+                           threshold_deg)
+        self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
+
+    def _first_direction(self) -> tuple:
+        seq = self.timeline.sequences[0]
+        return (seq.fixations[0][1],) if seq.fixations else ()
+
+    def _microsaccades(self, position, rest, start: float, end: float, wait, micro_times,
+                       micro_points, onsets, durations, sources, targets, is_gaze, shape,
+                       shapes):
+        """Microsaccades around ``rest`` starting inside ``[start, end]``, a Poisson process
+        at the option's rate over the free time; ``wait`` is what is left of the wait
+        from an earlier stretch (None: draw afresh). Returns (position, wait left)."""
+        o = self.options
+        if o.microsaccade_rate_hz > 0:
+            t = start
+            while True:
+                if wait is None:
+                    wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+                if t + wait > end:
+                    wait -= max(0.0, end - t)
+                    break
+                t += wait
+                wait = None
+                # A new point inside a disc around the resting point (sqrt: uniform area).
+                radius = (o.microsaccade_radius_deg * o.micro_scale
+                          * math.sqrt(micro_points.uniform()))
+                angle = 2.0 * math.pi * micro_points.uniform()
+                point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
+                point, duration, skew, bow = shaped_move(position, point, math.inf,
+                                                         shape.uniforms(3))
+                shapes.append((skew, bow))
+                onsets.append(t)
+                durations.append(duration)
+                sources.append(position)
+                targets.append(point)
+                # refractory period: the next microsaccade starts after this one ends
+                t += duration + MICROSACCADE_REFRACTORY_S
+                is_gaze.append(False)
+                position = point
+        return position, wait
+
+    def _finish_moves(self, first, onsets, durations, sources, targets, is_gaze, landed,
+                      threshold_deg: float) -> None:
+        o = self.options
         self._start = np.asarray(first, dtype=float)
         self._move_onsets = np.asarray(onsets, dtype=float)
         self._move_durations = np.asarray(durations, dtype=float)
@@ -260,17 +346,40 @@ class Motion:
         self._aversion_radius = 1.01 * threshold_deg * o.saccade_scale
 
     def _build_drift(self, streams: Streams) -> None:
+        """Drift on a grid over the timeline: per axis, a sum of OU processes (exact AR(1)
+        steps) started in their stationary state; ``drift_rms_deg`` is the 2-D RMS."""
         s = streams["drift"]
-        k = _DRIFT_COMPONENTS
-        lo, hi = _DRIFT_BAND_HZ
-        # Log-spaced frequencies (jittered inside their band) with equal amplitudes: equal
-        # power per octave, i.e. a 1/f spectrum across the band.
-        edges = np.geomspace(lo, hi, k + 1)
-        u = s.uniforms(2 * k + 2 * k).reshape(4, k)
-        self._drift_freq = np.stack([edges[:-1] * (edges[1:] / edges[:-1]) ** u[0],
-                                     edges[:-1] * (edges[1:] / edges[:-1]) ** u[1]])
-        self._drift_phase = 2.0 * np.pi * u[2:4]
-        self._drift_amp = self.options.drift_rms_deg * self.options.micro_scale / math.sqrt(k)
+        rms = self.options.drift_rms_deg * self.options.micro_scale
+        end = max(self.timeline.duration_s, max((q.t_end for q in self.timeline.sequences),
+                                                default=0.0))
+        n = int(math.ceil(end * DRIFT_GRID_HZ)) + 2
+        self._drift_grid = np.zeros((2, n), dtype=np.float32)
+        if rms == 0.0:
+            return
+        dt = 1.0 / DRIFT_GRID_HZ
+        tau = np.repeat(np.asarray(DRIFT_TIME_CONSTANTS_S), 2)  # (yaw, pitch) per constant
+        a = np.exp(-dt / tau)[:, None]
+        sigma = rms / math.sqrt(2.0 * len(DRIFT_TIME_CONSTANTS_S))  # per axis, per process
+        state = s.normals(tau.size) * sigma
+        steps = np.arange(1, _DRIFT_BLOCK + 1)
+        for b in range(0, n, _DRIFT_BLOCK):
+            m = min(_DRIFT_BLOCK, n - b)
+            w = s.normals(tau.size * m).reshape(tau.size, m) * (sigma * np.sqrt(1.0 - a * a))
+            # x_i = a^i (x_0 + sum_{j<=i} a^-j w_j), exact and O(m); a^-m stays finite
+            pw = a ** steps[None, :m]
+            x = pw * (state[:, None] + np.cumsum(w / pw, axis=1))
+            state = x[:, -1]
+            self._drift_grid[0, b:b + m] = x[0::2].sum(axis=0)
+            self._drift_grid[1, b:b + m] = x[1::2].sum(axis=0)
+
+    def drift(self, t: np.ndarray) -> np.ndarray:
+        """Drift (yaw, pitch) at times ``t``, shape (2, N)."""
+        t = np.asarray(t, dtype=float)
+        i = t * DRIFT_GRID_HZ
+        k = np.clip(np.floor(i).astype(np.int64), 0, self._drift_grid.shape[1] - 2)
+        f = np.clip(i - k, 0.0, 1.0)
+        g = self._drift_grid.astype(float)
+        return g[:, k] * (1.0 - f) + g[:, k + 1] * f
 
     # -- queries ---------------------------------------------------------------------------
 
@@ -287,9 +396,10 @@ class Motion:
         # every move: gaze saccades and microsaccades (a 0.5 deg jump inside one frame
         # would otherwise be smoothed over the frame)
         on = self._move_onsets
-        parts = [on, on + self._move_durations, self._blink_onsets,
-                 self._blink_onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
-                 self._blink_onsets + self._blink_durations]
+        parts = [on, on + self._move_durations]
+        for onsets in (self._blink_onsets, self._blink_onsets + self._blink_right[:, 0]):
+            parts += [onsets, onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
+                      onsets + self._blink_durations]
         return sorted_unique(np.concatenate(parts))
 
     def offset(self, t: np.ndarray) -> np.ndarray:
@@ -308,27 +418,50 @@ class Motion:
             i = idx[moving]
             dur = self._move_durations[i]
             u = np.where(dur > 0, (t[moving] - self._move_onsets[i]) / np.where(dur > 0, dur, 1), 1)
-            frac = saccade_profile(u)
+            skew, bow = self._move_shapes[i, 0], self._move_shapes[i, 1]
+            frac = saccade_profile(np.clip(u, 0.0, 1.0) ** skew)
             src, dst = self._move_sources[i], self._move_targets[i]
-            pos[:, moving] = (src + (dst - src) * frac[:, None]).T
-        phase = 2.0 * np.pi * self._drift_freq[:, :, None] * t[None, None, :]
-        drift = np.cos(phase + self._drift_phase[:, :, None]).sum(axis=1) * self._drift_amp
-        pos = pos + drift
+            d = dst - src
+            side = np.stack([-d[:, 1], d[:, 0]], axis=1)  # the path bows sideways
+            path = src + d * frac[:, None] + side * (bow * np.sin(np.pi * frac))[:, None]
+            pos[:, moving] = path.T
+        pos = pos + self.drift(t)
         k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
-        landed = t >= self._landed[k]
+        since = t - self._landed[k]
+        landed = since >= 0.0
+        fade = np.clip(since / LANDING_BLEND_S, 0.0, 1.0)  # no instant step at a landing
         hold = (self._seq_states[k] == FIXATION) & landed
         if hold.any():
             r = np.hypot(pos[0, hold], pos[1, hold])
             scale = np.minimum(1.0, self._fixation_radius / np.maximum(r, 1e-12))
-            pos[:, hold] *= scale
+            pos[:, hold] *= 1.0 + (scale - 1.0) * fade[hold]
         away = (self._seq_states[k] == SACCADE) & landed
         if away.any():
             r = np.hypot(pos[0, away], pos[1, away])
             scale = np.maximum(1.0, self._aversion_radius / np.maximum(r, 1e-12))
-            pos[:, away] *= scale
+            pos[:, away] *= 1.0 + (scale - 1.0) * fade[away]
         return pos
 
+    def blink_eyes(self, t: np.ndarray) -> np.ndarray:
+        """Both lids' closure (left, right), shape (2, N): the right lid a few ms off the
+        left and closing a little less or more (:mod:`usdgaze.synth.blink`)."""
+        t = np.asarray(t, dtype=float)
+        left = self.blink(t)
+        if not self._blink_onsets.size:
+            return np.stack([left, left])
+        shift, factor = self._blink_right[:, 0], self._blink_right[:, 1]
+        onsets = self._blink_onsets + shift
+        idx = np.searchsorted(onsets, t, side="right") - 1
+        valid = idx >= 0
+        i = np.where(valid, idx, 0)
+        u = (t - onsets[i]) / self._blink_durations[i]
+        right = np.where(valid, blink_waveform(u, self._blink_peaks[i] * factor[i]), 0.0)
+        if self.options.blink_scale != 1.0:
+            right = right * self.options.blink_scale
+        return np.stack([left, right])
+
     def blink(self, t: np.ndarray) -> np.ndarray:
+        """The left lid's closure (the reference lid: state, tracker loss), shape (N,)."""
         t = np.asarray(t, dtype=float)
         if not self._blink_onsets.size:
             return np.zeros(t.size)
@@ -336,7 +469,7 @@ class Motion:
         valid = idx >= 0
         i = np.where(valid, idx, 0)
         u = (t - self._blink_onsets[i]) / self._blink_durations[i]
-        closure = np.where(valid, blink_waveform(u), 0.0)
+        closure = np.where(valid, blink_waveform(u, self._blink_peaks[i]), 0.0)
         return closure * self.options.blink_scale if self.options.blink_scale != 1.0 else closure
 
     def state(self, t: np.ndarray, blink: np.ndarray) -> np.ndarray:
@@ -348,6 +481,8 @@ class Motion:
         self.timeline = replace(self.timeline, blinks=list(blinks))
         self._blink_onsets = np.array([b.t_onset for b in blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in blinks], dtype=float)
+        self._blink_peaks = np.array([b.peak for b in blinks], dtype=float)
+        self._blink_right = np.array([b.right for b in blinks], dtype=float).reshape(-1, 2)
 
     def evaluate(self, t: np.ndarray, reference=None) -> EyeCurves:
         """Both eyes' final head-space angles, the lids and the state at times ``t`` (s).
@@ -359,7 +494,8 @@ class Motion:
         t = np.asarray(t, dtype=float)
         o = self.options
         offset = self.offset(t)
-        blink = self.blink(t)
+        lids_closure = self.blink_eyes(t)
+        blink = lids_closure[0]
         if reference is None:
             yaw, pitch = vergence_angles(offset[0], offset[1], o.interocular_mm * 1e-3,
                                          o.reference_distance_m)
@@ -367,12 +503,33 @@ class Motion:
             yaw, pitch = reference.eye_angles(offset)
         # Nasal-down turn while the lid closes: the nose is toward -yaw for the left eye
         # (which sits at +X, the character's left) and toward +yaw for the right eye.
-        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * blink
-        pitch = pitch - o.blink_down_deg * blink
-        yaw = np.clip(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
-        pitch = np.clip(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
-        upper = lids.upper_lid(pitch, blink, o) if o.lids == "follow" else None
-        return EyeCurves(t, yaw, pitch, blink, self.state(t, blink), offset, upper)
+        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * lids_closure
+        pitch = pitch - o.blink_down_deg * lids_closure
+        yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
+        pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
+        upper = lids.upper_lid(pitch, lids_closure, o) if o.lids == "follow" else None
+        return EyeCurves(t, yaw, pitch, blink, self.state(t, lids_closure.max(axis=0)), offset,
+                         upper, lids_closure)
+
+
+#: the oculomotor range saturates smoothly over this last stretch before each limit
+SOFT_LIMIT_KNEE_DEG = 5.0
+#: the saturation approaches the limit to this share of the knee, never reaching it
+_SOFT_LIMIT_REACH = 0.98
+
+
+def soft_limit(angle: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Angles inside ``(low, high)``: unchanged up to :data:`SOFT_LIMIT_KNEE_DEG` before a
+    limit, then an exponential saturation, continuous with continuous slope, that stays
+    ``0.02 x knee`` inside it (an eye does not stop dead at its range, and no sample sits
+    exactly on a limit)."""
+    knee = min(SOFT_LIMIT_KNEE_DEG, 0.25 * (high - low))
+    a = np.asarray(angle, dtype=float)
+    hi_k, lo_k = high - knee, low + knee
+    with np.errstate(over="ignore"):
+        up = hi_k + _SOFT_LIMIT_REACH * knee * -np.expm1(-(a - hi_k) / (_SOFT_LIMIT_REACH * knee))
+        down = lo_k - _SOFT_LIMIT_REACH * knee * -np.expm1((a - lo_k) / (_SOFT_LIMIT_REACH * knee))
+    return np.where(a > hi_k, up, np.where(a < lo_k, down, a))
 
 
 def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
