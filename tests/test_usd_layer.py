@@ -1,4 +1,4 @@
-"""The written layer, read back through pxr: the USD contract of DESIGN.md."""
+"""The written layer, read back through pxr: the USD contract of docs/design.md."""
 
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ def bridge_blinks(sequences) -> list[tuple[int, dict[str, float]]]:
     """The fitting view of one recording's sequences (decision 006).
 
     In synthesis a blink interrupts the running gaze sequence, which resumes after it
-    (METHOD.md sec. 2). So a blink between two sequences of the same state does not end
+    (docs/method.md sec. 2). So a blink between two sequences of the same state does not end
     that sequence: the two merge into one spanning the blink, and the blink is kept for the
     blink chains only (``chain: 0``). A blink between different states stays in the state
     chain, and each neighbour extends to the blink's midpoint.

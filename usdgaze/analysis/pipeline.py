@@ -7,7 +7,7 @@
   gaze vector; the reference is a fixed point (the partner's eyes), the recording's median
   gaze, or the previous node (free viewing).
 * θ ≥ threshold (2°) is a saccade node, below it a fixation node; runs of one state merge
-  into a sequence, which carries its element values (METHOD.md sec. 2).
+  into a sequence, which carries its element values (docs/method.md sec. 2).
 * Where the tracker rate allows (≥ 200 Hz), edges are refined at sample level
   (``usdgaze.analysis.events``), so events are timed better than one node.
 
@@ -162,7 +162,7 @@ def _median(values: np.ndarray) -> float:
 
 
 def direction_deg(d_yaw: float, d_pitch: float) -> float:
-    """0 deg = toward the subject's left, 90 deg = up (METHOD.md sec. 2)."""
+    """0 deg = toward the subject's left, 90 deg = up (docs/method.md sec. 2)."""
     return math.degrees(math.atan2(d_pitch, d_yaw)) % 360.0
 
 

@@ -2,7 +2,7 @@
 
 A plain, Tobii-like fixation detector, kept apart from the synthesis code on purpose: it
 knows nothing of sequences, timelines or models, only samples (time, per-eye yaw / pitch,
-blink). It is the way the conversation fixation lists were made (METHOD.md sec. 6):
+blink). It is the way the conversation fixation lists were made (docs/method.md sec. 6):
 
 * cyclopean gaze = the mean of the two eyes' yaw and pitch;
 * a sample is lost while the lid covers the pupil (blink >= 0.5);

@@ -1,6 +1,6 @@
 """A gaze recording in degrees, the common form every tracker reader returns.
 
-Convention (METHOD.md sec. 2 and the generic CSV): ``x`` positive toward the subject's
+Convention (docs/method.md sec. 2 and the generic CSV): ``x`` positive toward the subject's
 right, ``y`` positive up, degrees of visual angle from the screen or scene centre; ``t`` in
 seconds. Analysis turns ``x`` into yaw (positive toward the subject's left) itself.
 """

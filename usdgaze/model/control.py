@@ -1,4 +1,4 @@
-"""Emotion control beyond the paper (METHOD.md sec. 4): intensity, talking / listening
+"""Emotion control beyond the paper (docs/method.md sec. 4): intensity, talking / listening
 modes, per-character individuality and emotion timelines, as models made from models.
 
 Every control is a log-linear combination of fitted models, row by row:

@@ -2,7 +2,7 @@
 
 Input is plain data: per recording segment, the list of its sequences as
 ``(state, {element: value})``. Counts become probabilities with additive (Dirichlet)
-smoothing toward the element's marginal distribution (METHOD.md sec. 2):
+smoothing toward the element's marginal distribution (docs/method.md sec. 2):
 
     row_l(m) = (c_lm + α p_m) / (n_l + α),
 
@@ -37,7 +37,7 @@ def log_edges(start: float, n: int, factor: float = 2.0) -> tuple[float, ...]:
     return tuple(start * factor**k for k in range(n + 1))
 
 
-#: METHOD.md sec. 2 defaults; all configurable and stored in the model file.
+#: docs/method.md sec. 2 defaults; all configurable and stored in the model file.
 DEFAULT_CLASSES: dict[tuple[str, str], ClassSpec] = {
     ("saccade", "magnitude_deg"): ClassSpec((2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 9.0, 11.0, 16.0, 24.0, 35.0), "linear"),
     ("saccade", "direction_deg"): ClassSpec(tuple(-22.5 + 45.0 * k for k in range(9)), "circular"),

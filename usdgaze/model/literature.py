@@ -1,4 +1,4 @@
-"""Build the built-in models from published numbers (METHOD.md sec. 5).
+"""Build the built-in models from published numbers (docs/method.md sec. 5).
 
 These models stand in until models fitted on real recordings replace them. Every number
 below carries its source; ``(V)`` read in the primary source, ``(S)`` second-hand (code or a
@@ -53,7 +53,7 @@ BLINKS_PER_MIN_REST = 17.0
 BLINK_DURATION_MEDIAN_S = 0.1  # assumption: half of 200 ms, the middle of 100-400 ms
 BLINK_DURATION_SIGMA = 0.35  # assumption: keeps ~95 % of blinks inside 100-400 ms
 
-# Class edges, METHOD.md sec. 2 defaults (the last edge caps the open last class).
+# Class edges, docs/method.md sec. 2 defaults (the last edge caps the open last class).
 SACCADE_MAGNITUDE_EDGES = (2.0, 4.0, 7.0, 11.0, 16.0, 24.0, 35.0)  # 35 = practical yaw range
 DIRECTION_EDGES = tuple(-22.5 + 45.0 * k for k in range(9))
 FIXATION_MAGNITUDE_EDGES = (0.0, 0.5, 1.0, 1.5, 2.0)  # below the 2 deg threshold by definition
@@ -347,7 +347,7 @@ def build(recipe: Recipe) -> MarkovModel:
         provenance={
             "source": "literature",
             "built_by": "python -m usdgaze.model.literature",
-            "fitted_on": "none: published statistics (METHOD.md sec. 5)",
+            "fitted_on": "none: published statistics (docs/method.md sec. 5)",
             "emotion_labelled_data": False,
             "notes": list(recipe.notes),
             "references": sorted(REFERENCES.values()),

@@ -1,6 +1,6 @@
 """The paper's first-order Markov model of eye movement, as plain data and numpy.
 
-A model has two layers of chains (Iwao et al., sec. 3; METHOD.md sec. 1-2):
+A model has two layers of chains (Iwao et al., sec. 3; docs/method.md sec. 1-2):
 
 * the *state chain* over sequences: initial probabilities and a transition matrix over the
   states ``saccade`` (gaze averted from the reference), ``fixation`` (fixational

@@ -1,4 +1,4 @@
-"""Rig profiles: how the usdgaze:* channels land on a rig (DESIGN.md, "Rig profiles").
+"""Rig profiles: how the usdgaze:* channels land on a rig (docs/design.md, "Rig profiles").
 
 No pxr here. A profile is a JSON file checked against ``schemas/rig_profile.schema.json``
 and then for what the schema cannot say (mode-specific keys, axes that make a frame). The

@@ -1,4 +1,4 @@
-"""Turn a timeline into continuous per-eye curves (METHOD.md sec. 3).
+"""Turn a timeline into continuous per-eye curves (docs/method.md sec. 3).
 
 * Moves between resting points (each sequence's, or each fixation's inside it) are
   saccades on the main sequence (25 ms + 2.4 ms/deg) with a skewed velocity profile (peak

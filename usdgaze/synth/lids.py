@@ -1,4 +1,4 @@
-"""Lid coupling (METHOD.md sec. 4; docs/decisions/011-lids.md).
+"""Lid coupling (docs/method.md sec. 4; docs/decisions/011-lids.md).
 
 * The upper lid follows the eye's pitch: ``usdgaze:upperLid`` is the upper-lid margin's
   rotation about the eye centre in degrees from its neutral open position (straight-ahead

@@ -1,6 +1,6 @@
 """A moving reference: the look-at target in head space, sample by sample (no pxr here).
 
-Head axes are (L, U, F): the character's left, up and facing (DESIGN.md; decision 008). The
+Head axes are (L, U, F): the character's left, up and facing (docs/design.md; decision 008). The
 reference direction is the target seen from the point between the eyes; the Markov gaze
 offset is added to it (yaw and pitch, degrees), and both eyes converge on the point at the
 target's distance along that direction, so with a zero offset each eye looks exactly at the

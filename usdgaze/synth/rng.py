@@ -1,4 +1,4 @@
-"""Reproducible random streams, one per purpose (DESIGN.md "Reproducibility").
+"""Reproducible random streams, one per purpose (docs/design.md "Reproducibility").
 
 Each stream is a PCG64 generator seeded through ``SeedSequence`` with a key made by sha256
 from (seed, shot, character, stream name), so adding a character or a stream never changes

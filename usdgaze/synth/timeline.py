@@ -3,7 +3,7 @@
 Gaze sequences alternate by the state chain watched at its gaze states (saccade = gaze held
 away from the reference, fixation = resting near it; a transition through a blink counts as
 the gaze state that follows it). Blinks come from the blink interval chain (onset to onset)
-and the blink duration chain, and interrupt whichever sequence runs (METHOD.md sec. 2).
+and the blink duration chain, and interrupt whichever sequence runs (docs/method.md sec. 2).
 Every element walks its own class chain over successive occurrences of its state.
 """
 

@@ -1,4 +1,4 @@
-"""The gaze-layer contract shared by the writer and every reader (DESIGN.md, no pxr here).
+"""The gaze-layer contract shared by the writer and every reader (docs/design.md, no pxr here).
 
 ``samplesSha256`` is the sha256 of the written samples in this order: for each eye prim
 (left, then right), for each channel in :data:`HASHED_CHANNELS`: the attribute name in

@@ -1,4 +1,4 @@
-"""Gaze layers over a character asset, through a rig profile (DESIGN.md, "Rig profiles").
+"""Gaze layers over a character asset, through a rig profile (docs/design.md, "Rig profiles").
 
 :func:`prepare_rig` opens the asset and checks everything the profile needs (eye prims,
 their xform ops, the Skeleton, joints, blend shapes) before any synthesis; the

@@ -1,4 +1,4 @@
-"""Write gaze layers through the Sdf API, atomically (DESIGN.md, "The USD contract")."""
+"""Write gaze layers through the Sdf API, atomically (docs/design.md, "The USD contract")."""
 
 from __future__ import annotations
 
