@@ -230,8 +230,25 @@ def test_a_batch_on_a_full_disk_fails_that_shot_with_4_and_keeps_the_others(tmp_
     assert status["small"]["status"] == "generated"
     assert status["large"]["status"] == "failed" and status["large"]["exit_code"] == 4
     assert valid_layer(tmp_path / "out" / "small" / "small_Character_gaze.usda")
-    assert not (tmp_path / "out" / "large" / "large_Character_gaze.usda").exists()
+    assert not (tmp_path / "out" / "large").exists()  # nor the folder the failed shot made
     assert temporaries(tmp_path) == []
+
+
+@pytest.mark.parametrize("command", ["render", "farm"])
+def test_a_write_failing_like_a_full_disk_leaves_no_new_output_folder(command, tmp_path):
+    """Issue 18, class 10: a command that fails before its first whole output removes the
+    folders it created (only those, and only when empty)."""
+    layer = tmp_path / "sh010.usda"
+    assert subprocess.run(gen_args(layer), capture_output=True).returncode == 0
+    manifest = a_manifest(tmp_path, [{"name": "sh010", "seed": 1}])
+    out = tmp_path / "new" / "deeper"
+    args = {"render": ["render", str(layer), "-o", str(out), "--size", "960x540"],
+            "farm": ["farm", str(manifest), "-o", str(out)]}[command]
+    proc = subprocess.run([installed_script(), *args], capture_output=True, text=True,
+                          preexec_fn=_limit_file_size(200), timeout=300)
+    assert proc.returncode == 4, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "new").exists()
 
 
 @contextmanager
