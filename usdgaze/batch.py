@@ -151,12 +151,27 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     file, shot length), so no shot fails later for a reason the manifest already shows.
     ``output_root`` (an operator's choice, e.g. a farm job parameter) replaces the manifest's
     own; outputs must still stay inside it."""
-    from usdgaze.io.manifest_file import read_manifest_data
-    from usdgaze.model.builtin import BUILTIN_NAMES
-    from usdgaze.io.paths import check_output_name
-    from usdgaze.shot import FrameRate, check_prim_name, parse_frames
-
     path = Path(path)
+    data = _checked_data(path)
+    # absolute (not resolved: a symlinked output folder stays as the user named it)
+    base = Path(os.path.abspath(path.parent))
+    manifest = Manifest(path, _output_root(path, data, base, output_root))
+    seen_shots: set[str] = set()
+    outputs: set[str] = set()
+    for k, shot in enumerate(data["shots"]):
+        where = f"{path}: shots[{k}] ({shown_value(shot.get('name', '?'), 60)})"
+        _add_shot(manifest, data, shot, where, base, seen_shots, outputs)
+    try:
+        manifest.check_writes()
+    except UsageError as exc:
+        raise InputError(str(exc)) from None
+    return manifest
+
+
+def _checked_data(path: Path) -> dict:
+    """The manifest's data, read and checked against its schema."""
+    from usdgaze.io.manifest_file import read_manifest_data
+
     data, locate = read_manifest_data(path)
     if not isinstance(data, dict):
         raise InputError(f"{path}: a manifest must be a mapping with 'version' and 'shots'")
@@ -167,117 +182,126 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     if problems:
         raise InputError(f"{path}: {problems[0]}" + (f" (and {len(problems) - 1} more)"
                                                       if len(problems) > 1 else ""))
-    # absolute (not resolved: a symlinked output folder stays as the user named it)
-    base = Path(os.path.abspath(path.parent))
-    if output_root:
-        root = Path(os.path.abspath(base / output_root))  # relative: to the manifest too
-    else:
-        root_text = data.get("output_root", ".")
-        if os.path.isabs(root_text):
-            raise InputError(f"{path}: output_root '{root_text}' must be relative to the manifest")
-        root = Path(os.path.abspath(base / root_text))
-        if not _inside(base, root):
-            raise InputError(f"{path}: output_root '{root_text}' leaves the manifest's folder")
+    return data
+
+
+def _output_root(path: Path, data: dict, base: Path, override: str | None) -> Path:
+    if override:
+        return Path(os.path.abspath(base / override))  # relative: to the manifest too
+    root_text = data.get("output_root", ".")
+    if os.path.isabs(root_text):
+        raise InputError(f"{path}: output_root '{root_text}' must be relative to the manifest")
+    root = Path(os.path.abspath(base / root_text))
+    if not _inside(base, root):
+        raise InputError(f"{path}: output_root '{root_text}' leaves the manifest's folder")
+    return root
+
+
+def _add_shot(manifest: Manifest, data: dict, shot: dict, where: str, base: Path,
+              seen_shots: set[str], outputs: set[str]) -> None:
+    """One manifest shot, checked, as one job per character."""
+    from usdgaze.model.builtin import BUILTIN_NAMES
+    from usdgaze.shot import FrameRate, check_prim_name, parse_frames
+
+    name = shot["name"]
+    try:
+        check_prim_name(name, "shot")  # the schema's pattern lets "sh010\n" through
+    except UsageError as exc:
+        raise InputError(f"{where}: {str(exc).replace('--shot: ', 'name: ')}") from None
+    if name.casefold() in seen_shots:
+        raise InputError(f"{where}: duplicate shot name '{name}' (shot names that differ "
+                         "only in case are one folder on case-insensitive storage)")
+    seen_shots.add(name.casefold())
     defaults = data.get("defaults", {})
-    template = data.get("output", DEFAULT_TEMPLATE)
-    manifest = Manifest(path, root)
-    seen_shots: set[str] = set()
-    outputs: set[str] = set()
-    for k, shot in enumerate(data["shots"]):
-        where = f"{path}: shots[{k}] ({shown_value(shot.get('name', '?'), 60)})"
-        name = shot["name"]
+    merged = {**defaults, **shot}
+    try:
+        frames = parse_frames(str(merged.get("frames", "")))
+        fps = FrameRate.parse(str(merged.get("fps", "")))
+    except UsageError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    model_path = merged.get("model")
+    emotion = merged.get("emotion", "")
+    if model_path:
+        model_path = _reference(model_path, base, manifest, where, "model file")
+    elif emotion not in BUILTIN_NAMES and not (not emotion and "emotion_timeline" in merged):
+        raise InputError(f"{where}: unknown emotion '{shown_value(emotion)}'; built-in "
+                         f"models are: {', '.join(BUILTIN_NAMES)} (or give 'model')")
+    seed = _shot_seed(data, shot, where)
+    # a shot's own timeline replaces the emotion and intensity it would inherit
+    inherited = {"intensity"} if "emotion_timeline" in shot else set()
+    if "emotion_timeline" in merged and "emotion" not in shot and "model" not in shot:
+        emotion, model_path = "", None
+    controls = tuple((key, merged[key]) for key in CONTROL_KEYS if key in merged
+                     and not (key in inherited and key not in shot))
+    stage = merged.get("target_stage")
+    if stage is not None:
+        stage = _reference(stage, base, manifest, where, "target stage")
+    names = set()
+    for char in shot.get("characters") or [{"name": "Character"}]:
+        cname = char["name"]
+        if cname in names:
+            raise InputError(f"{where}: duplicate character '{cname}'")
+        names.add(cname)
         try:
-            check_prim_name(name, "shot")  # the schema's pattern lets "sh010\n" through
-        except UsageError as exc:
-            raise InputError(f"{where}: {str(exc).replace('--shot: ', 'name: ')}") from None
-        if name.casefold() in seen_shots:
-            raise InputError(f"{where}: duplicate shot name '{name}' (shot names that differ "
-                             "only in case are one folder on case-insensitive storage)")
-        seen_shots.add(name.casefold())
-        merged = {**defaults, **shot}
-        try:
-            frames = parse_frames(str(merged.get("frames", "")))
-            fps = FrameRate.parse(str(merged.get("fps", "")))
+            check_prim_name(cname, "character")
         except UsageError as exc:
             raise InputError(f"{where}: {exc}") from None
-        model_path = merged.get("model")
-        emotion = merged.get("emotion", "")
-        if model_path:
-            model_path = _reference(model_path, base, manifest, where, "model file")
-        elif emotion not in BUILTIN_NAMES and not (not emotion and "emotion_timeline" in merged):
-            raise InputError(f"{where}: unknown emotion '{shown_value(emotion)}'; built-in "
-                             f"models are: {', '.join(BUILTIN_NAMES)} (or give 'model')")
-        if "seed" in shot:
-            seed = shot["seed"]
-        elif "seed" in data:
-            seed = derived_seed(data["seed"], name)
-        elif "seed" in defaults:
-            seed = defaults["seed"]
-        else:
-            raise InputError(f"{where}: no seed (give the shot a seed, or the manifest one)")
-        characters = shot.get("characters") or [{"name": "Character"}]
-        names = set()
-        for char in characters:
-            cname = char["name"]
-            if cname in names:
-                raise InputError(f"{where}: duplicate character '{cname}'")
-            names.add(cname)
-            try:
-                check_prim_name(cname, "character")
-            except UsageError as exc:
-                raise InputError(f"{where}: {exc}") from None
-            asset, rig, eyes = _character_rig(char, base, manifest, f"{where}: {cname}")
-            tmpl = shot.get("output", template)
-            fields = re.findall(r"\{[^{}]*\}", tmpl)
-            if any(f not in ("{shot}", "{character}") for f in fields) or \
-                    re.sub(r"\{(shot|character)\}", "", tmpl).count("{") or \
-                    re.sub(r"\{(shot|character)\}", "", tmpl).count("}"):
-                raise InputError(f"{where}: output template '{tmpl}' may use only {{shot}} "
-                                 "and {character}")
-            rel = tmpl.replace("{shot}", name).replace("{character}", cname)
-            try:
-                check_output_name(f"{where}: output", rel)
-            except UsageError as exc:
-                raise InputError(str(exc)) from None
-            if any(part.startswith(".") for part in Path(rel).parts):
-                raise InputError(f"{where}: output '{shown_value(rel, 80)}' is hidden (a name "
-                                 "starting with '.')")
-            if os.path.isabs(rel) or ".." in Path(rel).parts:
-                raise InputError(f"{where}: output '{rel}' must stay inside output_root")
-            out = root / rel
-            if not _inside(root, out) or (out.parent.exists() and not _inside(root, out.parent)):
-                raise InputError(f"{where}: output '{rel}' leaves output_root (a symlink?)")
-            if out.suffix not in (".usd", ".usda", ".usdc"):  # .usd: crate, as USD writes it
-                raise InputError(f"{where}: output '{rel}' must end in .usd, .usda or .usdc")
-            folded = str(out).casefold()
-            if folded in outputs:
-                raise InputError(f"{where}: output '{rel}' is written by two shots (names "
-                                 "that differ only in case are one file on case-insensitive "
-                                 "storage)")
-            outputs.add(folded)
-            # a shot's own timeline replaces the emotion and intensity it would inherit
-            inherited = {"intensity"} if "emotion_timeline" in shot else set()
-            if "emotion_timeline" in merged and "emotion" not in shot and "model" not in shot:
-                emotion, model_path = "", None
-            controls = tuple((key, merged[key]) for key in CONTROL_KEYS if key in merged
-                             and not (key in inherited and key not in shot))
-            target = char.get("target")
-            stage = merged.get("target_stage")
-            if stage is not None:
-                stage = _reference(stage, base, manifest, where, "target stage")
-            if stage is not None and target is None and asset is None:
-                stage = None  # a shot stage for other characters' targets
-            job = ShotJob(name, cname, int(seed), emotion, model_path, frames, fps.text,
-                          merged.get("initial_state"), str(out), asset, rig, eyes, controls,
-                          target, stage if target else None)
-            _check_job(job, where)
-            manifest.jobs.append(job)
-            manifest.output_labels.append(f"{where}: output")
+        asset, rig, eyes = _character_rig(char, base, manifest, f"{where}: {cname}")
+        out = _output_path(shot.get("output", data.get("output", DEFAULT_TEMPLATE)), name,
+                           cname, manifest.output_root, where, outputs)
+        target = char.get("target")
+        job = ShotJob(name, cname, int(seed), emotion, model_path, frames, fps.text,
+                      merged.get("initial_state"), str(out), asset, rig, eyes, controls,
+                      target, stage if target else None)  # the stage is for targets only
+        _check_job(job, where)
+        manifest.jobs.append(job)
+        manifest.output_labels.append(f"{where}: output")
+
+
+def _shot_seed(data: dict, shot: dict, where: str) -> int:
+    if "seed" in shot:
+        return shot["seed"]
+    if "seed" in data:
+        return derived_seed(data["seed"], shot["name"])
+    if "seed" in data.get("defaults", {}):
+        return data["defaults"]["seed"]
+    raise InputError(f"{where}: no seed (give the shot a seed, or the manifest one)")
+
+
+def _output_path(tmpl: str, name: str, cname: str, root: Path, where: str,
+                 outputs: set[str]) -> Path:
+    """A job's output from the template: inside ``root``, a name a file system takes, a USD
+    extension, written by no other job (also on case-insensitive storage)."""
+    from usdgaze.io.paths import check_output_name
+
+    fields = re.findall(r"\{[^{}]*\}", tmpl)
+    if any(f not in ("{shot}", "{character}") for f in fields) or \
+            re.sub(r"\{(shot|character)\}", "", tmpl).count("{") or \
+            re.sub(r"\{(shot|character)\}", "", tmpl).count("}"):
+        raise InputError(f"{where}: output template '{tmpl}' may use only {{shot}} "
+                         "and {character}")
+    rel = tmpl.replace("{shot}", name).replace("{character}", cname)
     try:
-        manifest.check_writes()
+        check_output_name(f"{where}: output", rel)
     except UsageError as exc:
         raise InputError(str(exc)) from None
-    return manifest
+    if any(part.startswith(".") for part in Path(rel).parts):
+        raise InputError(f"{where}: output '{shown_value(rel, 80)}' is hidden (a name "
+                         "starting with '.')")
+    if os.path.isabs(rel) or ".." in Path(rel).parts:
+        raise InputError(f"{where}: output '{rel}' must stay inside output_root")
+    out = root / rel
+    if not _inside(root, out) or (out.parent.exists() and not _inside(root, out.parent)):
+        raise InputError(f"{where}: output '{rel}' leaves output_root (a symlink?)")
+    if out.suffix not in (".usd", ".usda", ".usdc"):  # .usd: crate, as USD writes it
+        raise InputError(f"{where}: output '{rel}' must end in .usd, .usda or .usdc")
+    folded = str(out).casefold()
+    if folded in outputs:
+        raise InputError(f"{where}: output '{rel}' is written by two shots (names "
+                         "that differ only in case are one file on case-insensitive "
+                         "storage)")
+    outputs.add(folded)
+    return out
 
 
 def _reference(text: str, base: Path, manifest: Manifest, where: str, what: str) -> str:
