@@ -386,28 +386,22 @@ def _expected_inputs(job: ShotJob) -> dict[str, Any]:
 
 
 def up_to_date(job: ShotJob) -> bool:
-    """The output exists and records exactly the inputs this job would use."""
-    from pxr import Sdf, Tf
+    """The output exists, records exactly the inputs this job would use, and still holds the
+    samples generated (not edited by hand since)."""
+    from usdgaze.usd.contract import samples_sha256
+    from usdgaze.usd.gaze_data import hashed_channels, read_gaze
 
     if not os.path.isfile(job.output):
         return False
     try:
-        layer = Sdf.Layer.OpenAsAnonymous(job.output)
-    except Tf.ErrorException:
-        return False
-    prov = dict(layer.customLayerData.get("usdgaze", {})) if layer else {}
-    want = _expected_inputs(job)
-    if not all(prov.get(k) == v for k, v in want.items()):
-        return False
-    # and the samples are still the ones generated (not edited by hand since)
-    from usdgaze.usd.contract import samples_sha256
-    from usdgaze.usd.gaze_data import hashed_channels, read_gaze
-
-    try:
-        eyes = hashed_channels(read_gaze(job.output))
+        data = read_gaze(job.output)
+        prov = dict(data.provenance or {})
+        want = _expected_inputs(job)
+        if not all(prov.get(k) == v for k, v in want.items()):
+            return False
+        return samples_sha256(hashed_channels(data)) == prov.get("samplesSha256")
     except UsdgazeError:
         return False
-    return samples_sha256(eyes) == prov.get("samplesSha256")
 
 
 def job_digest(job: ShotJob) -> str:
