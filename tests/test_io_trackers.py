@@ -260,3 +260,40 @@ def test_gazebase_keeps_the_pupil_size():
     gb = read_recordings(SHARED_DATA / "gazebase_vd1" / "S_1001_S1_VD1.csv")[0]
     assert gb.pupil is not None and gb.pupil[0] == 3150
     assert np.isnan(gb.pupil[~gb.valid]).all()
+
+
+def test_every_registered_reader_is_sniffed_read_and_offered_by_the_cli(tmp_path, capsys):
+    from tests.test_catalogue import HEADERS, SUFFIX, irf, npy, text_file
+    from usdgaze.cli import main
+    from usdgaze.io.trackers import READERS
+
+    for name in READERS:
+        path = tmp_path / (f"{name}.npy" if name == "irf" else f"{name}{SUFFIX[name]}")
+        path.write_bytes(npy(irf()) if name == "irf" else text_file(name))
+        assert sniff_format(path) == name
+        recs = read_recordings(path, geometry=GEOMETRY)
+        assert recs and all(r.format == name for r in recs)
+    assert set(READERS) == set(HEADERS) | {"irf"}
+    assert main(["analyze", "--help"]) == 0
+    shown = " ".join(capsys.readouterr().out.split())
+    assert f"auto (sniffed), {', '.join(READERS)} (default: auto)" in shown
+
+
+def test_a_reader_added_to_the_registry_is_all_a_new_format_needs(tmp_path, monkeypatch):
+    from usdgaze.io import trackers
+    from usdgaze.io.recording import finish
+
+    def read_two_columns(path, options):
+        t, x = np.loadtxt(path, delimiter=";", skiprows=1, unpack=True)
+        return [finish(str(path), "semicolons", t, x, np.zeros_like(x), np.ones(t.size, bool))]
+
+    monkeypatch.setitem(trackers.READERS, "semicolons", trackers.Reader(
+        "semicolons", read_two_columns, sniff=lambda line, fields: line == "time;x"))
+    path = tmp_path / "r.txt"
+    path.write_text("time;x\n" + "".join(f"{k / 100:.2f};{k % 7}\n" for k in range(200)))
+    assert sniff_format(path) == "semicolons"
+    for fmt in ("auto", "semicolons"):
+        rec = read_recordings(path, fmt)[0]
+        assert rec.format == "semicolons" and rec.rate_hz == pytest.approx(100.0)
+    with pytest.raises(InputError, match="is not one of auto, generic, .*, semicolons"):
+        read_recordings(path, "edf")

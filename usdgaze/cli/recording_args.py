@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 
+from usdgaze.io.trackers import READERS
+
 
 def add_reader_options(p) -> None:
     g = p.add_argument_group("reading recordings")
+    # the names come from the readers' registry
     g.add_argument("--format", default="auto",
-                   help="auto (sniffed), generic, pixels, tobii, eyelink, pupil, irf, gazebase, "
-                   "fixations (default: auto)")
+                   help=f"auto (sniffed), {', '.join(READERS)} (default: auto)")
     g.add_argument("--screen-px", nargs=2, type=float, metavar=("W", "H"),
                    help="screen size in pixels (pixel formats)")
     g.add_argument("--screen-mm", nargs=2, type=float, metavar=("W", "H"),

@@ -1,10 +1,14 @@
-"""Readers for eye-tracker recordings: one free function per format, all returning
-:class:`~usdgaze.io.recording.Recording` objects in degrees.
+"""Readers for eye-tracker recordings, all returning
+:class:`~usdgaze.io.recording.Recording` objects in degrees, and their registry.
 
 Formats: the generic CSV (``t,x,y,valid``), pixel CSVs with screen geometry, Tobii Pro Lab
 TSV exports, EyeLink ASC, Pupil Labs ``gaze_positions.csv``, the IRF ``.npy`` arrays, GazeBase
-CSV, and fixation lists such as the Dembinsky 2024 conversation data. Every failure names the
-file and line; nothing here writes anything.
+CSV, and fixation lists such as the Dembinsky 2024 conversation data. Each has one parser
+here and one entry in :data:`READERS` (its name, how to sniff it, and a ``read(path,
+options)`` of the one signature), as OpenTimelineIO's adapters are listed; ``--format``,
+``--format auto`` and the help text come from the registry (docs/extending.md). The text
+machinery they share is :mod:`usdgaze.io.csv_columns`. Every failure names the file and
+line; nothing here writes anything.
 """
 
 from __future__ import annotations
@@ -14,245 +18,27 @@ import io
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
 from usdgaze.errors import InputError, ReadError, shown
-from usdgaze.io.recording import Recording, ScreenGeometry, finish
+from usdgaze.io.csv_columns import (
+    MAX_LINE_CHARS,
+    MAX_RECORDING_BYTES,  # noqa: F401 - the limit, where callers have always found it
+    check_file,
+    header_fields,
+    head_text,
+    no_infinity,
+    not_text,
+    numeric_columns,
+    read_text,
+)
+from usdgaze.io.recording import MAX_RECORDING_S, Recording, ScreenGeometry, finish
 
-MAX_RECORDING_BYTES = 2 * 1024**3
-MAX_LINE_CHARS = 100_000
-FORMATS = ("auto", "generic", "pixels", "tobii", "eyelink", "pupil", "irf", "gazebase",
-           "fixations")
 EYES = ("average", "left", "right")
-
-
-# --- low-level helpers ------------------------------------------------------------------------
-
-
-def _utf16(head: bytes) -> str | None:
-    """'UTF-16 LE' / 'UTF-16 BE' when ``head`` is UTF-16 text (a byte-order mark, or NUL in
-    every other byte of ASCII text, as Windows tools export), else None."""
-    even, odd = head[0:64:2], head[1:64:2]
-    if head[:2] == b"\xff\xfe" or (len(odd) >= 4 and not odd.strip(b"\0") and even.count(0) == 0):
-        return "UTF-16 LE"
-    if head[:2] == b"\xfe\xff" or (len(even) >= 4 and not even.strip(b"\0") and odd.count(0) == 0):
-        return "UTF-16 BE"
-    return None
-
-
-def _not_text(path: Path, head: bytes) -> InputError:
-    encoding = _utf16(head)
-    if encoding:
-        return InputError(f"{path}: {encoding} text; save the recording as UTF-8 (for example "
-                          f"iconv -f UTF-16 -t UTF-8)")
-    return InputError(f"{path}: binary data, expected a text recording")
-
-
-def _scan_for_nul(path: Path) -> None:
-    """Refuse a text recording holding NUL bytes anywhere (a file whose tail is zeros would
-    otherwise be parsed as one enormous line): one pass in 1 MiB blocks, bounded memory."""
-    try:
-        with open(path, "rb") as handle:
-            first = True
-            while block := handle.read(1 << 20):
-                if b"\0" in block:
-                    raise _not_text(path, block if first else b"")
-                first = False
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-
-
-def _read_text(path: Path) -> str:
-    _check_file(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    if b"\0" in raw:
-        raise _not_text(path, raw[:65536])
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise InputError(f"{path}: line {line}: not UTF-8 text") from None
-
-
-def _header(text: str, path: Path, delimiter: str) -> tuple[list[str], int]:
-    """The header fields and the offset of the first data line."""
-    end = text.find("\n")
-    first = text if end < 0 else text[:end]
-    if not first.strip():
-        raise InputError(f"{path}: empty file" if not text.strip() else f"{path}: line 1: empty header")
-    if len(first) > MAX_LINE_CHARS:
-        raise InputError(f"{path}: line 1: longer than {MAX_LINE_CHARS} characters")
-    fields = [f.strip().strip('"') for f in first.rstrip("\r").split(delimiter)]
-    return fields, (len(text) if end < 0 else end + 1)
-
-
-def _find_bad_line(path: Path, body: str, names: Sequence[str], delimiter: str,
-                   first_line: int, allow_empty: Sequence[str] = ()) -> None:
-    """Raise an InputError naming the first line that is not numbers (slow path)."""
-    n = len(names)
-    for k, line in enumerate(body.splitlines()):
-        if not line.strip():
-            continue
-        if len(line) > MAX_LINE_CHARS:
-            raise InputError(f"{path}: line {first_line + k}: longer than {MAX_LINE_CHARS} characters")
-        fields = line.split(delimiter)
-        if len(fields) < n:
-            raise InputError(f"{path}: line {first_line + k}: {len(fields)} fields, expected {n}")
-        for name, value in zip(names, fields):
-            value = value.strip()
-            if value == "" and name in allow_empty:
-                continue
-            try:
-                float(value)
-            except ValueError:
-                raise InputError(
-                    f"{path}: line {first_line + k}: {name} '{value[:40]}' is not a number"
-                ) from None
-
-
-def _check_file(path: Path) -> int:
-    try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise ReadError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    if path.is_dir():
-        raise ReadError(f"{path}: is a folder, expected a recording")
-    if size > MAX_RECORDING_BYTES:
-        raise InputError(f"{path}: {size} bytes is larger than a recording may be (2 GiB)")
-    return size
-
-
-def _head(path: Path) -> str:
-    """The first 64 KiB, or a whole first line up to the limit, as text (for the header and
-    a binary check)."""
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(max(65536, MAX_LINE_CHARS + 2))
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    if b"\0" in raw:
-        raise _not_text(path, raw)
-    return raw.decode("utf-8-sig", errors="replace")
-
-
-def _arrow_columns(path: Path, header: Sequence[str], wanted: Sequence[str],
-                   delimiter: str) -> dict[str, np.ndarray] | None:
-    """The wanted columns through pyarrow's multi-threaded CSV reader, or ``None`` when the
-    file is not a clean table of numbers (the caller then takes the slower, exact paths).
-
-    Empty cells become NaN (they are nulls to arrow); ``nan`` / ``inf`` spellings parse as
-    numbers exactly as ``float()`` would, and the checks after reading decide about them.
-    """
-    try:
-        import pyarrow as pa
-        import pyarrow.csv as pacsv
-    except ImportError:  # pragma: no cover - a declared dependency; loadtxt still works
-        return None
-    if len(set(header)) != len(header):
-        return None  # duplicate column names: let the index-based loadtxt path handle it
-    try:
-        table = pacsv.read_csv(
-            path,
-            read_options=pacsv.ReadOptions(column_names=list(header), skip_rows=1,
-                                           encoding="utf8"),
-            parse_options=pacsv.ParseOptions(delimiter=delimiter, quote_char=False,
-                                             newlines_in_values=False),
-            convert_options=pacsv.ConvertOptions(
-                column_types={name: pa.float64() for name in wanted},
-                include_columns=list(wanted), null_values=[""], strings_can_be_null=False,
-                quoted_strings_can_be_null=False),
-        )
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, UnicodeDecodeError, ValueError):
-        return None
-    # to_numpy joins each column's chunks into one new numpy array (the only copy), after
-    # which arrow's buffers go back to its pool before the analysis allocates.
-    columns = {name: table.column(name).to_numpy(zero_copy_only=False) for name in wanted}
-    del table
-    pa.default_memory_pool().release_unused()
-    return columns
-
-
-def _no_infinity(path: Path, columns: dict[str, np.ndarray], first_line: int | None) -> None:
-    """Refuse an infinite coordinate before a projection turns it into a finite angle."""
-    for name, values in columns.items():
-        inf = np.isinf(np.asarray(values, dtype=np.float64))
-        if inf.any():
-            i = int(np.argmax(inf))
-            where = f"line {first_line + i}" if first_line is not None else f"sample {i}"
-            raise InputError(f"{path}: {where}: {name} is infinite")
-
-
-def _numeric_columns(path: Path, wanted: Sequence[str], delimiter: str = ",",
-                     allow_empty: Sequence[str] = ()) -> tuple[dict[str, np.ndarray], int]:
-    """Columns by name from a header-first numeric table; empty cells become NaN where
-    ``allow_empty`` permits.
-
-    The fast path is pyarrow's CSV reader (C++, two threads here: about 2.5x
-    ``numpy.loadtxt``); a file it refuses goes to ``numpy.loadtxt`` and then to a text
-    path that parses empty cells or finds and names the first bad line.
-    """
-    import warnings
-
-    _check_file(path)
-    header, _ = _header(_head(path), path, delimiter)
-    _scan_for_nul(path)
-    index = {}
-    for name in wanted:
-        if name not in header:
-            raise InputError(
-                f"{path}: line 1: no column '{name}' in the header (found: {', '.join(header[:12])})"
-            )
-        index[name] = header.index(name)
-    columns = _arrow_columns(path, header, wanted, delimiter)
-    if columns is not None:
-        for name in wanted:
-            values = columns[name]
-            if name not in allow_empty and np.isnan(values).any():
-                i = int(np.argmax(np.isnan(values)))
-                raise InputError(f"{path}: line {2 + i}: {name} is empty or not a number")
-        n = next(iter(columns.values())).size
-        if n == 0:
-            raise InputError(f"{path}: header only, no samples")
-        return columns, 2
-    cols = [index[n] for n in wanted]
-    data = None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "input contained no data": handled below
-            data = np.loadtxt(path, delimiter=delimiter, usecols=cols, ndmin=2, skiprows=1,
-                              dtype=np.float64, comments=None, encoding="utf-8-sig")
-    except (ValueError, UnicodeDecodeError):
-        data = None
-    if data is None:
-        text = _read_text(path)
-        _, start = _header(text, path, delimiter)
-        body = text[start:]
-
-        # Empty cells (allowed for gaze) defeat the fast path; the converter path is slower.
-        def conv(s: str) -> float:
-            s = s.strip()
-            return float(s) if s else math.nan
-
-        try:
-            data = np.loadtxt(io.StringIO(body), delimiter=delimiter, usecols=cols, ndmin=2,
-                              dtype=np.float64, comments=None, converters=conv)
-        except ValueError:
-            _find_bad_line(path, body, header, delimiter, 2, allow_empty)
-            raise InputError(f"{path}: not a table of numbers") from None
-        for name in wanted:
-            if name not in allow_empty and np.isnan(data[:, wanted.index(name)]).any():
-                _find_bad_line(path, body, header, delimiter, 2, allow_empty)
-    if data.shape[0] == 0:
-        raise InputError(f"{path}: header only, no samples")
-    return {name: data[:, k] for k, name in enumerate(wanted)}, 2
 
 
 # --- generic and pixel CSV ----------------------------------------------------------------------
@@ -270,9 +56,9 @@ def read_generic_csv(path: str | os.PathLike) -> Recording:
     size. Empty or NaN x / y, or a pupil size of 0, marks a sample invalid whatever
     ``valid`` says."""
     path = Path(path)
-    _check_file(path)
-    extra = ["pupil"] if "pupil" in _header(_head(path), path, ",")[0] else []
-    cols, first = _numeric_columns(path, ["t", "x", "y", "valid"] + extra,
+    check_file(path)
+    extra = ["pupil"] if "pupil" in header_fields(head_text(path), path, ",")[0] else []
+    cols, first = numeric_columns(path, ["t", "x", "y", "valid"] + extra,
                                    allow_empty=("x", "y", "pupil"))
     return finish(str(path), "generic", cols["t"], cols["x"], cols["y"], cols["valid"] != 0,
                   first_line=first, pupil=cols.get("pupil"))
@@ -285,11 +71,11 @@ def read_pixel_csv(path: str | os.PathLike, geometry: ScreenGeometry | None) -> 
     if geometry is None:
         raise InputError(f"{path}: pixel coordinates need --screen-px W H --screen-mm W H "
                          "--distance-mm D")
-    _check_file(path)
-    header, _ = _header(_head(path), path, ",")
+    check_file(path)
+    header, _ = header_fields(head_text(path), path, ",")
     wanted = ["t", "x_px", "y_px"] + [c for c in ("valid", "pupil") if c in header]
-    cols, first = _numeric_columns(path, wanted, allow_empty=("x_px", "y_px", "pupil"))
-    _no_infinity(path, {k: cols[k] for k in ("x_px", "y_px")}, first)
+    cols, first = numeric_columns(path, wanted, allow_empty=("x_px", "y_px", "pupil"))
+    no_infinity(path, {k: cols[k] for k in ("x_px", "y_px")}, first)
     x, y = geometry.degrees(cols["x_px"], cols["y_px"])
     valid = cols["valid"] != 0 if "valid" in cols else np.ones(x.size, bool)
     valid &= ~lost_pixels(cols["x_px"], cols["y_px"])
@@ -304,9 +90,9 @@ def read_gazebase_csv(path: str | os.PathLike) -> Recording:
     """GazeBase: ``n`` (ms), ``x``, ``y`` (degrees), ``val`` (non-zero = invalid), ``dP``
     (pupil), ..."""
     path = Path(path)
-    _check_file(path)
-    extra = ["dP"] if "dP" in _header(_head(path), path, ",")[0] else []
-    cols, first = _numeric_columns(path, ["n", "x", "y", "val"] + extra,
+    check_file(path)
+    extra = ["dP"] if "dP" in header_fields(head_text(path), path, ",")[0] else []
+    cols, first = numeric_columns(path, ["n", "x", "y", "val"] + extra,
                                    allow_empty=("x", "y", "dP"))
     return finish(str(path), "gazebase", cols["n"] / 1000.0, cols["x"], cols["y"],
                   cols["val"] == 0, first_line=first, pupil=cols.get("dP"))
@@ -316,7 +102,7 @@ def read_irf_npy(path: str | os.PathLike) -> Recording:
     """IRF structured array: ``t`` (s), ``x``, ``y`` (deg), ``status``, ``evt`` (human labels:
     0 undefined, 1 fixation, 2 saccade, 3 PSO, 4 pursuit, 5 blink)."""
     path = Path(path)
-    _check_npy_header(path, _check_file(path))  # the size limit holds for arrays too
+    _check_npy_header(path, check_file(path))  # the size limit holds for arrays too
     try:
         data = np.load(path, allow_pickle=False)
     except FileNotFoundError:
@@ -392,7 +178,7 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     if geometry is None:
         raise InputError(f"{path}: Tobii gaze points are display pixels; give --screen-px W H "
                          "--screen-mm W H --distance-mm D")
-    text = _read_text(path)
+    text = read_text(path)
     reader = csv.reader(io.StringIO(text), delimiter="\t")
     try:
         header = [h.strip() for h in next(reader)]
@@ -467,7 +253,7 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     t = np.asarray(t)
     if t.size:
         t = t - t[0]
-    _no_infinity(path, {"Gaze point X": xs, "Gaze point Y": ys}, None)
+    no_infinity(path, {"Gaze point X": xs, "Gaze point Y": ys}, None)
     dx, dy = geometry.degrees(np.asarray(xs), np.asarray(ys))
     return finish(str(path), "tobii", t, dx, dy, valid, first_line=None,
                   pupil=pupils if any(p == p for p in pupils) else None)
@@ -485,7 +271,7 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
     the geometry flags (``GAZE_COORDS`` messages give the pixel size if not). The pupil
     size is kept (the mean of the eyes used)."""
     path = Path(path)
-    text = _read_text(path)
+    text = read_text(path)
     t, xs, ys, pupils = [], [], [], []
     blinks: list[tuple[float, float]] = []
     eyes = None
@@ -563,7 +349,7 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
     valid = np.isfinite(xs) & np.isfinite(ys) & ~lost_pixels(xs, ys)
     for start, end in blinks:
         valid[(t >= start) & (t <= end)] = False
-    _no_infinity(path, {"x": xs, "y": ys}, None)
+    no_infinity(path, {"x": xs, "y": ys}, None)
     x, y = geometry.degrees(np.asarray(xs), np.asarray(ys))
     return finish(str(path), "eyelink", t - t[0], x, y, valid, first_line=None,
                   meta={"eyes": list(eyes or ())}, pupil=pupils)
@@ -577,12 +363,12 @@ def read_pupil_csv(path: str | os.PathLike, min_confidence: float = 0.6) -> Reco
     3-D gaze point in the scene camera (x right, y down, z forward), from which the angles
     come; samples below ``min_confidence`` (Pupil Labs' own advice: 0.6) are invalid."""
     path = Path(path)
-    cols, first = _numeric_columns(
+    cols, first = numeric_columns(
         path, ["gaze_timestamp", "confidence", "gaze_point_3d_x", "gaze_point_3d_y",
                      "gaze_point_3d_z"],
         allow_empty=("gaze_point_3d_x", "gaze_point_3d_y", "gaze_point_3d_z"))
     gx, gy, gz = cols["gaze_point_3d_x"], cols["gaze_point_3d_y"], cols["gaze_point_3d_z"]
-    _no_infinity(path, {k: cols[k] for k in cols if k.startswith("gaze_point")}, first)
+    no_infinity(path, {k: cols[k] for k in cols if k.startswith("gaze_point")}, first)
     x = np.degrees(np.arctan2(gx, gz))
     y = np.degrees(np.arctan2(-gy, np.hypot(gx, gz)))
     t = cols["gaze_timestamp"]
@@ -625,7 +411,7 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     if geometry is None:
         raise InputError(f"{path}: fixation centres are pixels; give --screen-px W H "
                          "--screen-mm W H --distance-mm D")
-    text = _read_text(path)
+    text = read_text(path)
     reader = csv.reader(io.StringIO(text))
     try:
         header = [h.strip() for h in next(reader)]
@@ -678,8 +464,6 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
 
 
 def _fixations_to_samples(path, arr, geometry, rate_hz, label, participant, segment):
-    from usdgaze.io.recording import MAX_RECORDING_S
-
     dur = arr[:, 0] / 1000.0
     gap_before = np.concatenate([[0.0], arr[1:, 1] / 1000.0])
     cx, cy = geometry.degrees(arr[:, 2], arr[:, 3])
@@ -708,43 +492,79 @@ def _segkey(seg: str):
         return (1, 0, seg)
 
 
-# --- dispatch -------------------------------------------------------------------------------------
+# --- the registry -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ReadOptions:
+    """What a reader may need besides the file; each reader takes what applies to it."""
+
+    geometry: ScreenGeometry | None = None  # pixel formats
+    eye: str = "average"  # binocular formats
+    label: str | None = None  # fixation lists
+    participants: tuple[int, int] | None = None  # fixation lists
+
+
+@dataclass(frozen=True)
+class Reader:
+    """One tracker format: its ``--format`` name, how ``--format auto`` recognises it, and
+    ``read(path, options)``, which returns the file's recordings (a list: a fixation list
+    gives one per stretch)."""
+
+    name: str
+    read: Callable[[Path, ReadOptions], list[Recording]]
+    suffixes: tuple[str, ...] = ()  # an extension that alone says the format (lower case)
+    sniff: Callable[[str, set[str]], bool] | None = None  # (first line, its fields) -> is it
+    sniff_rank: int = 0  # header sniffs run in rank order: a more specific header first
+
+
+# Listed in the order --format's help and messages name them.
+READERS: dict[str, Reader] = {r.name: r for r in (
+    Reader("generic", lambda path, o: [read_generic_csv(path)],
+           sniff=lambda line, fields: {"t", "x", "y", "valid"} <= fields, sniff_rank=6),
+    Reader("pixels", lambda path, o: [read_pixel_csv(path, o.geometry)],
+           sniff=lambda line, fields: {"t", "x_px", "y_px"} <= fields, sniff_rank=5),
+    Reader("tobii", lambda path, o: [read_tobii_tsv(path, o.geometry, o.eye)],
+           sniff=lambda line, fields: "Recording timestamp" in line, sniff_rank=1),
+    Reader("eyelink", lambda path, o: [read_eyelink_asc(path, o.geometry, o.eye)],
+           suffixes=(".asc",)),
+    Reader("pupil", lambda path, o: [read_pupil_csv(path)],
+           sniff=lambda line, fields: "gaze_timestamp" in fields, sniff_rank=2),
+    Reader("irf", lambda path, o: [read_irf_npy(path)], suffixes=(".npy",)),
+    Reader("gazebase", lambda path, o: [read_gazebase_csv(path)],
+           sniff=lambda line, fields: {"n", "x", "y", "val"} <= fields, sniff_rank=4),
+    Reader("fixations",
+           lambda path, o: read_fixations_csv(path, o.geometry, o.label, o.participants),
+           sniff=lambda line, fields: set(FIXATION_COLUMNS) <= fields, sniff_rank=3),
+)}
+FORMATS = ("auto", *READERS)  # as the registry was at import; code reads READERS itself
 
 
 def sniff_format(path: Path) -> str:
-    """Guess the format from the extension and the first line."""
+    """Guess the format from the extension, else the first line (the registry's sniffs)."""
     suffix = path.suffix.lower()
-    if suffix == ".npy":
-        return "irf"
-    if suffix == ".asc":
-        return "eyelink"
+    for reader in READERS.values():
+        if suffix in reader.suffixes:
+            return reader.name
     try:
         with open(path, "rb") as handle:
             raw = handle.readline(MAX_LINE_CHARS)
             if b"\0" in raw or raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
-                raise _not_text(path, raw + handle.read(64))
+                raise not_text(path, raw + handle.read(64))
             first = raw.decode("utf-8-sig", "replace").strip()
     except FileNotFoundError:
         raise ReadError(f"{path}: file not found") from None
     except OSError as exc:
         raise ReadError(f"{path}: cannot read ({exc.strerror})") from None
-    fields = [f.strip().strip('"') for f in re.split(r"[,\t]", first)]
-    if "Recording timestamp" in first:
-        return "tobii"
-    if "gaze_timestamp" in fields:
-        return "pupil"
-    if set(FIXATION_COLUMNS) <= set(fields):
-        return "fixations"
-    if {"n", "x", "y", "val"} <= set(fields):
-        return "gazebase"
-    if {"t", "x_px", "y_px"} <= set(fields):
-        return "pixels"
-    if {"t", "x", "y", "valid"} <= set(fields):
-        return "generic"
+    fields = {f.strip().strip('"') for f in re.split(r"[,\t]", first)}
+    sniffers = sorted((r for r in READERS.values() if r.sniff), key=lambda r: r.sniff_rank)
+    for reader in sniffers:
+        if reader.sniff(first, fields):
+            return reader.name
     if not first:
         raise InputError(f"{path}: empty file")
     raise InputError(f"{path}: line 1: unknown recording format; give --format "
-                     f"({', '.join(FORMATS[1:])})")
+                     f"({', '.join(READERS)})")
 
 
 def read_recordings(path: str | os.PathLike, fmt: str = "auto",
@@ -753,22 +573,12 @@ def read_recordings(path: str | os.PathLike, fmt: str = "auto",
                     ) -> list[Recording]:
     """Read one file as a list of recordings (fixation lists give one per segment)."""
     path = Path(path)
-    if fmt not in FORMATS:
-        raise InputError(f"--format: '{shown(fmt)}' is not one of {', '.join(FORMATS)}")
+    if fmt != "auto" and fmt not in READERS:
+        raise InputError(f"--format: '{shown(fmt)}' is not one of auto, {', '.join(READERS)}")
     if eye not in EYES:
         raise InputError(f"--eye: '{shown(eye)}' is not one of {', '.join(EYES)}")
     if not path.exists():
         raise ReadError(f"{path}: file not found")
     if fmt == "auto":
         fmt = sniff_format(path)
-    readers: dict[str, Callable[[], list[Recording]]] = {
-        "generic": lambda: [read_generic_csv(path)],
-        "pixels": lambda: [read_pixel_csv(path, geometry)],
-        "tobii": lambda: [read_tobii_tsv(path, geometry, eye)],
-        "eyelink": lambda: [read_eyelink_asc(path, geometry, eye)],
-        "pupil": lambda: [read_pupil_csv(path)],
-        "irf": lambda: [read_irf_npy(path)],
-        "gazebase": lambda: [read_gazebase_csv(path)],
-        "fixations": lambda: read_fixations_csv(path, geometry, label, participants),
-    }
-    return readers[fmt]()
+    return READERS[fmt].read(path, ReadOptions(geometry, eye, label, participants))
