@@ -265,7 +265,7 @@ def test_gazebase_keeps_the_pupil_size():
 def test_every_registered_reader_is_sniffed_read_and_offered_by_the_cli(tmp_path, capsys):
     from tests.test_catalogue import HEADERS, SUFFIX, irf, npy, text_file
     from usdgaze.cli import main
-    from usdgaze.io.trackers import READERS
+    from usdgaze.io.readers import READERS
 
     for name in READERS:
         path = tmp_path / (f"{name}.npy" if name == "irf" else f"{name}{SUFFIX[name]}")
@@ -280,14 +280,14 @@ def test_every_registered_reader_is_sniffed_read_and_offered_by_the_cli(tmp_path
 
 
 def test_a_reader_added_to_the_registry_is_all_a_new_format_needs(tmp_path, monkeypatch):
-    from usdgaze.io import trackers
+    from usdgaze.io import readers
     from usdgaze.io.recording import finish
 
     def read_two_columns(path, options):
         t, x = np.loadtxt(path, delimiter=";", skiprows=1, unpack=True)
         return [finish(str(path), "semicolons", t, x, np.zeros_like(x), np.ones(t.size, bool))]
 
-    monkeypatch.setitem(trackers.READERS, "semicolons", trackers.Reader(
+    monkeypatch.setitem(readers.READERS, "semicolons", readers.Reader(
         "semicolons", read_two_columns, sniff=lambda line, fields: line == "time;x"))
     path = tmp_path / "r.txt"
     path.write_text("time;x\n" + "".join(f"{k / 100:.2f};{k % 7}\n" for k in range(200)))

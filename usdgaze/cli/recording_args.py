@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from usdgaze.io.trackers import READERS
+from usdgaze.io.readers import READERS
 
 
 def add_reader_options(p) -> None:

@@ -4,10 +4,11 @@
 Formats: the generic CSV (``t,x,y,valid``), pixel CSVs with screen geometry, Tobii Pro Lab
 TSV exports, EyeLink ASC, Pupil Labs ``gaze_positions.csv``, the IRF ``.npy`` arrays, GazeBase
 CSV, and fixation lists such as the Dembinsky 2024 conversation data. Each has one parser
-here and one entry in :data:`READERS` (its name, how to sniff it, and a ``read(path,
-options)`` of the one signature), as OpenTimelineIO's adapters are listed; ``--format``,
-``--format auto`` and the help text come from the registry (docs/extending.md). The text
-machinery they share is :mod:`usdgaze.io.csv_columns`. Every failure names the file and
+here, a ``read_<name>(path, options)`` of the one signature, and one entry in the registry
+(:data:`usdgaze.io.readers.READERS`: its name, how to sniff it, that function), as
+OpenTimelineIO lists its adapters; ``--format``, ``--format auto`` and the help text come
+from the registry (docs/extending.md). The text machinery they share is
+:mod:`usdgaze.io.csv_columns`. Every failure names the file and
 line; nothing here writes anything.
 """
 
@@ -18,9 +19,7 @@ import io
 import math
 import os
 import re
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -35,6 +34,13 @@ from usdgaze.io.csv_columns import (
     not_text,
     numeric_columns,
     read_text,
+)
+from usdgaze.io.readers import (  # noqa: F401 - the registry, where readers are found
+    FIXATION_COLUMNS,
+    FORMATS,
+    READERS,
+    Reader,
+    ReadOptions,
 )
 from usdgaze.io.recording import MAX_RECORDING_S, Recording, ScreenGeometry, finish
 
@@ -379,8 +385,6 @@ def read_pupil_csv(path: str | os.PathLike, min_confidence: float = 0.6) -> Reco
 # --- fixation lists -------------------------------------------------------------------------------
 
 MAX_FIXATION_MS = 60_000.0  # a fixation of a minute is already far beyond a real one
-FIXATION_COLUMNS = ("participant", "label", "segment", "duration_ms", "pause_after_ms",
-                    "center_x_px", "center_y_px")
 
 
 def parse_id_range(text: str) -> tuple[int, int]:
@@ -492,52 +496,42 @@ def _segkey(seg: str):
         return (1, 0, seg)
 
 
-# --- the registry -------------------------------------------------------------------------------
+# --- the registry's readers: one signature, read(path, options) -> [Recording] -----------------
 
 
-@dataclass(frozen=True)
-class ReadOptions:
-    """What a reader may need besides the file; each reader takes what applies to it."""
-
-    geometry: ScreenGeometry | None = None  # pixel formats
-    eye: str = "average"  # binocular formats
-    label: str | None = None  # fixation lists
-    participants: tuple[int, int] | None = None  # fixation lists
+def read_generic(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_generic_csv(path)]
 
 
-@dataclass(frozen=True)
-class Reader:
-    """One tracker format: its ``--format`` name, how ``--format auto`` recognises it, and
-    ``read(path, options)``, which returns the file's recordings (a list: a fixation list
-    gives one per stretch)."""
-
-    name: str
-    read: Callable[[Path, ReadOptions], list[Recording]]
-    suffixes: tuple[str, ...] = ()  # an extension that alone says the format (lower case)
-    sniff: Callable[[str, set[str]], bool] | None = None  # (first line, its fields) -> is it
-    sniff_rank: int = 0  # header sniffs run in rank order: a more specific header first
+def read_pixels(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_pixel_csv(path, options.geometry)]
 
 
-# Listed in the order --format's help and messages name them.
-READERS: dict[str, Reader] = {r.name: r for r in (
-    Reader("generic", lambda path, o: [read_generic_csv(path)],
-           sniff=lambda line, fields: {"t", "x", "y", "valid"} <= fields, sniff_rank=6),
-    Reader("pixels", lambda path, o: [read_pixel_csv(path, o.geometry)],
-           sniff=lambda line, fields: {"t", "x_px", "y_px"} <= fields, sniff_rank=5),
-    Reader("tobii", lambda path, o: [read_tobii_tsv(path, o.geometry, o.eye)],
-           sniff=lambda line, fields: "Recording timestamp" in line, sniff_rank=1),
-    Reader("eyelink", lambda path, o: [read_eyelink_asc(path, o.geometry, o.eye)],
-           suffixes=(".asc",)),
-    Reader("pupil", lambda path, o: [read_pupil_csv(path)],
-           sniff=lambda line, fields: "gaze_timestamp" in fields, sniff_rank=2),
-    Reader("irf", lambda path, o: [read_irf_npy(path)], suffixes=(".npy",)),
-    Reader("gazebase", lambda path, o: [read_gazebase_csv(path)],
-           sniff=lambda line, fields: {"n", "x", "y", "val"} <= fields, sniff_rank=4),
-    Reader("fixations",
-           lambda path, o: read_fixations_csv(path, o.geometry, o.label, o.participants),
-           sniff=lambda line, fields: set(FIXATION_COLUMNS) <= fields, sniff_rank=3),
-)}
-FORMATS = ("auto", *READERS)  # as the registry was at import; code reads READERS itself
+def read_tobii(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_tobii_tsv(path, options.geometry, options.eye)]
+
+
+def read_eyelink(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_eyelink_asc(path, options.geometry, options.eye)]
+
+
+def read_pupil(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_pupil_csv(path)]
+
+
+def read_irf(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_irf_npy(path)]
+
+
+def read_gazebase(path: Path, options: ReadOptions) -> list[Recording]:
+    return [read_gazebase_csv(path)]
+
+
+def read_fixations(path: Path, options: ReadOptions) -> list[Recording]:
+    return read_fixations_csv(path, options.geometry, options.label, options.participants)
+
+
+# --- dispatch -------------------------------------------------------------------------------------
 
 
 def sniff_format(path: Path) -> str:
