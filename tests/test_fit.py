@@ -260,10 +260,10 @@ def test_blinks_coded_as_zero_pixels_and_pupil_zero_are_fitted(run_usdgaze, tmp_
     assert r.code == 0, r.err
     prov = json.loads(out.read_text())["provenance"]
     assert "blink_chains_from" not in prov  # the recording's own blinks, not a fallback
-    from usdgaze.cli.inspect import load
+    from usdgaze.model.builtin import load_model
     from usdgaze.model.literature import mean_value
 
-    chain = load(str(out)).element("blink", "interval_s")
+    chain = load_model(out).element("blink", "interval_s")
     assert mean_value(chain) == pytest.approx(4.0, rel=0.2)  # one blink every 4 s
 
 

@@ -117,9 +117,9 @@ def run(args) -> int:
                 print(f"coherency {label}: first-order beats order-0 by {row['gain_per_event']:.3f}"
                       f" nats/event (95 % CI {lo:.3f}-{hi:.3f}) over {row['events']} held-out events")
         elif kind == "recovery":
-            from usdgaze.cli.inspect import load
+            from usdgaze.model.builtin import load_model
 
-            r = ev.evaluate_recovery(load(args.model), args.hours)
+            r = ev.evaluate_recovery(load_model(args.model), args.hours)
             results[kind] = r
             print(f"recovery {r['model']} {r['hours']:g} h: state rows TV max "
                   f"{r['max_state_row_tv']:.3f} (target 0.03), element rows weighted mean "
@@ -216,15 +216,15 @@ def run_realism(args, data: Path) -> dict:
         results["layers"] = {"label": args.label, "real": r,
                              "seeds": [rl.compare_shot(layer_samples(p), r) for p in args.layers]}
     else:
-        from usdgaze.cli.inspect import load
         from usdgaze.generate import generate_to_file
+        from usdgaze.model.builtin import load_model
         from usdgaze.shot import FrameRate, ShotSpec
 
         fps = FrameRate.parse(args.fps)
         frames = int(round(args.minutes * 60 * float(fps.value)))
         seeds = _list(args.seeds, "--seeds", int)
         for name in _list(args.models, "--models"):
-            model = load(name)
+            model = load_model(name)
             label = rl.REAL_LABEL.get(model.name, rl.REAL_LABEL.get(name, "SPEAK"))
             per_seed = []
             for seed in seeds:

@@ -57,9 +57,9 @@ def run(args) -> int:
     classes = read_classes(args.classes) if args.classes else DEFAULT_CLASSES
     blinks_from = None
     if args.blinks_from:
-        from usdgaze.cli.inspect import load
+        from usdgaze.model.builtin import load_model
 
-        blinks_from = load(args.blinks_from)
+        blinks_from = load_model(args.blinks_from)
     recordings = read_all(args.recordings, args)
     model = fit_recordings(recordings, args.name or args.emotion, args.emotion, opts,
                            args.alpha, classes,

@@ -22,15 +22,6 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def load(name_or_path: str):
-    from usdgaze.io.model_file import read_model
-    from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
-
-    if name_or_path in BUILTIN_NAMES and not Path(name_or_path).exists():
-        return load_builtin(name_or_path)
-    return read_model(name_or_path)
-
-
 def _row(values, widths=None) -> str:
     widths = widths or [6] * len(values)
     return " ".join(f"{v:{w}.3f}" for v, w in zip(values, widths))
@@ -65,7 +56,9 @@ def format_tables(model) -> str:
 
 
 def run(args) -> int:
-    model = load(args.model)
+    from usdgaze.model.builtin import load_model
+
+    model = load_model(args.model)
     print(format_tables(model), file=sys.stdout)
     if args.plots:
         from usdgaze.errors import WriteError

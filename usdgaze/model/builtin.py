@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
+from pathlib import Path
 
 from usdgaze.errors import UsageError, shown
 from usdgaze.io.model_file import read_model
@@ -28,6 +30,17 @@ def load_builtin(name: str) -> MarkovModel:
     if name not in BUILTIN_NAMES:
         raise UnknownModel(name)
     return read_model(builtin_models_dir() / f"{name}.json")
+
+
+def load_model(name_or_path: str | os.PathLike) -> MarkovModel:
+    """A built-in model by name, else a model file by path (a file of that name wins).
+
+    >>> load_model("sad").emotion
+    'sad'
+    """
+    if str(name_or_path) in BUILTIN_NAMES and not Path(name_or_path).exists():
+        return load_builtin(str(name_or_path))
+    return read_model(name_or_path)
 
 
 def builtin_by_sha256() -> dict[str, MarkovModel]:
