@@ -169,3 +169,22 @@ def test_a_task_frame_below_1_names_the_frame_option(run_usdgaze, tmp_path):
         "fps": 24, "emotion": "happy", "frames": "1-4"}, "shots": [{"name": "a", "seed": 1}]}))
     r = run_usdgaze("task", "generate", manifest, "--frame", "0")
     assert r.code == 2 and "--frame" in r.err and len(r.err.splitlines()) == 1
+
+
+def test_a_validate_task_words_each_error_as_validate_does(run_usdgaze, tmp_path):
+    from usdgaze.validate.data import read_gaze
+    from usdgaze.validate.rules import apply_rules
+
+    manifest = tmp_path / "shots.json"
+    manifest.write_text(json.dumps({"version": 1, "output_root": "out", "defaults": {
+        "fps": 24, "emotion": "happy", "frames": "1-4"}, "shots": [{"name": "a", "seed": 1}]}))
+    assert run_usdgaze("task", "generate", manifest, "--index", "0").code == 0
+    (layer_path,) = (tmp_path / "out").rglob("*.usda")
+    layer = Sdf.Layer.FindOrOpen(str(layer_path))
+    layer.SetTimeSample(Sdf.Path("/Character/Head/Eye_R.usdgaze:blink"), 2.0, 1.5)
+    layer.Save()
+    (finding,) = [f for f in apply_rules(read_gaze(layer_path)) if f.rule == "GZ005"]
+    r = run_usdgaze("task", "validate", manifest, "--index", "0")
+    assert r.code == 3
+    assert [line for line in r.err.splitlines() if "GZ005" in line] == [
+        f"usdgaze: {layer_path}: GZ005 {finding.describe()}"]

@@ -220,6 +220,21 @@ def test_the_command_reports_in_text_and_json_with_documented_exit_codes(run_usd
     assert finding["expected"] == "0 ... 1"
 
 
+def test_a_finding_reads_the_same_in_the_report_and_in_usds_validation(run_usdgaze, tmp_path):
+    import usdgaze.validate.usd_validators  # noqa: F401 - registers the validator
+
+    path = a_good_layer(tmp_path / "g.usda")
+    edit(path, BREAKS["GZ005"])
+    (f,) = findings(path, "GZ005")
+    said = f.describe()
+    assert said == (f"{EYE_R} usdgaze:blink: {f.message} "
+                    "(time 1020; value 1.5; expected 0 ... 1)")
+    assert f"ERROR   GZ005        {said}" in run_usdgaze("validate", path).out.splitlines()
+    context = UsdValidation.ValidationContext(keywords=["usdgaze"])
+    errors = {e.GetName(): e for e in context.Validate(Usd.Stage.Open(str(path)))}
+    assert errors["GZ005"].GetMessage() == f"GZ005 {said}"
+
+
 @pytest.mark.parametrize("make", ["truncated usdc", "random bytes usda", "empty usda",
                                   "not utf-8 usda"])
 def test_unreadable_layers_exit_4_with_one_line(make, run_usdgaze, tmp_path):

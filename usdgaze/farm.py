@@ -197,8 +197,8 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             findings += usd_builtin_findings(open_stage(Path(job.output)))
             errors = [f for f in findings if f.severity == "error"]
             for f in errors:
-                print(f"usdgaze: {job.output}: {f.rule} {f.message} {f.prim} {f.attribute}",
-                      file=sys.stderr, flush=True)
+                print(f"usdgaze: {job.output}: {f.rule} {f.describe()}", file=sys.stderr,
+                      flush=True)
             if errors:
                 worst = max(worst, 3)
             say("status", f"{job.character}: {len(errors)} error(s)")

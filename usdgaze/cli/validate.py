@@ -63,18 +63,7 @@ def run(args) -> int:
               "findings": [f.as_dict() for f in findings]})
     else:
         for f in findings:
-            where = " ".join(x for x in (f.prim, f.attribute) if x)
-            detail = []
-            if f.time is not None:
-                detail.append(f"time {f.time:.10g}")
-            if f.value is not None:
-                detail.append(f"value {f.value}")
-            if f.expected:
-                detail.append(f"expected {f.expected}")
-            if f.count > 1:
-                detail.append(f"{f.count} samples")
-            print(f"{f.severity.upper():7} {f.rule:<12} {where}: {f.message}"
-                  + (f" ({'; '.join(detail)})" if detail else ""))
+            print(f"{f.severity.upper():7} {f.rule:<12} {f.describe()}")
         print(f"{path}: {kind}: {'FAIL' if failed else 'ok'} - {errors} error(s), "
               f"{warnings} warning(s)")
     return 3 if failed else 0

@@ -47,6 +47,25 @@ class Finding:
     expected: str = ""
     count: int = 1
 
+    def describe(self) -> str:
+        """The finding for people, the one way every report words it: where, what, details.
+
+        ``/Character/Head/Eye_R usdgaze:blink: outside its range (time 1020; value 1.5;
+        expected 0 ... 1)``; ``validate`` prefixes severity and rule, the UsdValidation
+        error and a farm task's line prefix the rule.
+        """
+        where = " ".join(x for x in (self.prim, self.attribute) if x)
+        detail = []
+        if self.time is not None:
+            detail.append(f"time {self.time:.10g}")
+        if self.value is not None:
+            detail.append(f"value {self.value}")
+        if self.expected:
+            detail.append(f"expected {self.expected}")
+        if self.count > 1:
+            detail.append(f"{self.count} samples")
+        return f"{where}: {self.message}" + (f" ({'; '.join(detail)})" if detail else "")
+
     def as_dict(self) -> dict:
         d = asdict(self)
         if isinstance(d["value"], float) and not math.isfinite(d["value"]):

@@ -15,21 +15,6 @@ KEYWORD = "usdgaze"
 _SEVERITY = {ERROR: UsdValidation.ValidationErrorType.Error}
 
 
-def _describe(f: Finding) -> str:
-    parts = [f"{f.rule} {f.message}"]
-    if f.attribute:
-        parts.append(f"attribute {f.attribute}")
-    if f.time is not None:
-        parts.append(f"at time {f.time:g}")
-    if f.value is not None:
-        parts.append(f"value {f.value}")
-    if f.expected:
-        parts.append(f"expected {f.expected}")
-    if f.count > 1:
-        parts.append(f"{f.count} samples")
-    return "; ".join(parts)
-
-
 def _stage_task(stage: Usd.Stage, time_range=None):
     from usdgaze.validate.data import read_from_stage
 
@@ -42,7 +27,7 @@ def _stage_task(stage: Usd.Stage, time_range=None):
             Sdf.Path.absoluteRootPath
         errors.append(UsdValidation.ValidationError(
             f.rule, _SEVERITY.get(f.severity, UsdValidation.ValidationErrorType.Warn),
-            [UsdValidation.ValidationErrorSite(stage, path)], _describe(f)))
+            [UsdValidation.ValidationErrorSite(stage, path)], f"{f.rule} {f.describe()}"))
     return errors
 
 
