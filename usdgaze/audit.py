@@ -269,7 +269,8 @@ def rig_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any]
     need = ("profile", "profileSha256", "profilePath", "asset", "assetSha256")
     if not isinstance(rig, dict) or any(not isinstance(rig.get(k), str) for k in need):
         raise InputError(f"rig '{name}' is recorded without its profile and asset")
-    from usdgaze.usd.rigs import file_sha256, find_asset
+    from usdgaze.usd.opening import file_sha256
+    from usdgaze.usd.rigs import find_asset
 
     profile = find_profile(rig["profile"], rig["profileSha256"], rig["profilePath"])
     asset = find_asset(rig["asset"], layer_path)
@@ -296,7 +297,8 @@ def target_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, A
         raise InputError("the look-at target is recorded without its prim and stage")
     if target["source"] == "asset":  # the rig's asset, checked with the rig
         return {"target": target["prim"]}
-    from usdgaze.usd.rigs import file_sha256, find_asset
+    from usdgaze.usd.opening import file_sha256
+    from usdgaze.usd.rigs import find_asset
 
     stage = find_asset(target["stage"], layer_path)
     if stage is None:
@@ -311,7 +313,7 @@ def target_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, A
 def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> AuditResult:
     """Regenerate the rigged layer and compare the channels, then what the rig reads."""
     from usdgaze.generate import generate_layer, shot_channels
-    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.opening import open_layer
     from usdgaze.usd.rigs import compare_rig_data
 
     layer, curves = generate_layer(spec, **rig)
@@ -335,7 +337,7 @@ def _compare_default_rotations(data, regenerated: list[dict], result: AuditResul
     from pxr import Tf, Vt
 
     from usdgaze.usd.contract import PITCH, YAW
-    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.opening import open_layer
     from usdgaze.usd.writer import ROTATE_OP
 
     layer = open_layer(data.source)

@@ -189,7 +189,8 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             else:
                 say("status", f"{job.character}: {result['status']} {job.output}")
         elif step == "validate":
-            from usdgaze.usd.gaze_data import open_stage, read_gaze
+            from usdgaze.usd.gaze_data import read_gaze
+            from usdgaze.usd.opening import open_stage
             from usdgaze.validate.rules import apply_rules
             from usdgaze.validate.usd_validators import usd_builtin_findings
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf
+from pxr import Sdf
 
 # Usd (and the GazeAPI registration with it) is imported only to compose stages: reading a
 # gaze layer needs Sdf alone, which keeps renders of a layer 9 MiB lighter.
@@ -27,10 +27,10 @@ from usdgaze.usd.contract import (
     SIDE,
     SIDES,
     STATE,
-    tf_message,
 )
 from usdgaze.usd.precheck import MAX_NESTING  # noqa: F401 - read from here too
-from usdgaze.usd.reader import all_eye_prims, find_eye_prims, open_layer
+from usdgaze.usd.opening import open_layer, open_stage
+from usdgaze.usd.reader import all_eye_prims, find_eye_prims
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE, *OPTIONAL_CHANNELS)
 # Per attribute: a gaze layer holds one sample per frame, so twice MAX_FRAMES (1e6) is beyond
@@ -90,15 +90,6 @@ class GazeData:
         for e in self.eyes:
             groups.setdefault(e.parent, {}).setdefault(e.side, e)
         return [(parent, g.get("left"), g.get("right")) for parent, g in sorted(groups.items())]
-
-
-def check_before_open(path: Path) -> None:
-    """What must hold before USD may parse a file (:func:`usdgaze.usd.precheck.check_file`):
-    it exists, is a readable regular file within the size limit, and (text layers) is not
-    nested deep enough to crash USD's parser."""
-    from usdgaze.usd.precheck import check_file
-
-    check_file(path)
 
 
 def _plain(value: Any) -> Any:
@@ -184,22 +175,6 @@ def read_layer(path: Path, layer: Sdf.Layer) -> GazeData:
     return GazeData(str(path), "layer", eyes, provenance, where if provenance else "",
                     layer.timeCodesPerSecond, layer.startTimeCode, layer.endTimeCode,
                     layer_meta=meta)
-
-
-def open_stage(path: Path) -> Usd.Stage:
-    from pxr import Usd
-
-    import usdgaze.usd.schema  # noqa: F401 - registers GazeAPI
-
-    from usdgaze.usd.precheck import compose
-
-    try:
-        stage = compose(path, load_all=True)
-    except Tf.ErrorException as exc:
-        raise ReadError(f"{path}: cannot compose the stage ({tf_message(exc)})") from None
-    if stage is None:
-        raise ReadError(f"{path}: cannot compose the stage")
-    return stage
 
 
 def _gaze_source(prim) -> tuple[Sdf.Layer | None, str]:

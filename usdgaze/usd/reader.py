@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf
+from pxr import Sdf
 
-from usdgaze.errors import InputError, ReadError
-from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE, tf_message
+from usdgaze.errors import InputError
+from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE
 
 
 @dataclass(frozen=True)
@@ -27,26 +26,6 @@ class GazeLayer:
     def eyes(self) -> list[dict]:
         """Channels per eye in the contract's order (left, right)."""
         return [self.channels[side] for side in SIDES]
-
-
-def open_layer(path: str | os.PathLike) -> Sdf.Layer:
-    """Open a layer for reading; every failure is one ReadError line (exit 4)."""
-    from usdgaze.usd.gaze_data import check_before_open
-
-    from usdgaze.usd.diagnostics import captured
-
-    path = Path(path)
-    check_before_open(path)
-    error = ""
-    with captured() as found:  # USD's warnings never reach the console
-        try:
-            layer = Sdf.Layer.FindOrOpen(str(path))
-        except Tf.ErrorException as exc:
-            layer, error = None, tf_message(exc)
-    error = error or found.first
-    if layer is None:
-        raise ReadError(f"{path}: not a readable USD layer" + (f" ({error})" if error else ""))
-    return layer
 
 
 def all_eye_prims(layer: Sdf.Layer) -> list[tuple[str, str]]:

@@ -14,7 +14,6 @@ Writes go through Sdf inside one ``Sdf.ChangeBlock``, time samples through
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -23,12 +22,13 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
+from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
 
-from usdgaze.errors import ReadError, UsageError
+from usdgaze.errors import UsageError
 from usdgaze.rigs import RigProfile, load_profile
 from usdgaze.rigs import mapping
-from usdgaze.usd.contract import BLINK, PITCH, SIDES, UPPER_LID, YAW, tf_message
+from usdgaze.usd.contract import BLINK, PITCH, SIDES, UPPER_LID, YAW
+from usdgaze.usd.opening import open_stage_sha256
 from usdgaze.usd.schema import GAZE_API
 from usdgaze.usd.writer import LayerTiming, vec3_values, write_gaze_channels
 
@@ -242,31 +242,6 @@ def _varying(prim, name, type_name, value) -> None:
 # -- reading and checking the asset -----------------------------------------------------------
 
 
-def file_sha256(path: str | os.PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def open_asset(asset: str | os.PathLike) -> tuple[Usd.Stage, str]:
-    """The composed asset and the sha256 of its file; unreadable -> ReadError (exit 4)."""
-    from usdgaze.usd.precheck import MAX_ASSET_BYTES, compose
-
-    path = Path(asset)
-    try:  # compose checks the file (and every layer it brings in) before USD reads it
-        stage = compose(path, max_bytes=MAX_ASSET_BYTES)
-        digest = file_sha256(path)
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read the asset ({exc.strerror})") from None
-    except Tf.ErrorException as exc:
-        raise ReadError(f"{path}: not a readable USD asset ({tf_message(exc)})") from None
-    if stage is None:
-        raise ReadError(f"{path}: not a readable USD asset")
-    return stage, digest
-
-
 def _root_prim(stage: Usd.Stage, asset: str) -> Usd.Prim:
     prim = stage.GetDefaultPrim()
     if prim and prim.IsValid():
@@ -309,7 +284,7 @@ def prepare_rig(asset: str | os.PathLike | None, rig: str | os.PathLike | RigPro
         if profile.mode not in ("xform", "usdskel"):
             raise UsageError(f"--eyes: the {profile.mode} rig drives blend shapes or curves, "
                              "not eye prims")
-    stage, digest = open_asset(asset)
+    stage, digest = open_stage_sha256(asset, "asset")
     root = _root_prim(stage, str(asset))
     up = UsdGeom.GetStageUpAxis(stage) if stage.HasAuthoredMetadata("upAxis") else "Y"
     mpu = (UsdGeom.GetStageMetersPerUnit(stage) if stage.HasAuthoredMetadata("metersPerUnit")

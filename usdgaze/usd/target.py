@@ -18,38 +18,18 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom
 
-from usdgaze.errors import ReadError, UsageError
+from usdgaze.errors import UsageError
 from usdgaze.rigs import mapping
 from usdgaze.synth.reference import ReferenceTrack, interpolate
-from usdgaze.usd.contract import tf_message
+from usdgaze.usd.opening import MAX_ASSET_BYTES, open_stage, open_stage_sha256
 
 DEFAULT_MPU = 0.01  # the default character is in centimetres
 DEFAULT_EYE_HEIGHT_CM, DEFAULT_EYE_DEPTH_CM = 2.5, 7.6  # usdgaze.usd.writer.EYE_CENTRES_CM
-
-
-def open_stage(path: str | os.PathLike, what: str = "--target-stage") -> tuple[Usd.Stage, str]:
-    """The composed stage and the sha256 of its root file; unreadable -> ReadError (exit 4)."""
-    from usdgaze.usd.precheck import MAX_ASSET_BYTES, compose
-    from usdgaze.usd.rigs import file_sha256
-
-    path = Path(path)
-    try:  # compose checks the file (and every layer it brings in) before USD reads it
-        stage = compose(path, max_bytes=MAX_ASSET_BYTES)
-        digest = file_sha256(path)
-    except OSError as exc:
-        raise ReadError(f"{path}: cannot read the {what} stage ({exc.strerror})") from None
-    except Tf.ErrorException as exc:
-        detail = tf_message(exc).rsplit(" : '", 1)[-1].strip(" '")  # USD's "Error in ... : '"
-        raise ReadError(f"{path}: not a readable USD stage ({detail})") from None
-    if stage is None:
-        raise ReadError(f"{path}: not a readable USD stage")
-    return stage, digest
 
 
 def _stage_info(stage: Usd.Stage) -> tuple[str, float, float]:
@@ -177,10 +157,10 @@ def prepare_target(target: str | None, target_stage: str | os.PathLike | None,
             raise UsageError("--target-stage: give the look-at prim with --target PRIM")
         return None
     if target_stage is not None:
-        stage, digest = open_stage(target_stage)
+        stage, digest = open_stage_sha256(target_stage, "stage")
         stage_path, source = str(target_stage), "target-stage"
     elif asset is not None:
-        stage, digest = open_stage(asset, "--asset")
+        stage, digest = open_stage_sha256(asset, "asset")
         stage_path, source = str(asset), "asset"
     else:
         raise UsageError(f"--target {target}: give the stage it is in with --target-stage "
@@ -207,7 +187,7 @@ def _skel_head(rig_target, target_stage: Usd.Stage, source: str) -> HeadFrame:
     if source == "target-stage" and composes:
         stage, where = target_stage, "target-stage"
     else:
-        stage, where = open_stage(rig_target.asset, "--asset")[0], "asset"
+        stage, where = open_stage(rig_target.asset, "asset", MAX_ASSET_BYTES), "asset"
     skel = UsdSkel.Skeleton(stage.GetPrimAtPath(rig_target.skeleton))
     joints = [str(j) for j in skel.GetJointsAttr().Get()]
     if head not in joints:
@@ -240,6 +220,6 @@ def _rig_head(rig_target, target_stage: Usd.Stage, source: str) -> HeadFrame:
     if source == "target-stage" and composes:
         frame.stage, frame.source = target_stage, "target-stage"
     else:
-        frame.stage, _ = open_stage(rig_target.asset, "--asset")
+        frame.stage = open_stage(rig_target.asset, "asset", MAX_ASSET_BYTES)
         frame.source = "asset"
     return frame

@@ -4,9 +4,9 @@ from usdgaze.usd.gaze_data import (  # noqa: F401
     Attribute,
     Eye,
     GazeData,
-    open_stage,
     read_from_stage,
     read_gaze,
     read_layer,
     read_stage,
 )
+from usdgaze.usd.opening import open_stage  # noqa: F401
