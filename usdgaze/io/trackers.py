@@ -8,8 +8,8 @@ here, a ``read_<name>(path, options)`` of the one signature, and one entry in th
 (:data:`usdgaze.io.readers.READERS`: its name, how to sniff it, that function), as
 OpenTimelineIO lists its adapters; ``--format``, ``--format auto`` and the help text come
 from the registry (docs/extending.md). The text machinery they share is
-:mod:`usdgaze.io.csv_columns`. Every failure names the file and
-line; nothing here writes anything.
+:mod:`usdgaze.io.csv_columns`. Every failure names the file and line; nothing here writes
+anything.
 """
 
 from __future__ import annotations
