@@ -189,7 +189,8 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             else:
                 say("status", f"{job.character}: {result['status']} {job.output}")
         elif step == "validate":
-            from usdgaze.usd.gaze_data import open_stage, read_gaze
+            from usdgaze.usd.gaze_data import read_gaze
+            from usdgaze.usd.opening import open_stage
             from usdgaze.validate.rules import apply_rules
             from usdgaze.validate.usd_validators import usd_builtin_findings
 
@@ -197,8 +198,8 @@ def run_task(step: str, manifest_path: str, index: int, output_root: str = "",
             findings += usd_builtin_findings(open_stage(Path(job.output)))
             errors = [f for f in findings if f.severity == "error"]
             for f in errors:
-                print(f"usdgaze: {job.output}: {f.rule} {f.message} {f.prim} {f.attribute}",
-                      file=sys.stderr, flush=True)
+                print(f"usdgaze: {job.output}: {f.rule} {f.describe()}", file=sys.stderr,
+                      flush=True)
             if errors:
                 worst = max(worst, 3)
             say("status", f"{job.character}: {len(errors)} error(s)")
