@@ -74,7 +74,11 @@ def test_a_signal_during_the_write_of_a_long_shot_leaves_nothing_and_a_rerun_com
     args = gen_args(out, frames="1-40000")
     # the temporary beside the output exists: USD is writing it
     interrupt_when(args, lambda: temporaries(tmp_path), sig, code)
-    assert list(tmp_path.iterdir()) == []  # no partial output, no temporary
+    left = sorted(p.name for p in tmp_path.iterdir())
+    # no temporary, and no partial output: on a loaded machine the write may finish between
+    # seeing the temporary and the signal's arrival, and then the output is whole
+    assert left in ([], ["long.usda"]), left
+    assert not left or valid_layer(out)
     rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
     assert temporaries(tmp_path) == [] and valid_layer(out)
