@@ -83,21 +83,32 @@ def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
     r = EyeRenderer(320, 180)
     closed = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 1, "right": 1})
     assert pupil_centroids(closed) == {"left": None, "right": None}
-    # the pupil is covered exactly while closure >= 0.5, as the blink model says
-    half = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 0.5, "right": 0.3})
-    assert pupil_centroids(half)["left"] is None and pupil_centroids(half)["right"] is not None
+    # the lids close linearly with the blink: at 0.5 the upper lid crosses the pupil's centre
+    # (where a tracker loses it, as the blink model says), at 0.75 it is covered
+    def dark(blink):
+        img = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0},
+                       {"left": blink, "right": blink})
+        g = r.eyes["left"]
+        box = img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3]
+        return int((luminance(box) < 0.05).sum()), pupil_centroids(img)["left"]
+
+    (n_open, c_open), (n_early, _), (n_half, c_half), (n_late, c_late) = (
+        dark(b) for b in (0.0, 0.2, 0.5, 0.75))
+    assert n_early == n_open > 0
+    assert 0.3 * n_open < n_half < 0.7 * n_open and c_half[1] > c_open[1] + 1  # lower half left
+    assert n_late == 0 and c_late is None
     open_ = r.render({"left": 5, "right": 5}, {"left": -5, "right": -5}, {"left": 0, "right": 0})
     dark = luminance(open_[..., :3]) < 0.05
     assert 0 < dark.sum() < 0.05 * dark.size
     assert luminance(open_[:5, :5, :3]).mean() == pytest.approx(0.18, abs=1e-6)  # background
 
 
-def test_lids_follow_pitch_only_when_the_layer_says_so():
+def test_lids_follow_pitch_by_default_as_the_default_characters_lids_do():
     from usdgaze.render.eyes import SKIN
 
     r = EyeRenderer(320, 180)
     look = ({"left": 0, "right": 0}, {"left": -20, "right": -20}, {"left": 0, "right": 0})
-    plain, follow = r.render(*look), r.render(*look, lids_follow_pitch=True)
+    plain, follow = r.render(*look, lids_follow_pitch=False), r.render(*look)
 
     def skin_rows(img):  # rows of lid skin above the eye's centre in the left eye's column
         g = r.eyes["left"]

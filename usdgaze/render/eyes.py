@@ -1,7 +1,9 @@
 """A deterministic numpy renderer of the two eyes seen from the front.
 
 Orthographic view of two spheres (sclera, iris, pupil) turned by each eye's yaw and pitch,
-with upper and lower lids closing with the blink. The character faces the camera, so its
+set in a face region (skin, brows, sockets), with upper and lower lids placed as the default
+character's lid geometry places them (usdgaze.character: linear in the blink, the upper lid
+following the pitch). The character faces the camera, so its
 left eye (and a positive yaw) appears on the image's right, and a positive pitch moves the
 pupils up. Linear light; the background is mid-grey (0.18) and the pupil is the only
 near-black element (luminance < 0.05), so any tool can find it.
@@ -20,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usdgaze.character import LID_CLOSED_DEG, LID_PITCH_GAIN, lid_margins
+
 BACKGROUND = 0.18
 SCLERA = np.array([0.85, 0.84, 0.80], dtype=np.float32)
 IRIS = np.array([0.16, 0.34, 0.52], dtype=np.float32)
@@ -27,6 +31,7 @@ PUPIL = np.array([0.012, 0.012, 0.014], dtype=np.float32)
 SKIN = np.array([0.62, 0.43, 0.34], dtype=np.float32)
 SOCKET = SKIN * 0.8
 LID_EDGE = np.array([0.36, 0.22, 0.18], dtype=np.float32)
+BROW = np.array([0.16, 0.10, 0.07], dtype=np.float32)
 IRIS_RADIUS = math.radians(26.0)  # angular radius on the eyeball, seen from its centre
 PUPIL_RADIUS = math.radians(10.0)
 _COS_IRIS, _SIN_IRIS = math.cos(IRIS_RADIUS), math.sin(IRIS_RADIUS)
@@ -79,8 +84,29 @@ class EyeRenderer:
         }
         self.base = np.full((height, width, 4), BACKGROUND, dtype=np.float32)
         self.base[..., 3] = 1.0
+        self.base[..., :3] = self._face(width, height, 0.5 * width, cy, radius)
         for g in self.eyes.values():
-            self.base[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = g.base
+            box = self.base[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3]
+            box += (SOCKET - box) * g.socket[..., None]
+            g.base[...] = box
+
+    @staticmethod
+    def _face(width: int, height: int, cx: float, cy: float, radius: float) -> np.ndarray:
+        """The face region around the eyes: skin over the background, and a brow above each
+        eye (the character's own left brow on the image's right)."""
+        yy, xx = np.mgrid[0:height, 0:width].astype(np.float64)
+        u = (xx + 0.5 - cx) / radius
+        v = -(yy + 0.5 - cy) / radius
+        face = _step((1.0 - np.sqrt((u / 3.2) ** 2 + ((v + 0.3) / 2.6) ** 2)) * radius * 2.6)
+        out = BACKGROUND + (SKIN - BACKGROUND)[None, None, :] * face[..., None]
+        for ex in (-1.3, 1.3):
+            du = u - ex
+            # an arch 1.5 radii above the eye, thickest in its middle
+            centre = 1.45 + 0.12 * np.clip(1.0 - (du / 1.1) ** 2, 0.0, 1.0)
+            half = 0.10 * np.clip(1.0 - (du / 1.15) ** 2, 0.0, 1.0)
+            brow = _step((half - np.abs(v - centre)) * radius) * (np.abs(du) < 1.15)
+            out += (BROW - out) * (brow * face)[..., None]
+        return out.astype(np.float32)
 
     @staticmethod
     def _geometry(cx: float, cy: float, radius: float) -> EyeGeometry:
@@ -96,7 +122,7 @@ class EyeRenderer:
         nx, ny = u / rim, v / rim
         socket_d = (1.0 - np.sqrt((u / 1.22) ** 2 + (v / 1.12) ** 2)) * radius * 1.1
         socket = _step(socket_d)
-        base = BACKGROUND + (SOCKET - BACKGROUND)[None, None, :] * socket[..., None]
+        base = np.zeros(u.shape + (3,))  # the face under the box, filled in by __init__
         f32 = np.float32
         return EyeGeometry(x0, y0, size, radius, nx.astype(f32), ny.astype(f32), z.astype(f32),
                            u.astype(f32), v.astype(f32), _step((1.0 - r) * radius).astype(f32),
@@ -104,27 +130,33 @@ class EyeRenderer:
                            (0.18 * u * u).astype(f32))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
-               blink: dict[str, float], lids_follow_pitch: bool = False,
+               blink: dict[str, float], lids_follow_pitch: bool = True,
                upper_lid: dict[str, float] | None = None,
-               lid_closed_deg: float = 50.0) -> np.ndarray:
+               lid_closed_deg: float = LID_CLOSED_DEG,
+               lid_pitch_gain: float = LID_PITCH_GAIN) -> np.ndarray:
         """Linear RGBA float32 (height, width, 4) for one frame.
 
-        With ``lids_follow_pitch`` (the layer says its upper lid follows the eye), the open
-        upper lid rides up and down with the pitch, as real lids do. With ``upper_lid`` (the
-        layer's ``usdgaze:upperLid``, degrees) the upper lid is drawn where that channel
-        puts it: the open edge at 0, meeting the lower lid at ``-lid_closed_deg``.
+        The lids are where :func:`usdgaze.character.lid_margins` puts the default
+        character's: closing linearly with the blink (the upper margin crosses the pupil's
+        centre at 0.5 and meets the lower lid at 1) and, with ``lids_follow_pitch`` (the
+        default, as real lids do), the open upper lid riding with the pitch by
+        ``lid_pitch_gain``. With ``upper_lid`` (the layer's ``usdgaze:upperLid``, degrees)
+        the upper lid is drawn where that channel puts it.
         """
         img = self.base.copy()
         for side, g in self.eyes.items():
-            lid = None if upper_lid is None else float(upper_lid[side]) / lid_closed_deg
+            upper, lower = lid_margins(
+                pitch_deg[side], blink[side],
+                None if upper_lid is None else float(upper_lid[side]),
+                lid_pitch_gain if lids_follow_pitch else 0.0, lid_closed_deg)
             img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = self._eye(
                 g, yaw_deg[side], pitch_deg[side], float(np.clip(blink[side], 0.0, 1.0)),
-                lids_follow_pitch, lid)
+                float(upper), float(lower))
         return img
 
     @staticmethod
-    def _eye(g: EyeGeometry, yaw: float, pitch: float, b: float,
-             follow: bool = False, upper_lid: float | None = None) -> np.ndarray:
+    def _eye(g: EyeGeometry, yaw: float, pitch: float, b: float, upper_deg: float,
+             lower_deg: float) -> np.ndarray:
         y, p = math.radians(yaw), math.radians(pitch)
         gx, gy, gz = math.sin(y) * math.cos(p), math.sin(p), math.cos(y) * math.cos(p)
         cos_a = g.nx * gx + g.ny * gy + g.nz * gz
@@ -146,18 +178,13 @@ class EyeRenderer:
         colour *= g.ball[..., None]
         out = g.base + colour
         del colour
-        # lids: upper edge from v = +0.78 (open) to -0.22 (closed), lower from -0.86 to -0.22
+        # lids: each margin at the sine of its elevation (seen from the front), bowed away
+        # from the eye's middle while open (usdgaze.character.lid_margins, linear in the
+        # blink: the upper margin crosses the straight-ahead pupil's centre at blink 0.5)
         px = g.radius
-        # The lids meet (and cover the pupil) at closure 0.5 and stay shut beyond it, so the
-        # time the pupil is covered is the time closure >= 0.5 (synth.timeline's contract).
-        c = min(1.0, 2.0 * b)
-        lift = 0.8 * math.sin(p) * (1 - c) if follow else 0.0  # the lid rides with the gaze
-        if upper_lid is not None:  # the channel, in units of the lid's travel to closed
-            lid_edge = max(0.78 + max(upper_lid, -1.0), -0.22)
-        else:
-            lid_edge = 0.78 - c + lift
-        above = (g.v + g.curve * (1 - c) - lid_edge) * px
-        below = ((-0.86 + 0.64 * c) - (g.v - g.curve * (1 - c))) * px
+        bow = g.curve * (1.0 - b)
+        above = (g.v + bow - math.sin(math.radians(upper_deg))) * px
+        below = (math.sin(math.radians(lower_deg)) - (g.v - bow)) * px
         lid = np.maximum(_step(above), _step(below)) * g.socket
         edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))
         skin = SKIN + (LID_EDGE - SKIN) * (edge_band * g.socket)[..., None]

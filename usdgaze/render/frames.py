@@ -20,6 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from usdgaze import __version__
+from usdgaze.character import lid_options
 from usdgaze.errors import InputError, UsageError, WriteError, shown
 from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, UPPER_LID, YAW
 
@@ -27,6 +28,13 @@ DATA_CHANNELS = tuple(f"gaze.{s[0].upper()}.{c.split(':')[1]}" for s in SIDES
                       for c in FLOAT_CHANNELS)
 COMPRESSIONS = ("zip", "zips", "piz", "none", "rle", "pxr24", "b44", "dwaa")
 TEXT = (0.92, 0.92, 0.92, 1.0)
+#: what a person reads for a state token: the paper's saccade sequence is the gaze held away
+#: from the partner (the layer keeps the token)
+STATE_WORDS = {"saccade": "aversion"}
+
+
+def state_word(token: str) -> str:
+    return STATE_WORDS.get(token, token)
 # Scanlines per write in write_exr (a multiple of every compression's block height, 1, 16 or
 # 32 lines, so no block is split between two writes) and rows per step of the contact
 # sheet's sRGB encoding.
@@ -57,8 +65,9 @@ class RenderJob:
     burn_in: str  # shot, emotion and seed; frame and state are added per frame
     warning: str
     font: str
-    lids_follow_pitch: bool = False
+    lids_follow_pitch: bool = True  # the open upper lid follows the pitch (decision 025)
     lid_closed_deg: float = 50.0
+    lid_pitch_gain: float = 1.0
 
 
 def _value_at(times: np.ndarray, values, frame: float):
@@ -267,6 +276,42 @@ def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
     return rgba
 
 
+def _caption(sheet: np.ndarray, text: str, font: str) -> None:
+    """One line of 14-pixel text in the sheet's top strip."""
+    import OpenImageIO as oiio
+
+    h, w = 26, sheet.shape[1]
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), np.ascontiguousarray(sheet[:h]))
+    if not oiio.ImageBufAlgo.render_text(buf, 8, 19, text, 14, font, TEXT):
+        raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
+                         "full path to a .ttf)")
+    sheet[:h] = buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
+
+
+def label_eyes(rgba: np.ndarray, renderer, font: str) -> np.ndarray:
+    """"L" and "R" under the character's left and right eye (the left on the image's
+    right), drawn by OpenImageIO into the strip of rows they take."""
+    import OpenImageIO as oiio
+
+    h, w, _ = rgba.shape
+    size = max(12, h // 30)
+    any_eye = next(iter(renderer.eyes.values()))
+    base = min(h - 4, int(any_eye.y0 + 0.5 * any_eye.size + 0.95 * any_eye.radius) + size)
+    y0 = max(0, base - size - 4)
+    y1 = min(h, base + 6)
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, y1 - y0, 4, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, w, 0, y1 - y0, 0, 1, 0, 4), np.ascontiguousarray(rgba[y0:y1]))
+    for side, letter in (("left", "L"), ("right", "R")):
+        g = renderer.eyes[side]
+        if not oiio.ImageBufAlgo.render_text(buf, int(g.x0 + g.size // 2), base - y0, letter,
+                                             size, font, TEXT, alignx="center"):
+            raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
+                             "full path to a .ttf)")
+    rgba[y0:y1] = buf.get_pixels(oiio.FLOAT).reshape(y1 - y0, w, 4)
+    return rgba
+
+
 _RENDERER = None
 
 
@@ -291,12 +336,14 @@ def _renderer(job: RenderJob):
 
 
 def render_one(job: RenderJob, samples: FrameSamples, fps: tuple[int, int]) -> str:
-    rgba = _renderer(job).render(samples.yaw, samples.pitch, samples.blink, job.lids_follow_pitch,
-                                 samples.upper_lid, job.lid_closed_deg)
-    lines = [f"{job.burn_in}  frame {samples.frame}  {samples.state}"]
+    renderer = _renderer(job)
+    rgba = renderer.render(samples.yaw, samples.pitch, samples.blink, job.lids_follow_pitch,
+                           samples.upper_lid, job.lid_closed_deg, job.lid_pitch_gain)
+    lines = [f"{job.burn_in}  frame {samples.frame}  {state_word(samples.state)}"]
     if job.warning:
         lines.append(job.warning)
     rgba = burn_in(rgba, lines, job.font)
+    rgba = label_eyes(rgba, renderer, job.font)
     path = Path(job.out_dir) / f"{job.shot}.{samples.frame:04d}.exr"
     write_exr(path, rgba, samples, job, fps)
     return str(path)
@@ -405,8 +452,9 @@ def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pix
     job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
                     warning, font or default_font(),
-                    lids_follow_pitch=options.get("lidFollowsPitch") is True,
-                    lid_closed_deg=_lid_closed(options))
+                    lids_follow_pitch=options.get("lidFollowsPitch") is not False,
+                    lid_closed_deg=_lid_closed(options),
+                    lid_pitch_gain=lid_options(prov)[0])
     fps = _fps_rational(data.fps)
     written: list[str] = []
     tasks = [(job, s, fps) for s in samples]
@@ -461,9 +509,27 @@ def _check_render_writes(data, path, out: Path, shot: str, frames: list[int]) ->
     check_writes([(f"-o: {name}", out / name) for name in names], layers)
 
 
+def contact_picks(samples: list, max_tiles: int = 36) -> list:
+    """Every k-th of the rendered frames, the smallest k that gives at most ``max_tiles``:
+    evenly spaced, starting at the first."""
+    k = max(1, -(-len(samples) // max_tiles))
+    return samples[::k]
+
+
+def contact_caption(pick: list[FrameSamples], shot: str) -> str:
+    if len(pick) < 2:
+        return f"{shot}: frame {pick[0].frame}" if pick else shot
+    step = pick[1].frame - pick[0].frame
+    suffix = "th" if 10 <= step % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(step % 10, "th")
+    every = "every frame" if step == 1 else f"every {step}{suffix} frame"
+    return f"{shot}: frames {pick[0].frame}-{pick[-1].frame}, {every} ({len(pick)} tiles)"
+
+
 def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: RenderJob,
                   columns: int = 6, max_tiles: int = 36) -> list[str]:
-    """Up to 36 frames spread over the range as tiles: ``<shot>.contact.exr`` and ``.png``.
+    """Up to 36 evenly spaced frames as tiles (:func:`contact_picks`), under a caption that
+    says which: ``<shot>.contact.exr`` and ``.png``; the EXR also lists them
+    (``usdgaze:contactFrames``).
 
     Tiles are rendered from the same samples at tile size (sharper and much cheaper than
     shrinking the written frames).
@@ -473,20 +539,22 @@ def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: Render
     from usdgaze.io.atomic import atomic_path
     from usdgaze.render.eyes import EyeRenderer
 
-    pick = samples if len(samples) <= max_tiles else [
-        samples[round(k * (len(samples) - 1) / (max_tiles - 1))] for k in range(max_tiles)]
+    pick = contact_picks(samples, max_tiles)
     tile_w, tile_h = max(64, job.width // 4), max(36, job.height // 4)
     renderer = EyeRenderer(tile_w, tile_h)
     cols = min(columns, len(pick))
     rows = (len(pick) + columns - 1) // columns
-    sheet = np.full((rows * tile_h, cols * tile_w, 4), 0.1, dtype=np.float32)
+    caption = 14 + 12
+    sheet = np.full((caption + rows * tile_h, cols * tile_w, 4), 0.1, dtype=np.float32)
     sheet[..., 3] = 1.0
     for k, smp in enumerate(pick):
         tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink, job.lids_follow_pitch,
-                                       smp.upper_lid, job.lid_closed_deg),
-                       [str(smp.frame)], job.font)
+                                       smp.upper_lid, job.lid_closed_deg, job.lid_pitch_gain),
+                       [f"{smp.frame} {state_word(smp.state)}"], job.font)
         r, c = divmod(k, columns)
-        sheet[r * tile_h : (r + 1) * tile_h, c * tile_w : (c + 1) * tile_w] = tile
+        y = caption + r * tile_h
+        sheet[y : y + tile_h, c * tile_w : (c + 1) * tile_w] = tile
+    _caption(sheet, contact_caption(pick, shot), job.font)
     h, w, _ = sheet.shape
     exr, png = out / f"{shot}.contact.exr", out / f"{shot}.contact.png"
     spec = oiio.ImageSpec(w, h, 4, oiio.TypeHalf)
@@ -495,6 +563,7 @@ def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: Render
     spec.attribute("DateTime", "")
     for key, value in job.header.items():
         spec.attribute(key, value)
+    spec.attribute("usdgaze:contactFrames", ",".join(str(p.frame) for p in pick))
     pspec = oiio.ImageSpec(w, h, 4, oiio.TypeUInt8)
     pspec.attribute("DateTime", "")
 

@@ -153,7 +153,7 @@ def plot_gaze_layer(path: str | Path, out_png: str | Path, title: str | None = N
     if title is None:
         title = (f"{prov.get('shot', '')}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}"
                  f"  frames {prov.get('frameStart', '')}-{prov.get('frameEnd', '')} at "
-                 f"{prov.get('fps', '')} fps   bands: saccade orange, fixation green, blink grey")
+                 f"{prov.get('fps', '')} fps   bands: aversion orange, fixation green, blink grey")
     buf = plot_panels(panels, (float(t[0]), float(t[-1])), bands, title)
     if not buf.write(str(out_png)):
         raise WriteError(f"{out_png}: cannot write ({buf.geterror() or 'disk full?'})")

@@ -30,6 +30,12 @@ EYE_RADIUS_CM = 1.2
 EYE_CENTRES_CM = {"left": (3.15, 2.5, 7.6), "right": (-3.15, 2.5, 7.6)}
 EYE_PRIM_NAMES = {"left": "Eye_L", "right": "Eye_R"}
 SKIN, SCLERA, IRIS, PUPIL = (0.80, 0.62, 0.52), (0.95, 0.95, 0.92), (0.22, 0.42, 0.58), (0.02, 0.02, 0.02)
+# The lids (docs/decisions/025): a shell a little outside each eyeball, turned about the eye
+# centre by a time-sampled xformOp:rotateX from the blink and the pitch (usdgaze.character).
+LID_RADIUS_CM = 1.28
+LID_PRIM_NAMES = {("left", "upper"): "Lid_L_Upper", ("left", "lower"): "Lid_L_Lower",
+                  ("right", "upper"): "Lid_R_Upper", ("right", "lower"): "Lid_R_Lower"}
+ROTATE_X_OP = "xformOp:rotateX"
 
 
 def usd_version() -> str:
@@ -112,6 +118,56 @@ def _disc(parent, name: str, radius: float, height: float, z: float, color) -> N
     _translate(prim, (0.0, 0.0, z))
 
 
+def _lid_mesh(parent, name: str, margin_deg: float, far_deg: float) -> Sdf.PrimSpec:
+    """A lid: a band of the sphere of LID_RADIUS_CM about the eye centre from its open
+    margin (elevation ``margin_deg``) over to ``far_deg``, 200 degrees around."""
+    elevation = np.radians(np.linspace(margin_deg, far_deg, 9))
+    azimuth = np.radians(np.linspace(-100.0, 100.0, 17))
+    e, a = np.meshgrid(elevation, azimuth, indexing="ij")
+    points = np.stack([np.cos(e) * np.sin(a), np.sin(e), np.cos(e) * np.cos(a)], axis=-1)
+    points = (points * LID_RADIUS_CM).reshape(-1, 3)
+    rows, cols = elevation.size, azimuth.size
+    quads = [(r * cols + c, r * cols + c + 1, (r + 1) * cols + c + 1, (r + 1) * cols + c)
+             for r in range(rows - 1) for c in range(cols - 1)]
+    if margin_deg > far_deg:  # the lower lid: keep the faces' winding outward
+        quads = [q[::-1] for q in quads]
+    prim = _prim(parent, name, "Mesh")
+    _attr(prim, "primvars:displayColor", Sdf.ValueTypeNames.Color3fArray, [SKIN])
+    _attr(prim, "points", Sdf.ValueTypeNames.Point3fArray,
+          Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+    _attr(prim, "faceVertexCounts", Sdf.ValueTypeNames.IntArray, [4] * len(quads))
+    _attr(prim, "faceVertexIndices", Sdf.ValueTypeNames.IntArray, [i for q in quads for i in q])
+    _attr(prim, "extent", Sdf.ValueTypeNames.Float3Array,
+          [tuple(points.min(axis=0).astype(np.float32).tolist()),
+           tuple(points.max(axis=0).astype(np.float32).tolist())])
+    _attr(prim, "doubleSided", Sdf.ValueTypeNames.Bool, True, uniform=True)
+    _attr(prim, "subdivisionScheme", Sdf.ValueTypeNames.Token, "none", uniform=True)
+    return prim
+
+
+def write_lids(layer: Sdf.Layer, head: Sdf.PrimSpec, side: str, samples: dict,
+               provenance: dict[str, Any]) -> None:
+    """The default character's upper and lower lid of one eye, each turned about the eye
+    centre by ``xformOp:rotateX`` = -(margin - open margin) at every channel sample time, so
+    any USD client shows the blinks (and the upper lid following the pitch)."""
+    from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
+
+    gain, closed = lid_options(provenance)
+    lid = samples[UPPER_LID][1] if UPPER_LID in samples else None
+    upper, lower = lid_margins(samples[PITCH][1], samples[BLINK][1], lid, gain, closed)
+    times = samples[YAW][0].tolist()
+    for part, open_deg, far_deg, margin in (("upper", UPPER_OPEN_DEG, 150.0, upper),
+                                            ("lower", LOWER_OPEN_DEG, -150.0, lower)):
+        prim = _lid_mesh(head, LID_PRIM_NAMES[side, part], open_deg, far_deg)
+        _attr(prim, TRANSLATE_OP, Sdf.ValueTypeNames.Double3, EYE_CENTRES_CM[side])
+        _attr(prim, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, [TRANSLATE_OP, ROTATE_X_OP],
+              uniform=True)
+        spec = _attr(prim, ROTATE_X_OP, Sdf.ValueTypeNames.Float)
+        # rotateX turns +Z toward -Y: a margin moving down is a positive rotation
+        values = (open_deg - np.asarray(margin, dtype=np.float64)).astype(np.float32).tolist()
+        deque(map(layer.SetTimeSample, repeat(spec.path, len(times)), times, values), maxlen=0)
+
+
 def build_default_layer(character: str, eyes: Sequence[dict], provenance: dict[str, Any],
                         timing: LayerTiming) -> Sdf.Layer:
     """An anonymous layer holding a self-contained default character with animated eyes.
@@ -143,6 +199,7 @@ def build_default_layer(character: str, eyes: Sequence[dict], provenance: dict[s
             _disc(eye, "Iris", 0.55, 0.06, EYE_RADIUS_CM - 0.05, IRIS)
             _disc(eye, "Pupil", 0.24, 0.08, EYE_RADIUS_CM - 0.03, PUPIL)
             write_gaze_channels(layer, eye, side, samples)
+            write_lids(layer, head, side, samples, provenance)
     return layer
 
 

@@ -1,0 +1,109 @@
+"""The default character's lids, as any USD client composes them (docs/decisions/025)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pxr import Gf, Usd, UsdGeom
+
+from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins
+from usdgaze.cli import main
+from usdgaze.usd.contract import BLINK, PITCH
+
+EYES = {"left": "/Character/Head/Eye_L", "right": "/Character/Head/Eye_R"}
+LIDS = {"left": ("/Character/Head/Lid_L_Upper", "/Character/Head/Lid_L_Lower"),
+        "right": ("/Character/Head/Lid_R_Upper", "/Character/Head/Lid_R_Lower")}
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lids") / "sh010_gaze.usda"
+    assert main(["generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1240", "--fps",
+                 "24", "--shot", "sh010", "-o", str(out), "--quiet"]) == 0
+    return Usd.Stage.Open(str(out))
+
+
+def margin_elevation(stage, lid_path: str, eye_path: str, time: float, open_deg: float) -> float:
+    """Where the composed stage puts a lid's margin (its front point), in degrees about the
+    eye centre in head space: read from the mesh's points and the lid's world transform."""
+    lid = stage.GetPrimAtPath(lid_path)
+    mesh = UsdGeom.Mesh(lid)
+    points = np.asarray(mesh.GetPointsAttr().Get(time))
+    e = math.radians(open_deg)
+    front = points[np.argmin(np.linalg.norm(points - np.array([0, math.sin(e), math.cos(e)])
+                                            * np.linalg.norm(points[0]), axis=1))]
+    cache = UsdGeom.XformCache(time)
+    world = cache.GetLocalToWorldTransform(lid).Transform(Gf.Vec3d(*map(float, front)))
+    centre = cache.GetLocalToWorldTransform(stage.GetPrimAtPath(eye_path)).ExtractTranslation()
+    d = world - centre
+    return math.degrees(math.atan2(d[1], math.hypot(d[0], d[2])))
+
+
+def test_lids_close_where_the_blink_is_1_and_open_where_it_is_0(stage):
+    for side in ("left", "right"):
+        eye = stage.GetPrimAtPath(EYES[side])
+        blink = eye.GetAttribute(BLINK)
+        times = np.asarray(blink.GetTimeSamples())
+        values = np.asarray([blink.Get(t) for t in times])
+        shut = float(times[np.argmax(values)])
+        assert blink.Get(shut) > 0.95  # a full blink's peak is sampled (the right lid closes up to 4 % less)
+        open_ = float(times[np.flatnonzero((values == 0) & (np.abs(
+            [eye.GetAttribute(PITCH).Get(t) for t in times]) < 3))[0]])
+        upper, lower = LIDS[side]
+        up_shut = margin_elevation(stage, upper, EYES[side], shut, UPPER_OPEN_DEG)
+        low_shut = margin_elevation(stage, lower, EYES[side], shut, LOWER_OPEN_DEG)
+        up_open = margin_elevation(stage, upper, EYES[side], open_, UPPER_OPEN_DEG)
+        low_open = margin_elevation(stage, lower, EYES[side], open_, LOWER_OPEN_DEG)
+        # closed: the margins meet below the pupil's centre; open: the eye between them
+        assert abs(up_shut - low_shut) < 3 and up_shut < -20
+        assert up_open > 15 and low_open < -25 and up_open - low_open > 40
+        # and the xform ops say the same: rotateX is 0 at the open, straight-ahead rest
+        rot = stage.GetPrimAtPath(upper).GetAttribute("xformOp:rotateX")
+        assert rot.Get(shut) == pytest.approx(50.0 * blink.Get(shut), abs=0.5)
+
+
+def test_the_upper_lid_follows_the_pitch_while_open(stage):
+    eye = stage.GetPrimAtPath(EYES["left"])
+    times = np.asarray(eye.GetAttribute(BLINK).GetTimeSamples())
+    pitch = np.asarray([eye.GetAttribute(PITCH).Get(t) for t in times])
+    blink = np.asarray([eye.GetAttribute(BLINK).Get(t) for t in times])
+    candidates = np.flatnonzero(blink == 0)
+    down = float(times[candidates[np.argmin(pitch[candidates])]])
+    up = float(times[candidates[np.argmax(pitch[candidates])]])
+    assert eye.GetAttribute(PITCH).Get(up) - eye.GetAttribute(PITCH).Get(down) > 5
+    rise = (margin_elevation(stage, LIDS["left"][0], EYES["left"], up, UPPER_OPEN_DEG)
+            - margin_elevation(stage, LIDS["left"][0], EYES["left"], down, UPPER_OPEN_DEG))
+    assert rise == pytest.approx(eye.GetAttribute(PITCH).Get(up)
+                                 - eye.GetAttribute(PITCH).Get(down), abs=0.05)
+
+
+def test_lid_margins_are_linear_in_the_blink_and_cross_the_pupil_at_one_half():
+    upper, lower = lid_margins(np.zeros(5), np.array([0.0, 0.25, 0.5, 0.75, 1.0]))
+    assert np.allclose(np.diff(upper), -12.5)  # 50 degrees of travel, evenly
+    assert upper[2] == pytest.approx(0.0)  # the straight-ahead pupil's centre
+    assert upper[-1] == pytest.approx(lower[-1])
+    # a layer's own upperLid channel places the upper margin directly
+    assert lid_margins([10.0], [0.0], upper_lid_deg=[-7.0])[0][0] == pytest.approx(
+        UPPER_OPEN_DEG - 7.0)
+
+
+def test_a_lids_follow_layer_turns_its_lids_by_its_upper_lid_channel(tmp_path):
+    out = tmp_path / "f.usda"
+    assert main(["generate", "--emotion", "happy", "--seed", "3", "--frames", "1001-1048",
+                 "--fps", "24", "--lids", "follow", "-o", str(out), "--quiet"]) == 0
+    stage = Usd.Stage.Open(str(out))
+    eye = stage.GetPrimAtPath(EYES["right"])
+    rot = stage.GetPrimAtPath(LIDS["right"][0]).GetAttribute("xformOp:rotateX")
+    lid = eye.GetAttribute("usdgaze:upperLid")
+    times = lid.GetTimeSamples()
+    upper, _ = lid_margins([eye.GetAttribute(PITCH).Get(t) for t in times],
+                           [eye.GetAttribute(BLINK).Get(t) for t in times],
+                           upper_lid_deg=[lid.Get(t) for t in times])
+    got = np.asarray([rot.Get(t) for t in times])
+    assert np.allclose(got, UPPER_OPEN_DEG - upper, atol=1e-4)
+    # the channel, not the default follow, moves this lid: they differ while blinking
+    assert np.abs(got - (UPPER_OPEN_DEG - lid_margins(
+        [eye.GetAttribute(PITCH).Get(t) for t in times],
+        [eye.GetAttribute(BLINK).Get(t) for t in times])[0])).max() > 1
