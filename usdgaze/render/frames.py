@@ -437,6 +437,35 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
                             compression, progress, font, header)
 
 
+def render_job(prov: dict, out: Path, shot: str, size, pixel_type: str, compression: str,
+               header: dict, warning: str, font: str | None) -> RenderJob:
+    """What every frame (and the contact sheet) of a render of this layer shares."""
+    options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
+    return RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
+                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
+                     warning, font or default_font(),
+                     lids_follow_pitch=options.get("lidFollowsPitch") is not False,
+                     lid_closed_deg=_lid_closed(options),
+                     lid_pitch_gain=lid_options(prov)[0])
+
+
+def contact_sheet_of(path: str | os.PathLike, out_dir: str | os.PathLike,
+                     size: tuple[int, int] = (960, 540)) -> list[str]:
+    """The contact sheet ``usdgaze render PATH -o OUT_DIR --size WxH`` writes, without its
+    frames: the same tiles from the same samples (docs/figures/make_figures.py)."""
+    from usdgaze.usd.gaze_data import read_gaze
+
+    data = read_gaze(path)
+    check_layout(data)
+    prov = data.provenance or {}
+    first, last = int(prov.get("frameStart", data.start)), int(prov.get("frameEnd", data.end))
+    samples = frame_samples(data, list(range(first, last + 1)))
+    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
+    out = Path(out_dir)
+    job = render_job(prov, out, shot, size, "half", "zip", header_attributes(data), "", None)
+    return contact_sheet(samples, out, shot, job)
+
+
 def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pixel_type: str,
                  compression: str, progress, font, header: dict) -> dict[str, Any]:
     from usdgaze.validate.rules import check_samples_sha256
@@ -448,13 +477,7 @@ def _render_into(data, path, out: Path, shot: str, samples, size, jobs: int, pix
     if edited:
         warning = "WARNING: samples differ from the recorded samplesSha256 (edited by hand?)"
         print(f"usdgaze: warning: {path}: {warning[9:]}", file=sys.stderr)
-    options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
-    job = RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
-                    f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
-                    warning, font or default_font(),
-                    lids_follow_pitch=options.get("lidFollowsPitch") is not False,
-                    lid_closed_deg=_lid_closed(options),
-                    lid_pitch_gain=lid_options(prov)[0])
+    job = render_job(prov, out, shot, size, pixel_type, compression, header, warning, font)
     fps = _fps_rational(data.fps)
     written: list[str] = []
     tasks = [(job, s, fps) for s in samples]
