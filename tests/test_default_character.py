@@ -107,3 +107,34 @@ def test_a_lids_follow_layer_turns_its_lids_by_its_upper_lid_channel(tmp_path):
     assert np.abs(got - (UPPER_OPEN_DEG - lid_margins(
         [eye.GetAttribute(PITCH).Get(t) for t in times],
         [eye.GetAttribute(BLINK).Get(t) for t in times])[0])).max() > 1
+
+
+def test_validate_and_audit_catch_a_lid_turned_by_hand(stage, tmp_path, run_usdgaze):
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(stage.GetRootLayer().realPath)
+    edited = tmp_path / "edited.usda"
+    layer.Export(str(edited))
+    copy = Sdf.Layer.FindOrOpen(str(edited))
+    copy.SetTimeSample("/Character/Head/Lid_R_Lower.xformOp:rotateX", 1020.0, -9.0)
+    copy.Save()
+    r = run_usdgaze("validate", edited)
+    assert r.code == 3
+    assert "GZ015" in r.out and "Lid_R_Lower xformOp:rotateX" in r.out and "time 1020" in r.out
+    r = run_usdgaze("audit", edited)
+    assert r.code == 3 and "the lids differ" in r.out and "Lid_R_Lower" in r.out
+    assert run_usdgaze("audit", stage.GetRootLayer().realPath).code == 0
+
+
+def test_a_blend_shape_driven_by_the_blink_closes_as_the_render_and_the_lids_do():
+    """ARKit's eyeBlink (and every profile's blink role) is the blink as is: the fraction of
+    the lids' travel the default character and the check render show."""
+    from usdgaze.rigs.mapping import look_weights
+
+    blink = np.linspace(0.0, 1.0, 11)
+    weights = look_weights("left", np.zeros(11), np.zeros(11), blink,
+                           {"sideways": 40.0, "up": 30.0, "down": 40.0})
+    upper, lower = lid_margins(np.zeros(11), blink)
+    travel = (UPPER_OPEN_DEG - upper) / (UPPER_OPEN_DEG - upper[-1])
+    assert np.allclose(weights["blink"], travel)
+    assert np.allclose((lower - LOWER_OPEN_DEG) / (lower[-1] - LOWER_OPEN_DEG), travel)

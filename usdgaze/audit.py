@@ -380,6 +380,52 @@ def _compare_default_rotations(data, regenerated: list[dict], result: AuditResul
     return result
 
 
+def _compare_default_lids(data, regenerated: list[dict], result: AuditResult) -> AuditResult:
+    """The default character's lids (docs/decisions/025): each lid's ``xformOp:rotateX`` on
+    every time code, as the writer makes it from the regenerated channels."""
+    from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
+    from usdgaze.usd.contract import BLINK, PITCH, UPPER_LID, YAW
+    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
+
+    layer = open_layer(data.source)
+    gain, closed = lid_options(data.provenance)
+    for side, want in zip(SIDES, regenerated):
+        head = data.eye(side).path.rsplit("/", 1)[0]
+        lid = want[UPPER_LID][1] if UPPER_LID in want else None
+        margins = lid_margins(want[PITCH][1], want[BLINK][1], lid, gain, closed)
+        t_want = np.asarray(want[YAW][0], np.float64)
+        for part, open_deg, margin in zip(("upper", "lower"), (UPPER_OPEN_DEG, LOWER_OPEN_DEG),
+                                          margins):
+            path = f"{head}/{LID_PRIM_NAMES[side, part]}.{ROTATE_X_OP}"
+            where = {"eye": side, "attribute": path}
+            spec = layer.GetAttributeAtPath(path)
+            samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+                "timeSamples") else {}
+            times = np.fromiter(samples.keys(), np.float64, count=len(samples))
+            order = np.argsort(times, kind="stable")
+            if not samples or not np.array_equal(times[order], t_want):
+                return AuditResult("different", f"the lids differ ({path} "
+                                   f"{'is missing' if not samples else 'has other time codes'})",
+                                   {**where, "time": None})
+            try:
+                got = np.asarray(list(samples.values()), np.float64)[order]
+            except (TypeError, ValueError):
+                return AuditResult("different", f"the lids differ ({path} holds no float "
+                                   "values)", {**where, "time": None})
+            expected = (open_deg - np.asarray(margin, np.float64)).astype(np.float32)
+            diff = np.abs(got - expected.astype(np.float64))
+            diff[~np.isfinite(diff)] = np.inf
+            beyond = np.flatnonzero(diff > TOLERANCE_DEG)
+            if beyond.size:
+                k = int(beyond[0])
+                return AuditResult("different", f"the lids differ ({path} by {diff[k]:.4g} deg)",
+                                   {**where, "time": float(t_want[k]), "file": float(got[k]),
+                                    "regenerated": float(expected[k])},
+                                   max_abs_difference=float(diff[k]))
+    return result
+
+
 def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
     """Regenerate a layer from its recorded inputs and compare.
 
@@ -480,6 +526,8 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
             result = compare(file_eyes, regenerated)
             if result.ok and data.mode == "layer":  # then the rotate ops that turn its eyes
                 result = _compare_default_rotations(data, regenerated, result)
+            if result.ok and data.mode == "layer":  # and the lids over them
+                result = _compare_default_lids(data, regenerated, result)
         else:  # the channels, then what the rig reads
             result = _compare_rigged(data.source, file_eyes, spec, rig)
     except ReadError:

@@ -120,6 +120,39 @@ def _xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
                              "the eye's xform ops turn it")
 
 
+def _default_lids(stage: Usd.Stage, eye_path: str, side: str, samples: dict, prov: dict,
+                  tol: float) -> list[Mismatch]:
+    """The default character's lids (docs/decisions/025): each lid's rotateX is where
+    :func:`usdgaze.character.lid_margins` puts it from the eye's channels. A layer made
+    before the default character had lids has none: nothing to check."""
+    from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
+    from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
+
+    times = samples[YAW][0]
+    lid = samples[UPPER_LID][1] if UPPER_LID in samples else None
+    gain, closed = lid_options(prov)
+    margins = dict(zip(("upper", "lower"), lid_margins(samples[PITCH][1], samples[BLINK][1],
+                                                        lid, gain, closed)))
+    head = Sdf.Path(eye_path).GetParentPath()
+    out = []
+    for part, open_deg in (("upper", UPPER_OPEN_DEG), ("lower", LOWER_OPEN_DEG)):
+        prim = stage.GetPrimAtPath(head.AppendChild(LID_PRIM_NAMES[side, part]))
+        attr = prim.GetAttribute(ROTATE_X_OP) if prim else None
+        if not attr or not attr.HasAuthoredValue():
+            continue
+        got = _samples_at(attr, times).reshape(-1)
+        want = open_deg - margins[part]
+        bad = ~(np.abs(got - want) <= tol + 1e-4 * np.abs(want))
+        if bad.any():
+            k = int(np.argmax(bad))
+            out.append(Mismatch(str(prim.GetPath()), ROTATE_X_OP, float(times[k]),
+                                round(float(got[k]), 4),
+                                f"{want[k]:.4g} (from usdgaze:blink {samples[BLINK][1][k]:.4g}"
+                                f" and the pitch, within {tol:g} deg)", int(bad.sum()),
+                                f"the {part} lid is turned elsewhere than the channels put it"))
+    return out
+
+
 def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     """(n, 3) values of a time-sampled vector attribute at ``times`` (stage time codes).
 
@@ -406,11 +439,15 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
         if rig and profile is None:
             continue  # the profile is not found: nothing to map the channels with
         if stage is None and mode == "default":  # the layer is the whole character
+            alone = _stage_for_layer(layer, None)
             for side, s in samples.items():
                 found = _xform_eye(None, s, DEFAULT_NEUTRAL, (1.0, 1.0), tolerance_deg,
                                    layer=layer, path=by_side[side].path)
                 if found is not None:
                     out.append(found)
+                if alone is not None:
+                    out += _default_lids(alone, by_side[side].path, side, s, prov,
+                                         tolerance_deg)
             continue
         if stage is None:
             stage = _stage_for_layer(layer, rig)
@@ -433,6 +470,8 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
                 found = _xform_eye(prim, s, neutral, signs, tol) if prim else None
                 if found is not None:
                     out.append(found)
+                if prim and mode == "default":
+                    out += _default_lids(stage, path, side, s, prov, tol)
         elif mode in ("usdskel", "arkit") and root is not None:
             out += _skel(stage, root, rig, profile, samples, prov, tol)
         elif mode == "metahuman" and root is not None:
