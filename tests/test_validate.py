@@ -39,6 +39,15 @@ def _sample(layer, prim, attr, time, value):
     layer.SetTimeSample(Sdf.Path(prim).AppendProperty(attr), time, value)
 
 
+def _flip_state(layer):
+    """An edit that only the digest sees: the first state token another valid one (a blink
+    sample would also leave the default character's lids behind, GZ015)."""
+    path = Sdf.Path(EYE_L).AppendProperty("usdgaze:state")
+    first = min(layer.ListTimeSamplesForPath(path))
+    token = layer.QueryTimeSample(path, first)
+    layer.SetTimeSample(path, first, "fixation" if token != "fixation" else "saccade")
+
+
 def _remove_prim(layer, path):
     parent = layer.GetPrimAtPath(Sdf.Path(path).GetParentPath())
     del parent.nameChildren[Sdf.Path(path).name]
@@ -88,7 +97,7 @@ BREAKS = {
     "GZ009": lambda layer: [_sample(layer, EYE_R, "usdgaze:yaw", float(t), -20.0)
                             for t in range(1001, 1073)],
     "GZ010": _set_prov("seed", "seven"),
-    "GZ011": lambda layer: _sample(layer, EYE_L, "usdgaze:blink", 1050.0, 0.01),
+    "GZ011": lambda layer: _flip_state(layer),
     "GZ012": lambda layer: setattr(layer, "timeCodesPerSecond", 12.0),
     "GZ013": _lid_off_pitch,
     "GZ015": lambda layer: _sample(layer, EYE_L, "xformOp:rotateXYZ", 1050.0, (0.0, 40.0, 0.0)),
@@ -196,7 +205,9 @@ def test_the_rules_run_inside_usds_own_validation_framework(tmp_path):
     assert list(context.Validate(Usd.Stage.Open(str(path)))) == []
     edit(path, BREAKS["GZ005"])
     errors = {e.GetName(): e for e in context.Validate(Usd.Stage.Open(str(path)))}
-    assert set(errors) == {"GZ005", "GZ011"}  # the range, and the edit changed the digest
+    # the range, the edit changed the digest, and the default character's lids no longer
+    # show the edited blink
+    assert set(errors) == {"GZ005", "GZ011", "GZ015"}
     assert errors["GZ005"].GetType() == UsdValidation.ValidationErrorType.Error
     assert errors["GZ011"].GetType() == UsdValidation.ValidationErrorType.Warn
     assert "usdgaze:blink" in errors["GZ005"].GetMessage()
