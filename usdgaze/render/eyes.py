@@ -94,18 +94,18 @@ class EyeRenderer:
     def _face(width: int, height: int, cx: float, cy: float, radius: float) -> np.ndarray:
         """The face region around the eyes: skin over the background, and a brow above each
         eye (the character's own left brow on the image's right)."""
-        yy, xx = np.mgrid[0:height, 0:width].astype(np.float64)
-        u = (xx + 0.5 - cx) / radius
-        v = -(yy + 0.5 - cy) / radius
+        # float32 rows and columns broadcast: the face costs a few image-sized float32s
+        u = ((np.arange(width, dtype=np.float32) + 0.5 - cx) / radius)[None, :]
+        v = (-(np.arange(height, dtype=np.float32) + 0.5 - cy) / radius)[:, None]
         face = _step((1.0 - np.sqrt((u / 3.2) ** 2 + ((v + 0.3) / 2.6) ** 2)) * radius * 2.6)
-        out = BACKGROUND + (SKIN - BACKGROUND)[None, None, :] * face[..., None]
+        out = BACKGROUND + (SKIN - BACKGROUND)[None, None, :] * face[..., None].astype(np.float32)
         for ex in (-1.3, 1.3):
             du = u - ex
             # an arch 1.5 radii above the eye, thickest in its middle
             centre = 1.45 + 0.12 * np.clip(1.0 - (du / 1.1) ** 2, 0.0, 1.0)
             half = 0.10 * np.clip(1.0 - (du / 1.15) ** 2, 0.0, 1.0)
             brow = _step((half - np.abs(v - centre)) * radius) * (np.abs(du) < 1.15)
-            out += (BROW - out) * (brow * face)[..., None]
+            out += (BROW - out) * (brow * face)[..., None].astype(np.float32)
         return out.astype(np.float32)
 
     @staticmethod
