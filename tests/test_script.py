@@ -169,7 +169,8 @@ def validate(tmp: Path) -> Case:
 
     def bad(p):
         assert p.stderr == "" and "GZ005" in p.stdout
-        assert p.stdout.splitlines()[-1].startswith(f"{edited}: gaze layer: FAIL - 1 error(s)")
+        # the range, and the default character's two lids that do not show the edit (GZ015)
+        assert p.stdout.splitlines()[-1].startswith(f"{edited}: gaze layer: FAIL - 3 error(s)")
 
     return Case(["validate", good], ok, ["validate", edited], 3, bad, tmp / "none")
 
