@@ -196,3 +196,65 @@ def test_render_file_names_keep_letters_of_any_script_and_nothing_that_leaves_th
     for hostile in ("../../etc/passwd", "a/b", "..", "x\x00y", "\u202eevil"):
         stem = safe_stem(hostile)
         assert "/" not in stem and "\x00" not in stem and not stem.startswith(".")
+
+
+def test_frames_say_aversion_for_the_saccade_state_and_label_each_eye(tmp_path):
+    import OpenImageIO as oiio
+
+    from usdgaze.render.frames import RenderJob, burn_in_lines, frame_samples, label_eyes
+    from usdgaze.usd.gaze_data import read_gaze
+
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1240))
+    data = read_gaze(layer)
+    samples = frame_samples(data, list(range(1001, 1241)))
+    states = {s.state for s in samples}
+    assert "saccade" in states  # the layer keeps the model's token
+    job = RenderJob(str(tmp_path), "sh010", 320, 180, "half", "zip", {}, "sh010 sad seed 7", "",
+                    "DroidSans")
+    for s in samples:
+        line = burn_in_lines(job, s)[0]
+        assert line.endswith({"saccade": "aversion"}.get(s.state, s.state))
+        assert "saccade" not in line
+    # "L" under the character's left eye, which is on the image's right
+    from usdgaze.render.frames import TEXT, label_place
+
+    r = EyeRenderer(320, 180)
+    blank = np.zeros((180, 320, 4), np.float32)
+    labelled = label_eyes(blank.copy(), r, "DroidSans")
+    size, base = label_place(r, 180)
+
+    def drawn(letters):
+        buf = oiio.ImageBuf(oiio.ImageSpec(320, 180, 4, oiio.FLOAT))
+        for side, letter in letters.items():
+            g = r.eyes[side]
+            assert oiio.ImageBufAlgo.render_text(buf, int(g.x0 + g.size // 2), base, letter,
+                                                 size, "DroidSans", TEXT, alignx="center")
+        return buf.get_pixels(oiio.FLOAT)
+
+    assert r.eyes["left"].x0 > r.eyes["right"].x0
+    assert np.abs(labelled - drawn({"left": "L", "right": "R"})).max() < 1e-6
+    assert np.abs(labelled - drawn({"left": "R", "right": "L"})).max() > 0.5
+
+
+def test_the_contact_sheet_takes_evenly_spaced_frames_and_says_which(tmp_path):
+    import OpenImageIO as oiio
+
+    from usdgaze.render.frames import contact_caption, contact_picks
+
+    assert contact_picks(list(range(36))) == list(range(36))
+    assert contact_picks(list(range(37))) == list(range(0, 37, 2))
+    assert contact_picks(list(range(240))) == list(range(0, 240, 7))
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1100))
+    result = render_layer(layer, tmp_path / "r", size=(160, 90), step=2)
+    spec = oiio.ImageInput.open(result["contact_sheet"][0]).spec()
+    frames = [int(f) for f in spec.get_string_attribute("usdgaze:contactFrames").split(",")]
+    assert frames == list(range(1001, 1100, 4))  # 50 rendered frames, every 2nd of them
+    assert np.unique(np.diff(frames)).tolist() == [4]
+
+    class S:
+        def __init__(self, frame):
+            self.frame = frame
+
+    assert contact_caption([S(f) for f in frames], "sh010") == \
+        "sh010: frames 1001-1097, every 4th frame (25 tiles)"
+    assert contact_caption([S(1), S(3)], "a").endswith("every 2nd frame (2 tiles)")

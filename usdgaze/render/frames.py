@@ -289,15 +289,20 @@ def _caption(sheet: np.ndarray, text: str, font: str) -> None:
     sheet[:h] = buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
 
 
+def label_place(renderer, height: int) -> tuple[int, int]:
+    """(text size, baseline row) of the eye labels: just under the eyes."""
+    size = max(12, height // 30)
+    g = next(iter(renderer.eyes.values()))
+    return size, min(height - 4, int(g.y0 + 0.5 * g.size + 0.95 * g.radius) + size)
+
+
 def label_eyes(rgba: np.ndarray, renderer, font: str) -> np.ndarray:
     """"L" and "R" under the character's left and right eye (the left on the image's
     right), drawn by OpenImageIO into the strip of rows they take."""
     import OpenImageIO as oiio
 
     h, w, _ = rgba.shape
-    size = max(12, h // 30)
-    any_eye = next(iter(renderer.eyes.values()))
-    base = min(h - 4, int(any_eye.y0 + 0.5 * any_eye.size + 0.95 * any_eye.radius) + size)
+    size, base = label_place(renderer, h)
     y0 = max(0, base - size - 4)
     y1 = min(h, base + 6)
     buf = oiio.ImageBuf(oiio.ImageSpec(w, y1 - y0, 4, oiio.FLOAT))
@@ -335,14 +340,17 @@ def _renderer(job: RenderJob):
     return _RENDERER
 
 
+def burn_in_lines(job: RenderJob, samples: FrameSamples) -> list[str]:
+    """What a frame says: shot, emotion, seed, frame and the state in words; a warning."""
+    lines = [f"{job.burn_in}  frame {samples.frame}  {state_word(samples.state)}"]
+    return lines + [job.warning] if job.warning else lines
+
+
 def render_one(job: RenderJob, samples: FrameSamples, fps: tuple[int, int]) -> str:
     renderer = _renderer(job)
     rgba = renderer.render(samples.yaw, samples.pitch, samples.blink, job.lids_follow_pitch,
                            samples.upper_lid, job.lid_closed_deg, job.lid_pitch_gain)
-    lines = [f"{job.burn_in}  frame {samples.frame}  {state_word(samples.state)}"]
-    if job.warning:
-        lines.append(job.warning)
-    rgba = burn_in(rgba, lines, job.font)
+    rgba = burn_in(rgba, burn_in_lines(job, samples), job.font)
     rgba = label_eyes(rgba, renderer, job.font)
     path = Path(job.out_dir) / f"{job.shot}.{samples.frame:04d}.exr"
     write_exr(path, rgba, samples, job, fps)
@@ -444,7 +452,6 @@ def render_job(prov: dict, out: Path, shot: str, size, pixel_type: str, compress
     return RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
                      f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
                      warning, font or default_font(),
-                     lids_follow_pitch=options.get("lidFollowsPitch") is not False,
                      lid_closed_deg=_lid_closed(options),
                      lid_pitch_gain=lid_options(prov)[0])
 
