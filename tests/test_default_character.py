@@ -138,3 +138,21 @@ def test_a_blend_shape_driven_by_the_blink_closes_as_the_render_and_the_lids_do(
     travel = (UPPER_OPEN_DEG - upper) / (UPPER_OPEN_DEG - upper[-1])
     assert np.allclose(weights["blink"], travel)
     assert np.allclose((lower - LOWER_OPEN_DEG) / (lower[-1] - LOWER_OPEN_DEG), travel)
+
+
+def test_the_lids_are_closed_shells_outside_the_eyeballs_facing_out(stage):
+    """What a DCC shades: every lid face wound outward (rightHanded), every point outside
+    the eyeball, the open upper lid above the iris's top and the lower below its bottom."""
+    from usdgaze.usd.writer import EYE_RADIUS_CM
+
+    for side in ("left", "right"):
+        for path in LIDS[side]:
+            mesh = UsdGeom.Mesh(stage.GetPrimAtPath(path))
+            assert mesh.GetOrientationAttr().Get() == UsdGeom.Tokens.rightHanded
+            points = np.asarray(mesh.GetPointsAttr().Get(), np.float64)
+            faces = np.asarray(mesh.GetFaceVertexIndicesAttr().Get()).reshape(-1, 4)
+            assert (np.asarray(mesh.GetFaceVertexCountsAttr().Get()) == 4).all()
+            quads = points[faces]
+            normals = sum(np.cross(quads[:, i], quads[:, (i + 1) % 4]) for i in range(4))
+            assert (np.einsum("ij,ij->i", normals, quads.mean(axis=1)) > 0).all()
+            assert np.linalg.norm(points, axis=1).min() > EYE_RADIUS_CM

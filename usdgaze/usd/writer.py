@@ -119,14 +119,19 @@ def _disc(parent, name: str, radius: float, height: float, z: float, color) -> N
 
 
 def _lid_mesh(parent, name: str, margin_deg: float, far_deg: float) -> Sdf.PrimSpec:
-    """A lid: a band of the sphere of LID_RADIUS_CM about the eye centre from its open
-    margin (elevation ``margin_deg``) over to ``far_deg``, 200 degrees around."""
-    elevation = np.radians(np.linspace(margin_deg, far_deg, 9))
-    azimuth = np.radians(np.linspace(-100.0, 100.0, 17))
-    e, a = np.meshgrid(elevation, azimuth, indexing="ij")
-    points = np.stack([np.cos(e) * np.sin(a), np.sin(e), np.cos(e) * np.cos(a)], axis=-1)
+    """A lid: the part of the sphere of LID_RADIUS_CM about the eye centre that its open
+    margin (an arc 178 degrees around at elevation ``margin_deg``) sweeps turning about X
+    until its middle reaches ``far_deg``: the surface the lid slides on."""
+    a = np.radians(np.linspace(-89.0, 89.0, 17))  # past 90 the sweep folds back on itself
+    m = np.radians(margin_deg)
+    arc = np.stack([np.cos(m) * np.sin(a), np.full_like(a, np.sin(m)), np.cos(m) * np.cos(a)],
+                   axis=-1)
+    turns = np.radians(np.linspace(0.0, far_deg - margin_deg, 9))[:, None]  # + turns up
+    points = np.stack([np.broadcast_to(arc[:, 0], (turns.size, a.size)),
+                       arc[:, 1] * np.cos(turns) + arc[:, 2] * np.sin(turns),
+                       -arc[:, 1] * np.sin(turns) + arc[:, 2] * np.cos(turns)], axis=-1)
     points = (points * LID_RADIUS_CM).reshape(-1, 3)
-    rows, cols = elevation.size, azimuth.size
+    rows, cols = turns.size, a.size
     quads = [(r * cols + c, r * cols + c + 1, (r + 1) * cols + c + 1, (r + 1) * cols + c)
              for r in range(rows - 1) for c in range(cols - 1)]
     if margin_deg > far_deg:  # the lower lid: keep the faces' winding outward
