@@ -60,7 +60,7 @@ class EyeGeometry:
     shade: np.ndarray  # Lambert term toward the camera
     base: np.ndarray  # (size, size, 3) background and socket skin
     socket: np.ndarray  # coverage of the socket ellipse
-    curve: np.ndarray  # how far the lid edges bow at each u
+    curve: np.ndarray  # sqrt(1 - u^2): a lid margin's height at u over its height at 0
 
 
 def _step(distance: np.ndarray) -> np.ndarray:
@@ -127,7 +127,7 @@ class EyeRenderer:
         return EyeGeometry(x0, y0, size, radius, nx.astype(f32), ny.astype(f32), z.astype(f32),
                            u.astype(f32), v.astype(f32), _step((1.0 - r) * radius).astype(f32),
                            (0.35 + 0.65 * z).astype(f32), base.astype(f32), socket.astype(f32),
-                           (0.18 * u * u).astype(f32))
+                           np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)).astype(f32))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
                blink: dict[str, float], lids_follow_pitch: bool = True,
@@ -178,15 +178,16 @@ class EyeRenderer:
         colour *= g.ball[..., None]
         out = g.base + colour
         del colour
-        # lids: each margin at the sine of its elevation (seen from the front), bowed away
-        # from the eye's middle while open (usdgaze.character.lid_margins, linear in the
-        # blink: the upper margin crosses the straight-ahead pupil's centre at blink 0.5)
+        # lids: each margin a half great circle through the eye's corners, as the default
+        # character's lid meshes are, seen from the front: v = sin(elevation) x sqrt(1 - u^2)
+        # (usdgaze.character.lid_margins, linear in the blink: the upper margin crosses the
+        # straight-ahead pupil's centre at blink 0.5, and meets the lower one at 1)
         px = g.radius
-        bow = g.curve * (1.0 - b)
-        above = (g.v + bow - math.sin(math.radians(upper_deg))) * px
-        below = (math.sin(math.radians(lower_deg)) - (g.v - bow)) * px
+        above = (g.v - math.sin(math.radians(upper_deg)) * g.curve) * px
+        below = (math.sin(math.radians(lower_deg)) * g.curve - g.v) * px
         lid = np.maximum(_step(above), _step(below)) * g.socket
         edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))
+        edge_band *= g.ball  # the margins end at the eye's corners
         skin = SKIN + (LID_EDGE - SKIN) * (edge_band * g.socket)[..., None]
         return out + (skin - out) * lid[..., None]
 

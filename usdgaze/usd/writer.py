@@ -119,19 +119,17 @@ def _disc(parent, name: str, radius: float, height: float, z: float, color) -> N
 
 
 def _lid_mesh(parent, name: str, margin_deg: float, far_deg: float) -> Sdf.PrimSpec:
-    """A lid: the part of the sphere of LID_RADIUS_CM about the eye centre that its open
-    margin (an arc 178 degrees around at elevation ``margin_deg``) sweeps turning about X
-    until its middle reaches ``far_deg``: the surface the lid slides on."""
-    a = np.radians(np.linspace(-89.0, 89.0, 17))  # past 90 the sweep folds back on itself
-    m = np.radians(margin_deg)
-    arc = np.stack([np.cos(m) * np.sin(a), np.full_like(a, np.sin(m)), np.cos(m) * np.cos(a)],
-                   axis=-1)
-    turns = np.radians(np.linspace(0.0, far_deg - margin_deg, 9))[:, None]  # + turns up
-    points = np.stack([np.broadcast_to(arc[:, 0], (turns.size, a.size)),
-                       arc[:, 1] * np.cos(turns) + arc[:, 2] * np.sin(turns),
-                       -arc[:, 1] * np.sin(turns) + arc[:, 2] * np.cos(turns)], axis=-1)
+    """A lid: the part of the sphere of LID_RADIUS_CM about the eye centre between two
+    half great circles through the eye's corners (the points on its X axis), at angles
+    ``margin_deg`` (the margin: its elevation at the front) and ``far_deg`` about X. Turning
+    it about X moves the margin and keeps the corners, so the two lids meet along their
+    whole margin when they close."""
+    lat = np.radians(np.linspace(-85.0, 85.0, 17))  # toward the corners at +-90
+    turns = np.radians(np.linspace(margin_deg, far_deg, 9))[:, None]
+    points = np.stack([np.broadcast_to(np.sin(lat), (turns.size, lat.size)),
+                       np.cos(lat) * np.sin(turns), np.cos(lat) * np.cos(turns)], axis=-1)
     points = (points * LID_RADIUS_CM).reshape(-1, 3)
-    rows, cols = turns.size, a.size
+    rows, cols = turns.size, lat.size
     quads = [(r * cols + c, r * cols + c + 1, (r + 1) * cols + c + 1, (r + 1) * cols + c)
              for r in range(rows - 1) for c in range(cols - 1)]
     if margin_deg > far_deg:  # the lower lid: keep the faces' winding outward
