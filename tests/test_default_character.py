@@ -156,3 +156,40 @@ def test_the_lids_are_closed_shells_outside_the_eyeballs_facing_out(stage):
             normals = sum(np.cross(quads[:, i], quads[:, (i + 1) % 4]) for i in range(4))
             assert (np.einsum("ij,ij->i", normals, quads.mean(axis=1)) > 0).all()
             assert np.linalg.norm(points, axis=1).min() > EYE_RADIUS_CM
+
+
+def covered(stage, side: str, time: float, directions: np.ndarray) -> np.ndarray:
+    """Which unit directions from the eye centre (head axes) a lid mesh covers at ``time``:
+    each lid spans, about its own X axis, the angles its points span (read from the mesh)."""
+    cache = UsdGeom.XformCache(time)
+    out = np.zeros(len(directions), bool)
+    for path in LIDS[side]:
+        prim = stage.GetPrimAtPath(path)
+        points = np.asarray(UsdGeom.Mesh(prim).GetPointsAttr().Get(time), np.float64)
+        angles = np.degrees(np.arctan2(points[:, 1], points[:, 2]))
+        lo, hi = angles.min(), angles.max()
+        turn = prim.GetAttribute("xformOp:rotateX").Get(time)  # +: the lid turns down
+        local = np.degrees(np.arctan2(directions[:, 1], directions[:, 2])) + turn
+        corner = np.degrees(np.arcsin(np.abs(points[:, 0]).max() / np.linalg.norm(points[0])))
+        lat = np.degrees(np.arcsin(np.clip(directions[:, 0], -1, 1)))
+        out |= (local >= lo) & (local <= hi) & (np.abs(lat) <= corner)
+    return out
+
+
+def test_shut_lids_cover_the_whole_front_of_the_eye_and_open_ones_the_pupil_not(stage):
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    front = d[d[:, 2] > np.cos(np.radians(60))]  # what the skull leaves visible and more
+    eye = stage.GetPrimAtPath(EYES["left"])
+    blink = eye.GetAttribute(BLINK)
+    times = np.asarray(blink.GetTimeSamples())
+    values = np.asarray([blink.Get(t) for t in times])
+    shut = float(times[np.argmax(values)])
+    assert blink.Get(shut) == pytest.approx(1.0)
+    assert covered(stage, "left", shut, front).all()
+    t_open = float(times[np.flatnonzero(values == 0)[0]])
+    yaw, pitch = (np.radians(eye.GetAttribute(n).Get(t_open)) for n in ("usdgaze:yaw", PITCH))
+    pupil = np.array([[np.cos(pitch) * np.sin(yaw), np.sin(pitch), np.cos(pitch) * np.cos(yaw)]])
+    assert not covered(stage, "left", t_open, pupil).any()
+    assert 0.3 < covered(stage, "left", t_open, front).mean() < 0.8

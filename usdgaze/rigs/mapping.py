@@ -142,6 +142,9 @@ def look_weights(side: str, yaw_deg, pitch_deg, blink, saturation: dict[str, flo
     In = toward the nose: for the left eye (at the character's left) that is toward the
     character's right, negative yaw; for the right eye positive yaw. Left / right are the
     subject's directions: lookLeft = positive yaw for either eye.
+
+    ``blink`` is the channel as it is: the closure is linear, the share of the lids' travel
+    the default character and the check render show (docs/decisions/025).
     """
     yaw = np.asarray(yaw_deg, np.float64)
     pitch = np.asarray(pitch_deg, np.float64)
