@@ -83,21 +83,32 @@ def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
     r = EyeRenderer(320, 180)
     closed = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 1, "right": 1})
     assert pupil_centroids(closed) == {"left": None, "right": None}
-    # the pupil is covered exactly while closure >= 0.5, as the blink model says
-    half = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0}, {"left": 0.5, "right": 0.3})
-    assert pupil_centroids(half)["left"] is None and pupil_centroids(half)["right"] is not None
+    # the lids close linearly with the blink: at 0.5 the upper lid crosses the pupil's centre
+    # (where a tracker loses it, as the blink model says), at 0.75 it is covered
+    def dark(blink):
+        img = r.render({"left": 0, "right": 0}, {"left": 0, "right": 0},
+                       {"left": blink, "right": blink})
+        g = r.eyes["left"]
+        box = img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3]
+        return int((luminance(box) < 0.05).sum()), pupil_centroids(img)["left"]
+
+    (n_open, c_open), (n_early, _), (n_half, c_half), (n_late, c_late) = (
+        dark(b) for b in (0.0, 0.2, 0.5, 0.75))
+    assert n_early == n_open > 0
+    assert 0.3 * n_open < n_half < 0.7 * n_open and c_half[1] > c_open[1] + 1  # lower half left
+    assert n_late == 0 and c_late is None
     open_ = r.render({"left": 5, "right": 5}, {"left": -5, "right": -5}, {"left": 0, "right": 0})
     dark = luminance(open_[..., :3]) < 0.05
     assert 0 < dark.sum() < 0.05 * dark.size
     assert luminance(open_[:5, :5, :3]).mean() == pytest.approx(0.18, abs=1e-6)  # background
 
 
-def test_lids_follow_pitch_only_when_the_layer_says_so():
+def test_lids_follow_pitch_by_default_as_the_default_characters_lids_do():
     from usdgaze.render.eyes import SKIN
 
     r = EyeRenderer(320, 180)
     look = ({"left": 0, "right": 0}, {"left": -20, "right": -20}, {"left": 0, "right": 0})
-    plain, follow = r.render(*look), r.render(*look, lids_follow_pitch=True)
+    plain, follow = r.render(*look, lids_follow_pitch=False), r.render(*look)
 
     def skin_rows(img):  # rows of lid skin above the eye's centre in the left eye's column
         g = r.eyes["left"]
@@ -185,3 +196,65 @@ def test_render_file_names_keep_letters_of_any_script_and_nothing_that_leaves_th
     for hostile in ("../../etc/passwd", "a/b", "..", "x\x00y", "\u202eevil"):
         stem = safe_stem(hostile)
         assert "/" not in stem and "\x00" not in stem and not stem.startswith(".")
+
+
+def test_frames_say_aversion_for_the_saccade_state_and_label_each_eye(tmp_path):
+    import OpenImageIO as oiio
+
+    from usdgaze.render.frames import RenderJob, burn_in_lines, frame_samples, label_eyes
+    from usdgaze.usd.gaze_data import read_gaze
+
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1240))
+    data = read_gaze(layer)
+    samples = frame_samples(data, list(range(1001, 1241)))
+    states = {s.state for s in samples}
+    assert "saccade" in states  # the layer keeps the model's token
+    job = RenderJob(str(tmp_path), "sh010", 320, 180, "half", "zip", {}, "sh010 sad seed 7", "",
+                    "DroidSans")
+    for s in samples:
+        line = burn_in_lines(job, s)[0]
+        assert line.endswith({"saccade": "aversion"}.get(s.state, s.state))
+        assert "saccade" not in line
+    # "L" under the character's left eye, which is on the image's right
+    from usdgaze.render.frames import TEXT, label_place
+
+    r = EyeRenderer(320, 180)
+    blank = np.zeros((180, 320, 4), np.float32)
+    labelled = label_eyes(blank.copy(), r, "DroidSans")
+    size, base = label_place(r, 180)
+
+    def drawn(letters):
+        buf = oiio.ImageBuf(oiio.ImageSpec(320, 180, 4, oiio.FLOAT))
+        for side, letter in letters.items():
+            g = r.eyes[side]
+            assert oiio.ImageBufAlgo.render_text(buf, int(g.x0 + g.size // 2), base, letter,
+                                                 size, "DroidSans", TEXT, alignx="center")
+        return buf.get_pixels(oiio.FLOAT)
+
+    assert r.eyes["left"].x0 > r.eyes["right"].x0
+    assert np.abs(labelled - drawn({"left": "L", "right": "R"})).max() < 1e-6
+    assert np.abs(labelled - drawn({"left": "R", "right": "L"})).max() > 0.5
+
+
+def test_the_contact_sheet_takes_evenly_spaced_frames_and_says_which(tmp_path):
+    import OpenImageIO as oiio
+
+    from usdgaze.render.frames import contact_caption, contact_picks
+
+    assert contact_picks(list(range(36))) == list(range(36))
+    assert contact_picks(list(range(37))) == list(range(0, 37, 2))
+    assert contact_picks(list(range(240))) == list(range(0, 240, 7))
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1100))
+    result = render_layer(layer, tmp_path / "r", size=(160, 90), step=2)
+    spec = oiio.ImageInput.open(result["contact_sheet"][0]).spec()
+    frames = [int(f) for f in spec.get_string_attribute("usdgaze:contactFrames").split(",")]
+    assert frames == list(range(1001, 1100, 4))  # 50 rendered frames, every 2nd of them
+    assert np.unique(np.diff(frames)).tolist() == [4]
+
+    class S:
+        def __init__(self, frame):
+            self.frame = frame
+
+    assert contact_caption([S(f) for f in frames], "sh010") == \
+        "sh010: frames 1001-1097, every 4th frame (25 tiles)"
+    assert contact_caption([S(1), S(3)], "a").endswith("every 2nd frame (2 tiles)")
