@@ -387,7 +387,7 @@ def _compare_default_lids(data, regenerated: list[dict], result: AuditResult) ->
     every time code, as the writer makes it from the regenerated channels."""
     from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
     from usdgaze.usd.contract import BLINK, PITCH, UPPER_LID, YAW
-    from usdgaze.usd.reader import open_layer
+    from usdgaze.usd.opening import open_layer
     from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
 
     layer = open_layer(data.source)
