@@ -52,6 +52,15 @@ def test_lost_samples_split_fixations_and_never_join_one():
     assert f.start_s.size == 2 and f.end_s[0] <= t[20] < t[29] <= f.start_s[1]
 
 
+def test_observed_time_leaves_out_the_intervals_a_tracker_loses():
+    t, x, y = _steps([(0, 0), (6, 0)], [1.0, 1.0])
+    lost = np.zeros(t.size, bool)
+    f = rl.detect_fixations(t, x, y, lost)
+    assert f.span_s == pytest.approx(t[-1] - t[0])
+    lost[20:30] = True  # 10 samples lost: the 11 intervals touching them are not seen
+    assert rl.detect_fixations(t, x, y, lost).span_s == pytest.approx(t[-1] - t[0] - 11 / 60)
+
+
 def test_a_channel_held_still_while_the_eye_is_open_is_measured_and_blinks_are_not_counted():
     t = np.arange(0, 10, 0.1)
     c = np.sin(t)
@@ -70,6 +79,22 @@ def test_the_real_lists_give_the_published_medians_and_time_near_the_partner(lab
     assert r["share_time_near_partner"] == pytest.approx(near, abs=0.01)
     assert 0.0 < r["ks_halves_fixation_duration"] < 0.15
     assert r["same_sector_next_aversion"] > 1.5 * r["same_sector_chance"]
+
+
+@needs_data
+@pytest.mark.parametrize("label", ["SPEAK", "LISTEN"])
+def test_the_real_lists_are_counted_on_their_sample_clock(label):
+    """Decision 024: fixations per minute of tracked time (start_idx gaps inside a
+    segment), on which a person fixates most of the time, as a clean signal does; the
+    pause clock would leave more than half of the time between fixations."""
+    stretches = rl.real_fixations(LISTS, label)
+    tracked = sum(f.span_s for f in stretches)
+    fixating = sum(float(f.duration_s.sum()) for f in stretches)
+    assert 0.8 <= fixating / tracked <= 0.95
+    paused = sum(float(f.end_s[-1] - f.start_s[0]) for f in stretches)
+    assert fixating / paused < 0.5
+    r = rl.real_reference(LISTS, label)
+    assert r["fixations_per_min"] == pytest.approx(60 * r["fixations"] / tracked)
 
 
 @needs_data
@@ -130,6 +155,7 @@ def measured_shots():
 @pytest.mark.parametrize("name", ["talking", "listening"])
 def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name, measured_shots):
     m, real = measured_shots[name]
+    assert 0.8 <= m["fixations_per_min"] / real["fixations_per_min"] <= 1.25
     assert abs(m["median_fixation_ms"] / real["median_fixation_ms"] - 1) <= 0.2
     assert m["share_small_shifts"] >= 0.6 * real["share_small_shifts"]
     assert m["positions_per_aversion"] >= 1 + 0.6 * (real["positions_per_aversion"] - 1)

@@ -104,7 +104,9 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
                 continue
         merged.append(list(f))
     arr = np.asarray([m for m in merged if m[1] - m[0] >= MIN_FIXATION_S]).reshape(-1, 5)
-    span = float(t[-1] - t[0]) if t.size else 0.0
+    # observed time: the intervals a tracker would see (neither end lost), as on the real
+    # lists' sample clock (decision 024)
+    span = float(np.sum(dt * (~lost[:-1] & ~lost[1:]))) if t.size else 0.0
     return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4], span)
 
 
@@ -112,7 +114,12 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
     """The conversation lists of ``label`` (SPEAK / LISTEN): one :class:`Fixations` per
     stretch of a participant's time, cut at losses longer than :data:`MAX_GAP_S`.
 
-    Each row's ``pause_after_ms`` is the gap before its fixation (decision 005)."""
+    Each row's ``pause_after_ms`` is the gap before its fixation (decision 005); it places
+    the fixations in time. A stretch's observed time (``span_s``, what fixations per minute
+    divide by) is its tracked time on the list's own sample clock instead (decision 024):
+    its fixations' durations plus the ``start_idx`` gaps between successive fixations of
+    one segment, at the list's rate (``duration_ms`` / ``length_samples``); the gaps between
+    segments are losses and count nothing."""
     import csv
 
     from usdgaze.errors import InputError
@@ -133,20 +140,31 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
                 rows.setdefault(pid, []).append(
                     (_segkey(row["segment"]), k, float(row["duration_ms"]),
                      float(row["pause_after_ms"]), float(row["center_x_px"]),
-                     float(row["center_y_px"])))
+                     float(row["center_y_px"]), float(row["start_idx"]),
+                     float(row["length_samples"])))
     except (KeyError, ValueError) as exc:
         raise InputError(f"{path}: not a conversation fixation list ({exc})") from None
+    every = np.asarray([v[2:] for r in rows.values() for v in r], dtype=float).reshape(-1, 6)
+    counted = (every[:, 5] > 0) & (every[:, 0] > 0)
+    if not counted.any():
+        raise InputError(f"{path}: no fixation of label {label} has a length in samples")
+    rate_hz = float(np.median(1000.0 * every[counted, 5] / every[counted, 0]))
     out = []
     for pid in sorted(rows):
         r = sorted(rows[pid], key=lambda v: (v[0], v[1]))
         arr = np.asarray([v[2:] for v in r], dtype=float)
+        same_segment = np.asarray([a[0] == b[0] for a, b in zip(r[:-1], r[1:])], dtype=bool)
+        # tracked time between a fixation and the next of its segment, on the sample clock
+        between = np.where(same_segment,
+                           np.maximum(arr[1:, 4] - arr[:-1, 4] - arr[:-1, 5], 0.0) / rate_hz, 0.0)
         cuts = np.flatnonzero(arr[1:, 1] / 1000.0 > MAX_GAP_S) + 1
-        for piece in np.split(arr, cuts):
+        for piece, inner in zip(np.split(arr, cuts), np.split(np.append(between, 0.0), cuts)):
             dur = piece[:, 0] / 1000.0
             gap = np.concatenate([[0.0], piece[1:, 1] / 1000.0])
             start = np.cumsum(gap + np.concatenate([[0.0], dur[:-1]]))
             x, y = geometry.degrees(piece[:, 2], piece[:, 3])
-            out.append(Fixations(start, start + dur, x, y, float(start[-1] + dur[-1]), str(pid)))
+            tracked = float(dur.sum() + inner[:-1].sum())
+            out.append(Fixations(start, start + dur, x, y, tracked, str(pid)))
     return out
 
 
