@@ -97,6 +97,40 @@ def test_fitting_finds_mutual_runs_and_aversions_and_their_durations():
     assert mutual.initial[mutual.class_of(0.0)] > 0.9  # mutual runs start at 0 deg (x > 0)
 
 
+def test_no_fitted_duration_class_draws_below_the_shortest_fixation_seen():
+    d = np.array([0.12, 0.13, 0.2, 0.3, 0.25, 0.3])
+    x, y = np.array([0.5, -0.5, 0.5, -0.5, 5.0, 6.0]), np.array([0, 0, 0, 0, 5.0, 4.0])
+    level = fit_fixation_level([(d, x, y)] * 20, 2.0, "test", alpha=0.01)
+    dur = level.chain("mutual", "duration_s")
+    low = int(np.flatnonzero(dur.initial > 0)[0])
+    assert dur.edges[low] == pytest.approx(0.12)
+    assert min(dur.value_in_class(low, u) for u in np.linspace(0, 1, 11)) >= 0.12 - 1e-12
+
+
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_hops_inside_a_sequence_are_resolvable_and_leave_their_fixations_their_time(name):
+    from usdgaze.synth.curves import saccade_duration_s
+    from usdgaze.synth.timeline import MIN_HOP_DEG, MIN_MUTUAL_RADIUS_DEG
+
+    model = load_builtin(name)
+    motion = synthesize(model, 300.0, Streams(5, "sh", "C"))
+    shortest = min(float(model.fixation_level.chain(g, "duration_s").edges[
+        np.flatnonzero(model.fixation_level.chain(g, "duration_s").initial > 0)[0]])
+        for g in ("mutual", "aversion"))
+    hops = 0
+    for s in motion.timeline.sequences:
+        r = max(s.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if s.state == FIXATION else s.magnitude_deg
+        f = s.fixations
+        for j in range(1, len(f)):
+            chord = 2 * r * abs(np.sin(np.radians(f[j][1] - f[j - 1][1]) / 2))
+            assert chord >= MIN_HOP_DEG - 1e-9  # (an aversion's angles are re-centred alike)
+            if j + 1 < len(f):  # the window holds the hop into it and a fixation
+                window = f[j + 1][0] - f[j][0]
+                assert window >= shortest + max(0.03, float(saccade_duration_s(chord))) - 1e-9
+            hops += 1
+    assert hops > 200
+
+
 @pytest.mark.parametrize("name", ["talking", "listening"])
 def test_inside_a_sequence_fixations_hop_and_keep_the_state_the_sequence_chose(name):
     motion = synthesize(load_builtin(name), 300.0, Streams(4, "sh", "C"))

@@ -132,5 +132,24 @@ def fit_fixation_level(stretches: Sequence[tuple[np.ndarray, np.ndarray, np.ndar
     chains: dict[str, dict[str, Any]] = {g: {} for g in CHAINS}
     for (group, name), r in runs.items():
         spec = ClassSpec(edges[name], SCALES[name])
-        chains[group][name] = _chain(spec, r, alpha, f"fixation_level.{group}.{name}")
+        chain = _chain(spec, r, alpha, f"fixation_level.{group}.{name}")
+        if name == "duration_s":
+            chain = _floor_at_shortest(chain, min(v for run in r for v, _ in run))
+        chains[group][name] = chain
     return FixationLevel(chains, source)
+
+
+def _floor_at_shortest(chain, shortest: float):
+    """The lowest occupied duration class starts at the shortest duration seen.
+
+    Synthesis draws log-uniformly inside a class: the lists hold no fixation under 111 ms
+    (10 samples), and a class of 100-140 ms would otherwise make a third of its draws
+    shorter than any real one. The class below it keeps its mass (none) and grows."""
+    from dataclasses import replace
+
+    k = int(np.searchsorted(chain.edges, shortest, side="right")) - 1
+    if not 0 < k < chain.n_classes or shortest <= chain.edges[k]:
+        return chain
+    edges = np.asarray(chain.edges, dtype=float).copy()
+    edges[k] = shortest
+    return replace(chain, edges=edges)

@@ -89,14 +89,17 @@ HOP_S = 0.03
 #: a sequence's last fixation is at least this long, or the one before it runs on instead
 MIN_LAST_FIXATION_S = 0.06
 #: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart
-MIN_HOP_DEG = 0.6
+MIN_HOP_DEG = 0.8
 HOP_REDRAWS = 4
+#: the straight hop between two fixations of an aversion keeps its midpoint this far out
+#: (times the threshold): the hold radius an aversion keeps once landed (curves)
+CHORD_CLEARANCE = 1.01
 #: an aversion wanders at most this far either side of where it began (reflected back), so
 #: the direction the sequence chain chose is still the direction one measures
 MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
-MIN_MUTUAL_RADIUS_DEG = 0.35
+MIN_MUTUAL_RADIUS_DEG = 0.45
 
 
 class _ElementWalker:
@@ -151,6 +154,7 @@ def _reflected(angle: float, bound: float) -> float:
 
 def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: float,
                     direction_deg: float, model: MarkovModel, walkers: dict,
+                    previous: tuple[float, float] | None = None,
                     ) -> tuple[tuple[float, float], ...]:
     """The fixations of one sequence: (start, direction) each, durations and directions from
     the model's fixation-level chains; every fixation keeps the sequence's distance from
@@ -161,7 +165,10 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
     circle around the partner by the arc chain, and the walk is centred (duration-weighted)
     on the sequence's own direction, so the sequence keeps the direction its chain chose.
     A hop a fixation filter would not resolve (below :data:`MIN_HOP_DEG`) is drawn again
-    (up to :data:`HOP_REDRAWS` times), else the fixation runs on."""
+    (up to :data:`HOP_REDRAWS` times), then turned to the smallest resolvable hop; only an
+    aversion too close to the threshold for any resolvable hop runs on. Each hop takes its
+    main-sequence duration from the window of the fixation it lands in (``previous``: where
+    the gaze was before the sequence, offset from the partner; the saccade into it)."""
     mutual = state == FIXATION
     group = "mutual" if mutual else "aversion"
     durations = walkers[(group, "duration_s")]
@@ -175,12 +182,24 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
         radius = magnitude_deg
         angle = 0.0
         # the straight hop between two points of the circle keeps clear of the threshold
-        max_turn = 2.0 * math.degrees(math.acos(min(1.0, 1.05 * threshold / radius)))
+        max_turn = 2.0 * math.degrees(math.acos(min(1.0, CHORD_CLEARANCE * threshold / radius)))
+    # the smallest turn along the circle that makes a resolvable hop
+    min_turn = 2.0 * math.degrees(math.asin(min(1.0, MIN_HOP_DEG / (2.0 * radius))))
+    from usdgaze.synth.curves import saccade_duration_s
+
+    def hop_s(amplitude_deg: float) -> float:
+        # the time a hop takes from its fixation's window: its main-sequence duration
+        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
+
     starts, angles = [t_start], [angle]
-    t = t_start
+    t = t_start + HOP_S  # when the fixation's own time begins (after the saccade into it)
+    if previous is not None:  # the saccade into the sequence takes the first window's start
+        a = math.radians(direction_deg if not mutual else angle)
+        t = t_start + hop_s(math.hypot(radius * math.cos(a) - previous[0],
+                                       radius * math.sin(a) - previous[1]))
     while True:
-        t += durations.next(model)[1] + HOP_S
-        if t > t_end - MIN_LAST_FIXATION_S:
+        t += durations.next(model)[1]  # the next hop's onset: where this fixation ends
+        if t > t_end - MIN_LAST_FIXATION_S - HOP_S:
             break
         for _ in range(HOP_REDRAWS):
             step = values.next(model)[1]
@@ -189,15 +208,38 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
             if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) >= MIN_HOP_DEG:
                 break
         else:
-            continue  # no resolvable hop: the fixation runs on
+            # no draw resolvable: the last one pushed out to the smallest resolvable turn
+            # (the same side), where the circle allows it; else the fixation runs on
+            turn = (new - angle + 180.0) % 360.0 - 180.0
+            turn = math.copysign(min_turn, turn if turn else 1.0)
+            new = angle + turn
+            if not mutual:
+                if min_turn > max_turn:
+                    t += HOP_S
+                    continue
+                if abs(new) > MAX_WANDER_DEG:
+                    new = angle - turn
+            if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) < MIN_HOP_DEG - 1e-9:
+                t += HOP_S
+                continue
         starts.append(t)
         angles.append(new)
+        t += hop_s(2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)))
         angle = new
     if not mutual:
         w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
         centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
         angles = [direction_deg + a - centre for a in angles]
     return tuple((float(a), float(b % 360.0)) for a, b in zip(starts, angles))
+
+
+def _last_point(seq: GazeSequence) -> tuple[float, float]:
+    """Where a sequence leaves the gaze (offset from the partner, deg): its last fixation."""
+    if not seq.fixations:
+        return seq.offset_deg
+    radius = max(seq.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if seq.state == FIXATION else seq.magnitude_deg
+    a = math.radians(seq.fixations[-1][1])
+    return (radius * math.cos(a), radius * math.sin(a))
 
 
 def gaze_transition_rows(model: MarkovModel) -> np.ndarray:
@@ -298,7 +340,8 @@ def sample_timeline(
             # A fixation rests near the reference in a direction of no preference.
             direction = 360.0 * rest_direction.uniform()
         inner = () if now.fixation_level is None else inner_fixations(
-            current, t, t + dur, mag, direction, now, level_walkers)
+            current, t, t + dur, mag, direction, now, level_walkers,
+            _last_point(sequences[-1]) if sequences else None)
         sequences.append(GazeSequence(current, t, t + dur, mag, direction, classes, inner))
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
