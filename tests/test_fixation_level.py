@@ -117,18 +117,21 @@ def test_hops_inside_a_sequence_are_resolvable_and_leave_their_fixations_their_t
     shortest = min(float(model.fixation_level.chain(g, "duration_s").edges[
         np.flatnonzero(model.fixation_level.chain(g, "duration_s").initial > 0)[0]])
         for g in ("mutual", "aversion"))
-    hops = 0
+    hops, own = 0, []
     for s in motion.timeline.sequences:
         r = max(s.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if s.state == FIXATION else s.magnitude_deg
         f = s.fixations
         for j in range(1, len(f)):
             chord = 2 * r * abs(np.sin(np.radians(f[j][1] - f[j - 1][1]) / 2))
             assert chord >= MIN_HOP_DEG - 1e-9  # (an aversion's angles are re-centred alike)
-            if j + 1 < len(f):  # the window holds the hop into it and a fixation
-                window = f[j + 1][0] - f[j][0]
-                assert window >= shortest + max(0.03, float(saccade_duration_s(chord))) - 1e-9
+            # each window holds the hop into it, and what is left is a fixation's time
+            end = f[j + 1][0] if j + 1 < len(f) else s.t_end
+            own.append(end - f[j][0] - max(0.03, float(saccade_duration_s(chord))))
             hops += 1
-    assert hops > 200
+    own = np.asarray(own)
+    assert hops > 200 and own.min() > 0
+    # fitted to the sequence, not cut by its end: hardly any shorter than the shortest drawn
+    assert np.mean(own < 0.8 * shortest) < 0.005
 
 
 @pytest.mark.parametrize("name", ["talking", "listening"])

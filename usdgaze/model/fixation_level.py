@@ -35,7 +35,7 @@ CHAINS: dict[str, tuple[str, ...]] = {
     "aversion": ("duration_s", "arc_deg"),
 }
 #: class edges (the first and last stretch to the data's range where linear / log)
-DURATION_EDGES = (0.06, 0.1, 0.14, 0.18, 0.24, 0.32, 0.45, 0.65, 1.0, 1.6, 2.5)
+DURATION_EDGES = (0.06, 0.1, 0.12, 0.14, 0.16, 0.18, 0.21, 0.24, 0.28, 0.32, 0.45, 0.65, 1.0, 1.6, 2.5)
 DIRECTION_EDGES = tuple(-22.5 + 45.0 * k for k in range(9))
 ARC_EDGES = (-40.0, -15.0, -8.0, -4.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 40.0)
 SCALES = {"duration_s": "log", "direction_deg": "circular", "arc_deg": "linear"}

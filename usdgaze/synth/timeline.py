@@ -191,16 +191,19 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
         # the time a hop takes from its fixation's window: its main-sequence duration
         return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
 
-    starts, angles = [t_start], [angle]
-    t = t_start + HOP_S  # when the fixation's own time begins (after the saccade into it)
-    if previous is not None:  # the saccade into the sequence takes the first window's start
+    # Draw fixations (own durations) and the hops into them until they fill the sequence,
+    # then fit them to it: the drawn ones scaled to fill it exactly, with or without the
+    # last (whichever needs the smaller change), so no fixation is cut short by the
+    # sequence's end (a cut one would be a residual time, shorter than any real one).
+    window = t_end - t_start
+    hops = [HOP_S]  # the saccade into the sequence takes the first window's start
+    if previous is not None:
         a = math.radians(direction_deg if not mutual else angle)
-        t = t_start + hop_s(math.hypot(radius * math.cos(a) - previous[0],
-                                       radius * math.sin(a) - previous[1]))
-    while True:
-        t += durations.next(model)[1]  # the next hop's onset: where this fixation ends
-        if t > t_end - MIN_LAST_FIXATION_S - HOP_S:
-            break
+        hops[0] = hop_s(math.hypot(radius * math.cos(a) - previous[0],
+                                   radius * math.sin(a) - previous[1]))
+    owns, angles = [durations.next(model)[1]], [angle]
+    limit = 1 + int(window / MIN_LAST_FIXATION_S)
+    while sum(hops) + sum(owns) < window and len(owns) < limit:
         for _ in range(HOP_REDRAWS):
             step = values.next(model)[1]
             new = step if mutual else _reflected(angle + max(-max_turn, min(max_turn, math.degrees(
@@ -213,19 +216,35 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
             turn = (new - angle + 180.0) % 360.0 - 180.0
             turn = math.copysign(min_turn, turn if turn else 1.0)
             new = angle + turn
-            if not mutual:
-                if min_turn > max_turn:
-                    t += HOP_S
-                    continue
-                if abs(new) > MAX_WANDER_DEG:
-                    new = angle - turn
-            if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) < MIN_HOP_DEG - 1e-9:
-                t += HOP_S
+            if not mutual and abs(new) > MAX_WANDER_DEG:
+                new = angle - turn
+            if ((not mutual and min_turn > max_turn)
+                    or 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))
+                    < MIN_HOP_DEG - 1e-9):
+                owns[-1] += HOP_S + durations.next(model)[1]
                 continue
-        starts.append(t)
+        hops.append(hop_s(2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))))
+        owns.append(durations.next(model)[1])
         angles.append(new)
-        t += hop_s(2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)))
         angle = new
+
+    def scale(n: int) -> float:
+        free = window - sum(hops[:n])
+        return free / sum(owns[:n]) if free > 0 else 0.0
+
+    def change(n: int) -> float:
+        k = scale(n)
+        return abs(math.log(k)) if k > 0.0 else math.inf
+
+    n = len(owns)
+    if n > 1 and change(n - 1) < change(n):
+        n -= 1
+    k = scale(n)
+    starts, t = [t_start], t_start
+    for j in range(n - 1):
+        t += hops[j] + k * owns[j]
+        starts.append(t)
+    angles = angles[:n]
     if not mutual:
         w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
         centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
