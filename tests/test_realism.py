@@ -116,6 +116,8 @@ def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usd
     (["--seeds", "x"], 2, "--seeds"),
     (["--minutes", "0"], 2, "--minutes"),
     (["--models", "nosuch"], 2, "nosuch"),
+    (["--glissade", "2"], 2, "--glissade"),
+    (["--glissade", "nan"], 2, "--glissade"),
 ])
 def test_evaluate_realism_refuses_bad_values_in_one_line(run_usdgaze, args, code, words):
     r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, *args)

@@ -305,3 +305,29 @@ def test_the_two_lids_blink_together_within_a_few_ms_but_not_identically():
         assert abs(lag) <= SIDE_OFFSET_MAX_S + 0.001
         ratio = right[window].max() / left[window].max()
         assert 1 - SIDE_PEAK_DIFFERENCE_MAX - 1e-3 <= ratio <= 1 + 1e-9
+
+
+def test_a_glissade_is_off_by_default_and_when_on_overshoots_and_settles_without_a_step():
+    from usdgaze.synth.curves import GLISSADE_S, SynthOptions
+
+    model = load_builtin("talking")
+    plain = synthesize(model, 60.0, Streams(1, "sh", "c"))
+    assert "glissadeDeg" not in plain.options.to_metadata()
+    wobbly = synthesize(model, 60.0, Streams(1, "sh", "c"), SynthOptions(glissade_deg=0.3))
+    assert wobbly.options.to_metadata()["glissadeDeg"] == 0.3  # recorded in provenance
+    t = np.arange(0.0, 60.0, 0.0005)
+    a, b = plain.offset(t), wobbly.offset(t)
+    onset, duration, amplitude = max(plain.saccades(), key=lambda s: s[2])
+    assert amplitude >= 10.0
+    end = onset + duration
+    after = (t >= end) & (t < end + GLISSADE_S)
+    d = np.hypot(*(b - a))
+    assert 0.25 <= d[after].max() <= 0.3 + 1e-9  # the first overshoot: its full size
+    # the same motion before the saccade ends and once the glissade is over
+    assert d[(t >= onset - 0.05) & (t < end)].max() < 1e-12
+    assert d[(t >= end + GLISSADE_S) & (t < end + GLISSADE_S + 0.02)].max() < 1e-12
+    # no step in position or velocity; peak velocity still in range
+    v = np.hypot(*np.diff(b, axis=1)) / 0.0005
+    assert v.max() <= 700.0
+    # its speed changes no faster than 40,000 deg/s^2 (a big saccade's peak acceleration)
+    assert np.abs(np.diff(v[after[1:]])).max() < 40_000 * 0.0005

@@ -51,6 +51,9 @@ def register(sub) -> None:
     p.add_argument("--label", default="SPEAK", choices=("SPEAK", "LISTEN"),
                    help="realism: the real list --layers are compared with (default SPEAK)")
     p.add_argument("--plots", metavar="DIR", help="realism: write realism.png here")
+    p.add_argument("--glissade", type=float, default=0.0, metavar="DEG",
+                   help="realism: shoot with a post-saccadic glissade of up to DEG (default 0: "
+                        "off, as generate)")
     p.set_defaults(run=run)
 
 
@@ -203,6 +206,8 @@ def run_realism(args, data: Path) -> dict:
         raise ReadError(f"{lists}: the conversation fixation lists are not there")
     if not 0 < args.minutes <= 60:
         raise UsageError("--minutes: give a shot length from 0 to 60 minutes")
+    if not 0.0 <= args.glissade <= 1.0:
+        raise UsageError("--glissade: give a glissade size from 0 to 1 degree")
     real_cache: dict[str, dict] = {}
 
     def real(label):
@@ -219,6 +224,7 @@ def run_realism(args, data: Path) -> dict:
         from usdgaze.cli.inspect import load
         from usdgaze.generate import generate_to_file
         from usdgaze.shot import FrameRate, ShotSpec
+        from usdgaze.synth.curves import SynthOptions
 
         fps = FrameRate.parse(args.fps)
         frames = int(round(args.minutes * 60 * float(fps.value)))
@@ -230,7 +236,8 @@ def run_realism(args, data: Path) -> dict:
             for seed in seeds:
                 spec = ShotSpec(shot=f"realism_{model.name}", character="Character", seed=seed,
                                 emotion=model.emotion, model=model, frame_start=1,
-                                frame_end=frames, fps=fps)
+                                frame_end=frames, fps=fps,
+                                options=SynthOptions(glissade_deg=args.glissade))
                 with tempfile.TemporaryDirectory(prefix="usdgaze-realism-") as tmp:
                     out = Path(tmp) / f"{spec.shot}_s{seed}.usdc"
                     shot = generate_to_file(spec, out)

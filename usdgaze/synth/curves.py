@@ -85,6 +85,9 @@ class SynthOptions:
     lid_pitch_gain: float = 1.0
     lid_closed_deg: float = 50.0
     gaze_blink_deg: float = 0.0  # > 0: gaze shifts larger than this trigger a blink
+    # > 0: a post-saccadic glissade of up to this many degrees after each gaze shift
+    # (docs/decisions/024; off by default)
+    glissade_deg: float = 0.0
 
     def to_metadata(self) -> dict:
         """camelCase dictionary for the layer's ``options`` (None becomes an empty string).
@@ -112,7 +115,36 @@ RECORDED_WHEN = {
     "micro_scale": lambda o: o.micro_scale != 1.0,
     "blink_scale": lambda o: o.blink_scale != 1.0,
     "min_blinks": lambda o: o.min_blinks != 0,
+    "glissade_deg": lambda o: o.glissade_deg != 0.0,
 }
+
+# Post-saccadic glissade (Bahill, Clark & Stark 1975; Kapoula, Robinson & Hain 1986): the
+# eye overshoots and settles in a damped wobble of a few tenths of a degree, 10-40 ms.
+#: the wobble's frequency, its decay time and its whole length (tapered to zero at the end)
+GLISSADE_HZ = 25.0
+GLISSADE_DECAY_S = 0.012
+GLISSADE_S = 0.06
+GLISSADE_ONSET_S = 0.008
+#: saccades of this size and larger get the whole glissade; smaller ones a share of it
+GLISSADE_FULL_DEG = 10.0
+
+
+def _glissade_raw(since_s: np.ndarray) -> np.ndarray:
+    x = np.clip(np.asarray(since_s, dtype=float) / GLISSADE_S, 0.0, 1.0)
+    t = x * GLISSADE_S
+    # (1 - e^(-t / 8 ms)): it leaves the saccade's end at rest, so the velocity never steps
+    return (np.sin(2.0 * np.pi * GLISSADE_HZ * t) * np.exp(-t / GLISSADE_DECAY_S)
+            * (1.0 - x) ** 2 * -np.expm1(-t / GLISSADE_ONSET_S))
+
+
+_GLISSADE_PEAK = float(_glissade_raw(np.linspace(0.0, GLISSADE_S, 6001)).max())
+
+
+def glissade(since_s: np.ndarray) -> np.ndarray:
+    """The glissade's shape after a saccade's end: an overshoot of 1 (its size) first, then
+    a damped wobble back, 0 outside ``[0, GLISSADE_S)``; continuous with zero slope at its
+    end, so nothing steps."""
+    return _glissade_raw(since_s) / _GLISSADE_PEAK
 
 
 def sorted_unique(values: np.ndarray) -> np.ndarray:
@@ -424,6 +456,13 @@ class Motion:
             d = dst - src
             side = np.stack([-d[:, 1], d[:, 0]], axis=1)  # the path bows sideways
             path = src + d * frac[:, None] + side * (bow * np.sin(np.pi * frac))[:, None]
+            if self.options.glissade_deg > 0.0:
+                # after a gaze shift ends: a wobble along its direction
+                since = t[moving] - self._move_onsets[i] - dur
+                amp = np.hypot(d[:, 0], d[:, 1])
+                size = (self.options.glissade_deg * np.minimum(1.0, amp / GLISSADE_FULL_DEG)
+                        * self._move_is_gaze[i] * glissade(since))
+                path = path + d / np.maximum(amp, 1e-12)[:, None] * size[:, None]
             pos[:, moving] = path.T
         pos = pos + self.drift(t)
         k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
