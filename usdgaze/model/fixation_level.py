@@ -35,7 +35,7 @@ CHAINS: dict[str, tuple[str, ...]] = {
     "aversion": ("duration_s", "arc_deg"),
 }
 #: class edges (the first and last stretch to the data's range where linear / log)
-DURATION_EDGES = (0.06, 0.1, 0.14, 0.18, 0.24, 0.32, 0.45, 0.65, 1.0, 1.6, 2.5)
+DURATION_EDGES = (0.06, 0.1, 0.12, 0.14, 0.16, 0.18, 0.21, 0.24, 0.28, 0.32, 0.45, 0.65, 1.0, 1.6, 2.5)
 DIRECTION_EDGES = tuple(-22.5 + 45.0 * k for k in range(9))
 ARC_EDGES = (-40.0, -15.0, -8.0, -4.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 40.0)
 SCALES = {"duration_s": "log", "direction_deg": "circular", "arc_deg": "linear"}
@@ -132,5 +132,24 @@ def fit_fixation_level(stretches: Sequence[tuple[np.ndarray, np.ndarray, np.ndar
     chains: dict[str, dict[str, Any]] = {g: {} for g in CHAINS}
     for (group, name), r in runs.items():
         spec = ClassSpec(edges[name], SCALES[name])
-        chains[group][name] = _chain(spec, r, alpha, f"fixation_level.{group}.{name}")
+        chain = _chain(spec, r, alpha, f"fixation_level.{group}.{name}")
+        if name == "duration_s":
+            chain = _floor_at_shortest(chain, min(v for run in r for v, _ in run))
+        chains[group][name] = chain
     return FixationLevel(chains, source)
+
+
+def _floor_at_shortest(chain, shortest: float):
+    """The lowest occupied duration class starts at the shortest duration seen.
+
+    Synthesis draws log-uniformly inside a class: the lists hold no fixation under 111 ms
+    (10 samples), and a class of 100-140 ms would otherwise make a third of its draws
+    shorter than any real one. The class below it keeps its mass (none) and grows."""
+    from dataclasses import replace
+
+    k = int(np.searchsorted(chain.edges, shortest, side="right")) - 1
+    if not 0 < k < chain.n_classes or shortest <= chain.edges[k]:
+        return chain
+    edges = np.asarray(chain.edges, dtype=float).copy()
+    edges[k] = shortest
+    return replace(chain, edges=edges)
