@@ -19,6 +19,7 @@ REFUSALS = [
     ({"intensity": 99.0}, ["--intensity", "99"]),
     ({"individuality": 5.0}, ["--individuality", "5"]),
     ({"gaze_blink": 500.0}, ["--gaze-blink", "500"]),
+    ({"glissade": 2.0}, ["--glissade", "2"]),
     ({"emotion_timeline": "1:happy,5:nosuch"}, ["--emotion-timeline", "1:happy,5:nosuch"]),
     ({"emotion_timeline": "1:happy,12:sad", "blend": 100.0},
      ["--emotion-timeline", "1:happy,12:sad", "--blend", "100"]),
@@ -78,3 +79,23 @@ def test_the_checks_are_the_same_code_for_both():
             for name in names:
                 assert not (name == "argparse" or name.startswith("usdgaze.cli")), \
                     f"{path.relative_to(root)} imports {name}"
+
+
+def test_a_glissade_asked_for_by_flag_or_manifest_gives_the_same_layer_and_audits(tmp_path,
+                                                                                  capsys):
+    from pxr import Sdf
+
+    out = tmp_path / "g.usda"
+    assert main(["generate", "--emotion", "happy", "--seed", "3", "--frames", "1-48", "--fps",
+                 "24", "--shot", "sh010", "--glissade", "0.4", "-o", str(out)]) == 0
+    options = dict(Sdf.Layer.FindOrOpen(str(out)).customLayerData["usdgaze"]["options"])
+    assert any("glissade" in k.lower() and v == 0.4 for k, v in options.items()), options
+    manifest = tmp_path / "m.json"
+    manifest.write_text(json.dumps({"version": 1, "output_root": "out", "output": "{shot}.usda",
+                                    "shots": [{"name": "sh010", "seed": 3, "emotion": "happy",
+                                               "frames": "1-48", "fps": 24, "glissade": 0.4}]}))
+    assert main(["batch", str(manifest)]) == 0
+    assert (tmp_path / "out" / "sh010.usda").read_bytes() == out.read_bytes()
+    capsys.readouterr()
+    assert main(["audit", str(out)]) == 0
+    assert "identical" in capsys.readouterr().out

@@ -146,9 +146,9 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
 
 def _check_recorded_option(key: str, snake: str, value: Any) -> None:
     """The ranges generate checks on the command line, for an option read from a layer."""
-    from usdgaze.request import MAX_MIN_BLINKS, STYLE_LIMITS
+    from usdgaze.request import MAX_GLISSADE_DEG, MAX_MIN_BLINKS, STYLE_LIMITS
 
-    limits = {"min_blinks": MAX_MIN_BLINKS, **STYLE_LIMITS}
+    limits = {"min_blinks": MAX_MIN_BLINKS, "glissade_deg": MAX_GLISSADE_DEG, **STYLE_LIMITS}
     _in_range(f"option {key}", value, limits.get(snake))
 
 

@@ -31,7 +31,7 @@ DEFAULT_TEMPLATE = "{shot}/{shot}_{character}_gaze.usda"
 #: manifest settings that are ``generate`` options of the same name
 CONTROL_KEYS = ("intensity", "mode", "emotion_timeline", "blend", "individuality",
                 "saccade_scale", "micro_scale", "blink_scale", "min_blinks", "lids",
-                "gaze_blink")
+                "gaze_blink", "glissade")
 
 
 @dataclass(frozen=True)

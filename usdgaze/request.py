@@ -33,6 +33,7 @@ STYLE_LIMITS = {"saccade_scale": 3.0, "micro_scale": 3.0, "blink_scale": 1.0}
 MAX_MIN_BLINKS = 1000
 MAX_BLEND_S = 60.0
 MAX_GAZE_BLINK_DEG = 180.0
+MAX_GLISSADE_DEG = 1.0  # glissades are a few tenths of a degree (docs/decisions/024)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class ShotRequest:
     min_blinks: int = 0
     lids: str = "off"
     gaze_blink: float = 0.0
+    glissade: float = 0.0
     # the character's asset and where it looks
     asset: str | None = None
     rig: str | None = None
@@ -118,7 +120,8 @@ def build_spec(request: ShotRequest) -> ShotSpec:
         raise UsageError("--shot: the shot name is empty")
     emotion, model = _model(request)
     options = replace(SynthOptions(), initial_state=request.initial_state,
-                      min_blinks=_min_blinks(request.min_blinks), **_style(request))
+                      min_blinks=_min_blinks(request.min_blinks), **_style(request),
+                      glissade_deg=_glissade(request.glissade))
     options = _lid_options(request, options)
     control = build_control(request, emotion, model, start)
     if control is not None and len(control.keys) > 1:
@@ -163,6 +166,13 @@ def _min_blinks(value) -> int:
         raise UsageError(f"--min-blinks: '{value}' must be a whole number from 0 to "
                          f"{MAX_MIN_BLINKS}")
     return value
+
+
+def _glissade(value) -> float:
+    if not _finite(value) or not 0.0 <= value <= MAX_GLISSADE_DEG:
+        raise UsageError(f"--glissade: '{_g(value)}' must be from 0 (none) to "
+                         f"{MAX_GLISSADE_DEG:g} degree")
+    return float(value)
 
 
 def _lid_options(request: ShotRequest, options: SynthOptions) -> SynthOptions:
@@ -220,4 +230,5 @@ def _g(value) -> str:
     return f"{value:g}" if isinstance(value, (int, float)) else str(value)[:40]
 
 
-__all__ = ["ShotRequest", "build_spec", "check_request", "STYLE_LIMITS", "MAX_MIN_BLINKS"]
+__all__ = ["ShotRequest", "build_spec", "check_request", "STYLE_LIMITS", "MAX_MIN_BLINKS",
+           "MAX_GLISSADE_DEG"]

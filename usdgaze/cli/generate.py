@@ -118,6 +118,10 @@ def register(sub) -> None:
                        help="scale drift and microsaccades (0-3)")
     style.add_argument("--blink-scale", type=_number("--blink-scale"), default=1.0, metavar="S",
                        help="scale lid closure (0-1; 0 = no visible blinks)")
+    style.add_argument("--glissade", type=_number("--glissade"), default=0.0, metavar="DEG",
+                       help="a post-saccadic glissade of up to DEG after each gaze shift (0-1; "
+                       "default 0 = none: on a character most of what trackers show is the "
+                       "pupil wobbling, not the eye)")
     style.add_argument("--min-blinks", type=_seed, default=0, metavar="N",
                        help="at least N blinks start inside the shot (for short shots)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")

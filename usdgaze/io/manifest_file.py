@@ -23,7 +23,7 @@ from usdgaze.errors import InputError, ReadError, UsageError
 
 MAX_MANIFEST_BYTES = 16 * 1024 * 1024
 CONTROL_FLOATS = ("intensity", "blend", "individuality", "saccade_scale", "micro_scale",
-                  "blink_scale", "gaze_blink")
+                  "blink_scale", "gaze_blink", "glissade")
 CSV_FIELDS = ("name", "seed", "emotion", "frames", "fps", "model", "initial_state",
               "character", "output", "mode", "emotion_timeline", "min_blinks", "lids",
               "target_stage", *CONTROL_FLOATS)
