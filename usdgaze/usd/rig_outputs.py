@@ -279,6 +279,8 @@ def _samples_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
         order = np.argsort(keys, kind="stable")
         idx = np.clip(np.searchsorted(stage_times, times), 0, stage_times.size - 1)
         if np.array_equal(stage_times[idx], times):
+            if isinstance(values[0], float):  # a scalar channel (lid angles): one array op
+                return np.asarray(values, np.float64)[order[idx]]
             return np.stack([np.asarray(values[order[k]], np.float64) for k in idx])
     return np.stack([np.asarray(attr.Get(float(t)), np.float64) for t in times])
 
