@@ -115,11 +115,21 @@ def test_no_readme_command_elides_its_arguments():
                     assert "..." not in code and "…" not in code, line
 
 
+TOP = ("usdgaze", "schemas", "docs", "tests", "examples", "benchmarks", "farm_scripts", ".ci")
+
+
 def test_every_file_the_readme_names_exists():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    for target in re.findall(r"\]\(([^)#]+)\)", text):
-        if "://" not in target:
-            assert (ROOT / target).exists(), target
+    """Links, and repository paths in backticks (``docs/figures/make_figures.py``)."""
+    for markdown in (ROOT / "README.md", ROOT / "examples" / "README.md", ROOT / "docs" / "design.md",
+                     ROOT / "docs" / "method.md"):
+        text = markdown.read_text(encoding="utf-8")
+        for target in re.findall(r"\]\(([^)#]+)\)", text):
+            if "://" not in target:
+                assert (markdown.parent / target).exists(), (markdown.name, target)
+        for token in re.findall(r"`([^`\s]+)`", text):
+            path = token.split("::")[0].rstrip(".,;:")
+            if path.split("/")[0] in TOP and "/" in path and not any(c in path for c in "*{<"):
+                assert (ROOT / path).exists(), (markdown.name, token)
 
 
 def test_the_committed_example_assets_are_what_their_script_makes(tmp_path):
