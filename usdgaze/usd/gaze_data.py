@@ -126,6 +126,8 @@ def _values(raw: list, type_name: str) -> Any:
     """float64 for numeric channels (a blocked or non-numeric sample becomes NaN, which the
     finite rule reports); tokens as strings."""
     if type_name in ("float", "double", "half"):
+        if set(map(type, raw)) <= {float, int}:  # every sample a number (bool is its own type)
+            return np.array(raw, dtype=np.float64)
         return np.asarray([float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
                            else np.nan for v in raw], dtype=np.float64)
     try:
