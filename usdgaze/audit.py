@@ -338,6 +338,7 @@ def _compare_default_rotations(data, regenerated: list[dict], result: AuditResul
 
     from usdgaze.usd.contract import PITCH, YAW
     from usdgaze.usd.opening import open_layer
+    from usdgaze.usd.reader import time_samples
     from usdgaze.usd.writer import ROTATE_OP
 
     layer = open_layer(data.source)
@@ -346,19 +347,15 @@ def _compare_default_rotations(data, regenerated: list[dict], result: AuditResul
         eye = data.eye(side)
         path = f"{eye.path}.{ROTATE_OP}"
         where = {"eye": side, "attribute": path}
-        spec = layer.GetAttributeAtPath(path)
-        samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
-            "timeSamples") else {}
-        times = np.fromiter(samples.keys(), np.float64, count=len(samples))
-        order = np.argsort(times, kind="stable")
+        times, values = time_samples(layer.GetAttributeAtPath(path))
         t_want = np.asarray(want[YAW][0], np.float64)
-        if not samples or not np.array_equal(times[order], t_want):
+        if not values or not np.array_equal(times, t_want):
             return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} "
-                               f"{'is missing' if not samples else 'has other time codes'})",
-                               {**where, "time": None, "file_samples": len(samples),
+                               f"{'is missing' if not values else 'has other time codes'})",
+                               {**where, "time": None, "file_samples": len(values),
                                 "regenerated_samples": int(t_want.size)})
         try:
-            got = np.asarray(Vt.Vec3fArray(list(samples.values())), np.float64)[order]
+            got = np.asarray(Vt.Vec3fArray(values), np.float64)
         except (TypeError, Tf.ErrorException):
             return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} holds no "
                                "float3 values)", {**where, "time": None})
@@ -388,6 +385,7 @@ def _compare_default_lids(data, regenerated: list[dict], result: AuditResult) ->
     from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
     from usdgaze.usd.contract import BLINK, PITCH, UPPER_LID, YAW
     from usdgaze.usd.opening import open_layer
+    from usdgaze.usd.reader import time_samples
     from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
 
     layer = open_layer(data.source)
@@ -401,17 +399,13 @@ def _compare_default_lids(data, regenerated: list[dict], result: AuditResult) ->
                                           margins):
             path = f"{head}/{LID_PRIM_NAMES[side, part]}.{ROTATE_X_OP}"
             where = {"eye": side, "attribute": path}
-            spec = layer.GetAttributeAtPath(path)
-            samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
-                "timeSamples") else {}
-            times = np.fromiter(samples.keys(), np.float64, count=len(samples))
-            order = np.argsort(times, kind="stable")
-            if not samples or not np.array_equal(times[order], t_want):
+            times, values = time_samples(layer.GetAttributeAtPath(path))
+            if not values or not np.array_equal(times, t_want):
                 return AuditResult("different", f"the lids differ ({path} "
-                                   f"{'is missing' if not samples else 'has other time codes'})",
+                                   f"{'is missing' if not values else 'has other time codes'})",
                                    {**where, "time": None})
             try:
-                got = np.asarray(list(samples.values()), np.float64)[order]
+                got = np.asarray(values, np.float64)
             except (TypeError, ValueError):
                 return AuditResult("different", f"the lids differ ({path} holds no float "
                                    "values)", {**where, "time": None})

@@ -30,7 +30,7 @@ from usdgaze.usd.contract import (
 )
 from usdgaze.usd.precheck import MAX_NESTING  # noqa: F401 - read from here too
 from usdgaze.usd.opening import open_layer, open_stage
-from usdgaze.usd.reader import all_eye_prims, find_eye_prims
+from usdgaze.usd.reader import all_eye_prims, find_eye_prims, time_samples
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE, *OPTIONAL_CHANNELS)
 # Per attribute: a gaze layer holds one sample per frame, so twice MAX_FRAMES (1e6) is beyond
@@ -109,15 +109,10 @@ def _layer_attribute(layer: Sdf.Layer, spec) -> Attribute:
         raise ReadError(f"{layer.identifier}: {spec.path} has {n} samples, more than a shot "
                         f"holds ({MAX_SAMPLES})")
     try:
-        samples = spec.GetInfo("timeSamples") if spec.HasInfo("timeSamples") else {}
+        times, raw = time_samples(spec)
         default = spec.default if spec.HasDefaultValue() else None
     except UnicodeDecodeError:
         raise ReadError(f"{layer.identifier}: {spec.path} holds text that is not UTF-8") from None
-    times = np.fromiter(samples.keys(), dtype=np.float64, count=len(samples))
-    order = np.argsort(times, kind="stable")
-    times = times[order]
-    raw = list(samples.values())
-    raw = [raw[i] for i in order]
     return Attribute(str(spec.typeName), _variability(spec), times,
                      _values(raw, str(spec.typeName)), default)
 

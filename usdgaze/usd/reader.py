@@ -28,6 +28,17 @@ class GazeLayer:
         return [self.channels[side] for side in SIDES]
 
 
+def time_samples(spec) -> tuple[np.ndarray, list]:
+    """An attribute spec's time samples in time order: (times, values); none for a missing
+    spec or one without samples."""
+    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
+        "timeSamples") else {}
+    times = np.fromiter(samples.keys(), np.float64, count=len(samples))
+    order = np.argsort(times, kind="stable")
+    values = list(samples.values())
+    return times[order], [values[k] for k in order]
+
+
 def all_eye_prims(layer: Sdf.Layer) -> list[tuple[str, str]]:
     """(side, prim path) of every prim carrying ``usdgaze:side``, in path order; a side
     that is not left / right is reported as given."""

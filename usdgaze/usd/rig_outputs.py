@@ -27,6 +27,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
 from usdgaze.errors import UsdgazeError
 from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
 from usdgaze.usd.contract import BLINK, NAMESPACE, PITCH, SIDES, UPPER_LID, YAW
+from usdgaze.usd.reader import time_samples
 
 
 @dataclass
@@ -153,28 +154,31 @@ def _default_lids(stage: Usd.Stage, eye_path: str, side: str, samples: dict, pro
     return out
 
 
+def _winning_samples(attr: Usd.Attribute) -> tuple[np.ndarray, list]:
+    """(stage times, values in time order) of the layer whose samples win, when its samples
+    map one to one onto the stage's times; else (the stage's times, [])."""
+    spec = next((s for s in attr.GetPropertyStack()
+                 if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
+    keys, values = time_samples(spec)
+    # the stage's own root layer plays its samples at their own times (no offset to ask for)
+    own = spec is not None and spec.layer == attr.GetStage().GetRootLayer()
+    stage_times = keys if own else np.asarray(attr.GetTimeSamples(), np.float64)
+    return stage_times, values if values and len(values) == stage_times.size else []
+
+
 def _vec3_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     """(n, 3) values of a time-sampled vector attribute at ``times`` (stage time codes).
 
     Read in one call from the layer whose samples win (its sample times map one to one and in
     order onto the stage's, whatever the offset); a time between samples is asked of USD."""
-    spec = next((s for s in attr.GetPropertyStack()
-                 if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
     out = np.full((times.size, 3), np.nan)
     exact = np.zeros(times.size, dtype=bool)
-    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
-        "timeSamples") else {}
-    keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
-    # the stage's own root layer plays its samples at their own times (no offset to ask for)
-    own = spec is not None and spec.layer == attr.GetStage().GetRootLayer()
-    stage_times = np.sort(keys) if own else np.asarray(attr.GetTimeSamples(), np.float64)
-    if samples and len(samples) == stage_times.size:
-        raw = list(samples.values())
+    stage_times, raw = _winning_samples(attr)
+    if raw:
         try:  # through a VtArray's buffer: ten times faster than numpy on Gf vectors
             values = np.asarray(Vt.Vec3fArray(raw), np.float64)
         except (TypeError, Tf.ErrorException):
             values = np.array(raw, np.float64)
-        values = values[np.argsort(keys, kind="stable")]
         idx = np.clip(np.searchsorted(stage_times, times), 0, stage_times.size - 1)
         exact = stage_times[idx] == times
         out[exact] = values[idx[exact]]
@@ -267,21 +271,13 @@ def _samples_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     (n, ...): from the winning layer's samples in one call where its times map one to one
     onto the stage's, else asked of USD per time. Arrays (joint rotations, weights) come
     through their buffers (quaternions as x y z w)."""
-    spec = next((s for s in attr.GetPropertyStack()
-                 if s.HasDefaultValue() or s.layer.GetNumTimeSamplesForPath(s.path)), None)
-    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
-        "timeSamples") else {}
-    keys = np.fromiter(samples.keys(), np.float64, count=len(samples))
-    own = spec is not None and spec.layer == attr.GetStage().GetRootLayer()
-    stage_times = np.sort(keys) if own else np.asarray(attr.GetTimeSamples(), np.float64)
-    if samples and len(samples) == stage_times.size:
-        values = list(samples.values())
-        order = np.argsort(keys, kind="stable")
+    stage_times, values = _winning_samples(attr)
+    if values:
         idx = np.clip(np.searchsorted(stage_times, times), 0, stage_times.size - 1)
         if np.array_equal(stage_times[idx], times):
             if isinstance(values[0], float):  # a scalar channel (lid angles): one array op
-                return np.asarray(values, np.float64)[order[idx]]
-            return np.stack([np.asarray(values[order[k]], np.float64) for k in idx])
+                return np.asarray(values, np.float64)[idx]
+            return np.stack([np.asarray(values[k], np.float64) for k in idx])
     return np.stack([np.asarray(attr.Get(float(t)), np.float64) for t in times])
 
 
