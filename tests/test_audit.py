@@ -141,7 +141,7 @@ def _forge(path, key, value):
 
 @pytest.mark.parametrize("key,value,reason", [
     ("frameEnd", 990, "before start"),
-    ("seed", -5, "--seed"),
+    ("seed", -5, "valid: seed: "),
     ("options", {"initialState": 5}, "cannot be regenerated"),
 ])
 def test_recorded_inputs_that_generate_would_refuse_are_unverifiable(a_fresh_layer, key, value,

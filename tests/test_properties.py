@@ -221,7 +221,7 @@ def test_curves_stay_within_the_limits_for_any_valid_model(model, seed, frames, 
                         frame_start=1001, frame_end=1000 + frames, fps=FrameRate.parse(fps),
                         options=options)
     except UsageError as exc:  # more blinks asked for than the shot holds: refused, one line
-        assert str(exc).startswith("--min-blinks:") and "\n" not in str(exc)
+        assert exc.field == "min_blinks" and "\n" not in str(exc)
         return
     curves = synthesize_shot(spec).curves  # a request the spec took is never refused later
     for a in (curves.yaw_deg, curves.pitch_deg, curves.blink):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -46,7 +47,6 @@ def test_a_request_the_command_line_refuses_a_manifest_refuses_too(fields, flags
     assert main(argv) == 2
     said = _line(capsys.readouterr().err).removeprefix("usdgaze: error: ")
     key = next(iter(fields.keys() - {"emotion_timeline"}), "emotion_timeline")
-    names = (key, "--" + key.replace("_", "-"))
     manifest = tmp_path / "m.json"
     manifest.write_text(json.dumps({"version": 1, "output_root": "out", "shots": [shot]}))
     for command in (["batch", str(manifest)], ["farm", str(manifest), "-o", str(tmp_path / "b")]):
@@ -54,9 +54,11 @@ def test_a_request_the_command_line_refuses_a_manifest_refuses_too(fields, flags
         line = _line(capsys.readouterr().err)
         # the same refusal: exit 2, one line naming the shot and the setting (in the
         # schema's words for a value out of its range, else in the very words of generate)
-        assert "shots[0]" in line, line
-        assert line.endswith(said) or (any(n in line for n in names) and (
-            "maximum" in line or "minimum" in line)), (line, said)
+        # the manifest names its keys, never the command line's flags (issue 14, item 8)
+        assert "shots[0]" in line and " --" not in line, line
+        in_keys = re.sub(r"--([a-z][a-z-]*)", lambda m: m.group(1).replace("-", "_"), said)
+        assert line.endswith(in_keys) or (key in line and (
+            "maximum" in line or "minimum" in line)), (line, in_keys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]  # nothing written
 
 

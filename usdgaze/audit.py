@@ -114,7 +114,7 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
                                             prov.get("intensity", 1.0), prov["frameStart"], found)
         except (ModelError, UsageError, KeyError, TypeError, ValueError, ArithmeticError) as exc:
             raise InputError(f"the recorded emotion control is not valid: "
-                             f"{_option_name(str(exc))}") from None
+                             f"{_option_name(exc)}") from None
         model = control.keys[0].model
     elif len(found) != 1:
         raise InputError(f"provenance names {len(found)} models without an emotion control")
@@ -245,13 +245,13 @@ def _retyped(data) -> AuditResult | None:
     return None
 
 
-def _option_name(message: str) -> str:
-    """``--min-blinks: ...`` -> ``option minBlinks: ...`` (the provenance's spelling)."""
-    if message.startswith("--") and ":" in message:
-        flag, rest = message[2:].split(":", 1)
-        head, *parts = flag.split("-")
-        return f"option {head}{''.join(p.capitalize() for p in parts)}:{rest}"
-    return message
+def _option_name(exc: Exception) -> str:
+    """A request field's error in the provenance's spelling: ``option minBlinks: ...``."""
+    def spell(field: str) -> str:
+        head, *parts = field.split("_")
+        return f"option {head}{''.join(p.capitalize() for p in parts)}"
+
+    return exc.spelled(spell) if isinstance(exc, UsdgazeError) else str(exc)
 
 
 def rig_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any] | None:
@@ -530,7 +530,7 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
         raise  # an asset or stage that cannot be read: exit 4, as for the layer itself
     except UsdgazeError as exc:  # a recorded option generate would refuse (--min-blinks ...)
         return AuditResult("unverifiable", "the recorded inputs cannot be regenerated: "
-                           f"{_option_name(str(exc))}", digest_matches=digest_ok,
+                           f"{_option_name(exc)}", digest_matches=digest_ok,
                            recorded_version=str(prov.get("version", "")))
     except (TypeError, ValueError, IndexError, KeyError, ArithmeticError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)

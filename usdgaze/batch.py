@@ -168,6 +168,11 @@ def load_manifest(path: str | os.PathLike, output_root: str | None = None) -> Ma
     return manifest
 
 
+def manifest_key(field: str) -> str:
+    """A request field as a manifest spells it (a shot's name is its ``name``)."""
+    return "name" if field == "shot" else field
+
+
 def _checked_data(path: Path) -> dict:
     """The manifest's data, read and checked against its schema."""
     from usdgaze.io.manifest_file import read_manifest_data
@@ -207,7 +212,7 @@ def _add_shot(manifest: Manifest, data: dict, shot: dict, where: str, base: Path
     try:
         check_prim_name(name, "shot")  # the schema's pattern lets "sh010\n" through
     except UsageError as exc:
-        raise InputError(f"{where}: {str(exc).replace('--shot: ', 'name: ')}") from None
+        raise InputError(f"{where}: {exc.spelled(manifest_key)}") from None
     if name.casefold() in seen_shots:
         raise InputError(f"{where}: duplicate shot name '{name}' (shot names that differ "
                          "only in case are one folder on case-insensitive storage)")
@@ -218,7 +223,7 @@ def _add_shot(manifest: Manifest, data: dict, shot: dict, where: str, base: Path
         frames = parse_frames(str(merged.get("frames", "")))
         fps = FrameRate.parse(str(merged.get("fps", "")))
     except UsageError as exc:
-        raise InputError(f"{where}: {exc}") from None
+        raise InputError(f"{where}: {exc.spelled(manifest_key)}") from None
     model_path = merged.get("model")
     emotion = merged.get("emotion", "")
     if model_path:
@@ -245,7 +250,7 @@ def _add_shot(manifest: Manifest, data: dict, shot: dict, where: str, base: Path
         try:
             check_prim_name(cname, "character")
         except UsageError as exc:
-            raise InputError(f"{where}: {exc}") from None
+            raise InputError(f"{where}: {exc.spelled(manifest_key)}") from None
         asset, rig, eyes = _character_rig(char, base, manifest, f"{where}: {cname}")
         out = _output_path(shot.get("output", data.get("output", DEFAULT_TEMPLATE)), name,
                            cname, manifest.output_root, where, outputs)
@@ -353,7 +358,7 @@ def _check_job(job: ShotJob, where: str) -> None:
 
             prepare_target(job.target, job.target_stage, job.asset, target)
     except UsageError as exc:  # InputError and ModelError included
-        raise InputError(f"{where}: {exc}") from None
+        raise InputError(f"{where}: {exc.spelled(manifest_key)}") from None
     except ReadError as exc:
         raise ReadError(f"{where}: {exc}") from None
 
@@ -443,7 +448,7 @@ def run_job(job: ShotJob) -> dict[str, Any]:
                 "outputs": [job.output], "sha256": digest,
                 "seconds": round(time.perf_counter() - t0, 3), "inputs_sha256": job_digest(job)}
     except UsdgazeError as exc:
-        return _failure(job, str(exc), exc.exit_code, time.perf_counter() - t0)
+        return _failure(job, exc.spelled(manifest_key), exc.exit_code, time.perf_counter() - t0)
     except OSError as exc:
         return _failure(job, f"{exc.filename or job.output}: cannot write ({exc.strerror})", 4,
                         time.perf_counter() - t0)
@@ -471,7 +476,7 @@ def run_batch(manifest: Manifest, jobs: int = 1, only: list[str] | None = None,
     if only:
         unknown = sorted(set(only) - {j.shot for j in manifest.jobs})
         if unknown:
-            raise UsageError(f"--only: no shot '{unknown[0]}' in {manifest.path}")
+            raise UsageError(f"no shot '{unknown[0]}' in {manifest.path}", field="only")
     results: list[dict] = []
     workers = min(jobs, len(selected))  # never more processes than shots
     if workers <= 1:

@@ -32,15 +32,46 @@ def shown(value: object, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+_REF = re.compile("\x1e([A-Za-z0-9_]+)\x1f")
+
+
+def ref(name: str) -> str:
+    """A mention of the request field ``name`` inside a field error's message, spelled by
+    whoever reports it: ``--emotion-timeline`` on the command line, ``emotion_timeline`` in a
+    manifest (see ``UsdgazeError.spelled``)."""
+    return f"\x1e{name}\x1f"
+
+
+def field_name(name: str) -> str:
+    """A field as the core names it (and ``str()`` of an error shows it): its own name."""
+    return name
+
+
 class UsdgazeError(Exception):
-    """Base of all expected failures; its message is one line of bounded length."""
+    """Base of all expected failures; its message is one line of bounded length.
+
+    Code below the command line names the *field* a bad value came from, not a flag:
+    ``UsageError("'two' is not a whole number", field="min_blinks")``, and mentions other
+    fields with ``ref("emotion_timeline")``. ``str()`` shows the field names; the command
+    line reports ``spelled(cli_flag)`` (``--min-blinks: ...``) and a manifest reader its keys.
+    """
 
     exit_code = 1
 
-    def __init__(self, *args: object) -> None:
+    def __init__(self, *args: object, field: str | None = None) -> None:
+        self.field = field
+        self.template: str | None = None
         if len(args) == 1 and isinstance(args[0], str):
-            args = (one_line(args[0]),)
+            self.template = args[0]
+            args = (self.spelled(),)
         super().__init__(*args)
+
+    def spelled(self, spell=field_name) -> str:
+        """The message with its field and every mentioned field spelled by ``spell``."""
+        if self.template is None:
+            return super().__str__()
+        body = _REF.sub(lambda m: spell(m.group(1)), self.template)
+        return one_line(f"{spell(self.field)}: {body}" if self.field else body)
 
 
 class UsageError(UsdgazeError):

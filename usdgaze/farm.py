@@ -159,8 +159,8 @@ def _usdgaze_command() -> str:
 def shot_jobs(manifest, index: int):
     shots = list(dict.fromkeys(j.shot for j in manifest.jobs))
     if not 0 <= index < len(shots):
-        raise InputError(f"--index: {index} is outside the manifest's {len(shots)} shots "
-                         f"(0-{len(shots) - 1})")
+        raise InputError(f"{index} is outside the manifest's {len(shots)} shots "
+                         f"(0-{len(shots) - 1})", field="index")
     return shots[index], [j for j in manifest.jobs if j.shot == shots[index]]
 
 

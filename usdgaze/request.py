@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from usdgaze.errors import UsageError
+from usdgaze.errors import UsageError, ref
 from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
 from usdgaze.model.control import (
     MAX_INDIVIDUALITY,
@@ -93,19 +93,20 @@ def check_request(request: ShotRequest) -> None:
                       ("the --target-stage file", request.target_stage),
                       ("the --model file", request.model), ("the --rig profile", rig_file)])
     if request.base is not None and request.base not in BUILTIN_NAMES:
-        raise UsageError(f"--base: unknown model '{request.base}'; built-in models are: "
-                         f"{', '.join(BUILTIN_NAMES)}")
+        raise UsageError(f"unknown model '{request.base}'; built-in models are: "
+                         f"{', '.join(BUILTIN_NAMES)}", field="base")
     if request.eyes is not None and request.asset is None:
-        raise UsageError("--eyes: name eye prims of an asset (--asset CHAR.usd --rig ...)")
-    unused = [(request.blend is not None and not request.emotion_timeline, "--blend",
-               "--emotion-timeline"),
+        raise UsageError(f"name eye prims of an asset (give {ref('asset')} and {ref('rig')})",
+                         field="eyes")
+    unused = [(request.blend is not None and not request.emotion_timeline, "blend",
+               "emotion_timeline"),
               (request.base is not None and request.intensity == 1.0
-               and not request.emotion_timeline, "--base", "--intensity"),
+               and not request.emotion_timeline, "base", "intensity"),
               (request.individuality_seed is not None and not request.individuality,
-               "--individuality-seed", "--individuality")]
-    for given, flag, needs in unused:
+               "individuality_seed", "individuality")]
+    for given, name, needs in unused:
         if given:
-            raise UsageError(f"{flag}: has no effect without {needs}")
+            raise UsageError(f"has no effect without {ref(needs)}", field=name)
 
 
 def build_spec(request: ShotRequest) -> ShotSpec:
@@ -117,7 +118,7 @@ def build_spec(request: ShotRequest) -> ShotSpec:
     character = check_prim_name(request.character, "character")
     shot = request.shot if request.shot is not None else Path(request.output or "").stem
     if not shot:
-        raise UsageError("--shot: the shot name is empty")
+        raise UsageError("the shot name is empty", field="shot")
     emotion, model = _model(request)
     options = replace(SynthOptions(), initial_state=request.initial_state,
                       min_blinks=_min_blinks(request.min_blinks), **_style(request),
@@ -134,8 +135,9 @@ def build_spec(request: ShotRequest) -> ShotSpec:
 def _model(request: ShotRequest):
     """(emotion, model) the request names: a model file, a built-in, or a timeline's first."""
     if request.emotion_timeline and (request.model or request.emotion):
-        raise UsageError("--emotion-timeline: names the shot's emotions itself; leave out "
-                         f"--{'model' if request.model else 'emotion'}")
+        raise UsageError("names the shot's emotions itself; leave out "
+                         f"{ref('model' if request.model else 'emotion')}",
+                         field="emotion_timeline")
     if request.model:
         from usdgaze.io.model_file import read_model
 
@@ -145,7 +147,8 @@ def _model(request: ShotRequest):
     if not emotion and request.emotion_timeline:
         emotion = parse_timeline(request.emotion_timeline, load_builtin)[0].model.name
     if not emotion:
-        raise UsageError("--emotion: give an emotion (or a model file with --model)")
+        raise UsageError(f"give an emotion (or a model file with {ref('model')})",
+                         field="emotion")
     return emotion.strip(), load_builtin(emotion.strip())
 
 
@@ -154,8 +157,7 @@ def _style(request: ShotRequest) -> dict[str, float]:
     for name, limit in STYLE_LIMITS.items():
         value = getattr(request, name)
         if not _finite(value) or not 0.0 <= value <= limit:
-            raise UsageError(f"--{name.replace('_', '-')}: '{_g(value)}' must be from 0 to "
-                             f"{limit:g}")
+            raise UsageError(f"'{_g(value)}' must be from 0 to {limit:g}", field=name)
         style[name] = float(value)
     return style
 
@@ -163,15 +165,15 @@ def _style(request: ShotRequest) -> dict[str, float]:
 def _min_blinks(value) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or \
             not 0 <= value <= MAX_MIN_BLINKS:
-        raise UsageError(f"--min-blinks: '{value}' must be a whole number from 0 to "
-                         f"{MAX_MIN_BLINKS}")
+        raise UsageError(f"'{value}' must be a whole number from 0 to {MAX_MIN_BLINKS}",
+                         field="min_blinks")
     return value
 
 
 def _glissade(value) -> float:
     if not _finite(value) or not 0.0 <= value <= MAX_GLISSADE_DEG:
-        raise UsageError(f"--glissade: '{_g(value)}' must be from 0 (none) to "
-                         f"{MAX_GLISSADE_DEG:g} degree")
+        raise UsageError(f"'{_g(value)}' must be from 0 (none) to {MAX_GLISSADE_DEG:g} degree",
+                         field="glissade")
     return float(value)
 
 
@@ -179,11 +181,11 @@ def _lid_options(request: ShotRequest, options: SynthOptions) -> SynthOptions:
     """--lids / --gaze-blink onto the options (docs/decisions/011)."""
     gaze_blink = request.gaze_blink or 0.0
     if not _finite(gaze_blink) or not 0.0 <= gaze_blink <= MAX_GAZE_BLINK_DEG:
-        raise UsageError(f"--gaze-blink: {_g(gaze_blink)} must be 0 (off) or an angle up to "
-                         f"{MAX_GAZE_BLINK_DEG:g} deg")
+        raise UsageError(f"{_g(gaze_blink)} must be 0 (off) or an angle up to "
+                         f"{MAX_GAZE_BLINK_DEG:g} deg", field="gaze_blink")
     lids = request.lids or "off"
     if lids not in ("follow", "off"):
-        raise UsageError(f"--lids: '{lids}' must be follow or off")
+        raise UsageError(f"'{lids}' must be follow or off", field="lids")
     return replace(options, lids=lids, gaze_blink_deg=float(gaze_blink))
 
 
@@ -192,18 +194,19 @@ def build_control(request: ShotRequest, emotion: str, model, start: int):
     intensity = check_intensity(request.intensity)
     timeline, mode, sigma = request.emotion_timeline, request.mode, request.individuality
     if not _finite(sigma) or not 0.0 <= sigma <= MAX_INDIVIDUALITY:
-        raise UsageError(f"--individuality: '{_g(sigma)}' must be from 0 to "
-                         f"{MAX_INDIVIDUALITY:g}")
+        raise UsageError(f"'{_g(sigma)}' must be from 0 to {MAX_INDIVIDUALITY:g}",
+                         field="individuality")
     blend = 0.5 if request.blend is None else request.blend
     if not _finite(blend) or not 0.0 <= blend <= MAX_BLEND_S:
-        raise UsageError(f"--blend: '{_g(blend)}' must be from 0 to {MAX_BLEND_S:g} seconds")
+        raise UsageError(f"'{_g(blend)}' must be from 0 to {MAX_BLEND_S:g} seconds",
+                         field="blend")
     if mode is not None and mode not in ("talking", "listening"):
-        raise UsageError(f"--mode: '{mode}' must be talking or listening")
+        raise UsageError(f"'{mode}' must be talking or listening", field="mode")
     base_name = request.base or "neutral"
     if timeline:
         if request.intensity != 1.0:
-            raise UsageError("--intensity: give intensities inside --emotion-timeline "
-                             "(FRAME:EMOTION@ALPHA)")
+            raise UsageError(f"give intensities inside {ref('emotion_timeline')} "
+                             "(FRAME:EMOTION@ALPHA)", field="intensity")
         keys = parse_timeline(timeline, load_builtin)
         if keys[0].frame > start:
             keys = (EmotionKey(start, keys[0].emotion, keys[0].model, keys[0].intensity),

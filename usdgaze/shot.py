@@ -42,15 +42,14 @@ class FrameRate:
         try:
             value = NTSC_RATES.get(raw) or Fraction(raw)
         except (ValueError, ZeroDivisionError):
-            raise UsageError(
-                f"--fps: '{text}' is not a frame rate; give a positive number such as 24, "
-                "29.97 or 24000/1001"
-            ) from None
+            raise UsageError(f"'{text}' is not a frame rate; give a positive number such as 24, "
+                             "29.97 or 24000/1001", field="fps") from None
         # Compare as exact fractions: float() of '1e400' would overflow.
         if value <= 0:
-            raise UsageError(f"--fps: '{text}' must be a positive frame rate")
+            raise UsageError(f"'{text}' must be a positive frame rate", field="fps")
         if not MIN_FPS <= value <= MAX_FPS:
-            raise UsageError(f"--fps: {text} is outside {MIN_FPS}-{MAX_FPS} frames per second")
+            raise UsageError(f"{text} is outside {MIN_FPS}-{MAX_FPS} frames per second",
+                             field="fps")
         return cls(raw, value)
 
     def __float__(self) -> float:
@@ -61,23 +60,23 @@ def parse_frames(text: str) -> tuple[int, int]:
     """``"1001-1240"`` -> (1001, 1240), inclusive; checks order and size."""
     match = _FRAMES.match(str(text))
     if not match:
-        raise UsageError(f"--frames: '{text}' is not a range; expected START-END such as 1001-1240")
+        raise UsageError(f"'{text}' is not a range; expected START-END such as 1001-1240",
+                         field="frames")
     start, end = int(match.group(1)), int(match.group(2))
     for frame in (start, end):
         if not -FRAME_LIMIT <= frame <= FRAME_LIMIT:
-            raise UsageError(f"--frames: frame {frame} is outside +/-{FRAME_LIMIT}")
+            raise UsageError(f"frame {frame} is outside +/-{FRAME_LIMIT}", field="frames")
     if end < start:
-        raise UsageError(f"--frames: end {end} is before start {start}")
+        raise UsageError(f"end {end} is before start {start}", field="frames")
     if end - start + 1 > MAX_FRAMES:
-        raise UsageError(
-            f"--frames: {end - start + 1} frames is more than the {MAX_FRAMES} a shot may have"
-        )
+        raise UsageError(f"{end - start + 1} frames is more than the {MAX_FRAMES} a shot may "
+                         "have", field="frames")
     return start, end
 
 
 def check_seed(seed: int) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise UsageError(f"--seed: '{seed}' must be a whole number from 0 to {MAX_SEED}")
+        raise UsageError(f"'{seed}' must be a whole number from 0 to {MAX_SEED}", field="seed")
     return seed
 
 
@@ -86,8 +85,8 @@ def check_prim_name(value: str, what: str) -> str:
         from usdgaze.io.paths import shown
 
         raise UsageError(
-            f"--{what}: '{shown(value, 80)}' must be a USD prim name (letters, digits, _; not starting "
-            "with a digit)"
+            f"'{shown(value, 80)}' must be a USD prim name (letters, digits, _; not starting "
+            "with a digit)", field=what
         )
     return value
 
@@ -111,9 +110,9 @@ class ShotSpec:
     def __post_init__(self) -> None:
         if self.duration_s > MAX_SHOT_S:
             raise UsageError(
-                f"--frames: {self.frame_end - self.frame_start + 1} frames at {self.fps.text} fps "
-                f"last {self.duration_s / 3600:.1f} h, more than a shot may ({MAX_SHOT_S / 3600:g} h)"
-            )
+                f"{self.frame_end - self.frame_start + 1} frames at {self.fps.text} fps last "
+                f"{self.duration_s / 3600:.1f} h, more than a shot may ({MAX_SHOT_S / 3600:g} h)",
+                field="frames")
         if self.options.min_blinks:
             self._check_min_blinks()
 
@@ -122,11 +121,10 @@ class ShotSpec:
         room = blink_capacity(model, self.duration_s, self.options.initial_state)
         if self.options.min_blinks > room:
             raise UsageError(
-                f"--min-blinks: a {self.duration_s:.3g} s shot has room for {room} blink"
+                f"a {self.duration_s:.3g} s shot has room for {room} blink"
                 f"{'' if room == 1 else 's'} of this model (each up to "
                 f"{longest_lid_s(model):.2g} s of lid movement), not "
-                f"{self.options.min_blinks}"
-            )
+                f"{self.options.min_blinks}", field="min_blinks")
 
     def model_in_time(self):
         """The model synthesis samples: ``model``, or the schedule its control makes."""

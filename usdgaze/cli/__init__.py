@@ -104,6 +104,11 @@ def _fail_json(args_in: list[str], args, message: str, code: int) -> None:
         json_report.failure(wanted[0], wanted[1], message, code)
 
 
+def cli_flag(field: str) -> str:
+    """The command-line flag of a request field: ``min_blinks`` -> ``--min-blinks``."""
+    return "--" + field.replace("_", "-")
+
+
 def _run(args_in: list[str]) -> int:
     from usdgaze.cli import json_report
 
@@ -117,9 +122,9 @@ def _run(args_in: list[str]) -> int:
             return int(exc.code or 0)
         return int(args.run(args) or 0)
     except UsdgazeError as exc:
-        prog = "usdgaze"
-        _fail_json(args_in, args, str(exc), exc.exit_code)
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        message = exc.spelled(cli_flag)  # the core names fields; here they are flags
+        _fail_json(args_in, args, message, exc.exit_code)
+        print(f"usdgaze: error: {message}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         _remove_live_temporaries()

@@ -6,7 +6,7 @@ import os
 from functools import lru_cache
 from pathlib import Path
 
-from usdgaze.errors import UsageError, shown
+from usdgaze.errors import UsageError, ref, shown
 from usdgaze.io.model_file import read_model
 from usdgaze.model.markov import MarkovModel
 from usdgaze.resources import builtin_models_dir
@@ -19,7 +19,7 @@ class UnknownModel(UsageError):
     def __init__(self, name: str) -> None:
         super().__init__(
             f"unknown emotion '{shown(name)}'; built-in models are: {', '.join(BUILTIN_NAMES)} "
-            "(or give a model file with --model)"
+            f"(or give a model file with {ref('model')})"
         )
         self.name = name
 

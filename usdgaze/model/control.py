@@ -171,11 +171,11 @@ def individualize(model: MarkovModel, sigma: float, stream) -> MarkovModel:
                        provenance=model.provenance, fixation_level=model.fixation_level)
 
 
-def check_intensity(value: float, where: str = "--intensity") -> float:
+def check_intensity(value: float, where: str = "intensity") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or not 0.0 <= value <= MAX_INTENSITY:
-        raise UsageError(f"{where}: '{value}' must be a number from 0 to {MAX_INTENSITY:g} "
-                         "(1 is the model as fitted)")
+        raise UsageError(f"'{value}' must be a number from 0 to {MAX_INTENSITY:g} "
+                         "(1 is the model as fitted)", field=where)
     return float(value)
 
 
@@ -230,7 +230,7 @@ class EmotionControl:
                                 f"{model.name}+{self.mode.name}", key.emotion)
         if key.intensity != 1.0:
             if self.base is None:
-                raise UsageError("--intensity: needs a base model (built-in 'neutral')")
+                raise UsageError("needs a base model (built-in 'neutral')", field="intensity")
             model = combine([self.base, model], [1.0 - key.intensity, key.intensity],
                             f"{model.name}@{key.intensity:g}", key.emotion)
         if self.individuality:
@@ -264,7 +264,7 @@ def format_timeline(keys: Sequence[EmotionKey]) -> str:
                                                    else "") for k in keys)
 
 
-def parse_timeline(text: str, load, where: str = "--emotion-timeline") -> tuple[EmotionKey, ...]:
+def parse_timeline(text: str, load, where: str = "emotion_timeline") -> tuple[EmotionKey, ...]:
     """``1001:sad,1049:happy@1.5`` -> keys; ``load(name)`` gives a model by name."""
     keys = []
     for part in str(text).split(","):
@@ -277,15 +277,16 @@ def parse_timeline(text: str, load, where: str = "--emotion-timeline") -> tuple[
             frame_n = int(frame.strip())
             alpha = float(intensity) if intensity.strip() else 1.0
         except ValueError:
-            raise UsageError(f"{where}: '{part}' is not FRAME:EMOTION[@INTENSITY] "
-                             "(e.g. 1001:sad,1049:happy@1.5)") from None
+            raise UsageError(f"'{part}' is not FRAME:EMOTION[@INTENSITY] "
+                             "(e.g. 1001:sad,1049:happy@1.5)", field=where) from None
         alpha = check_intensity(alpha, where)
         if keys and frame_n <= keys[-1].frame:
-            raise UsageError(f"{where}: frame {frame_n} does not come after {keys[-1].frame}")
+            raise UsageError(f"frame {frame_n} does not come after {keys[-1].frame}",
+                             field=where)
         model = load(name.strip())
         keys.append(EmotionKey(frame_n, model.emotion, model, alpha))
     if not keys:
-        raise UsageError(f"{where}: no keys")
+        raise UsageError("no keys", field=where)
     return tuple(keys)
 
 

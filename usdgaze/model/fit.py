@@ -285,7 +285,7 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
     classes carry the Kaplan-Meier masses, as durations do (decision 009).
     """
     if not (math.isfinite(alpha) and alpha > 0):
-        raise InputError("--alpha: smoothing must be a positive number")
+        raise InputError("smoothing must be a positive number", field="alpha")
     segments = [list(s) for s in segments]
     n_states = len(STATES)
     first = np.zeros(n_states)

@@ -270,8 +270,8 @@ def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
     buf.set_pixels(oiio.ROI(0, w, 0, strip, 0, 1, 0, 4), np.ascontiguousarray(rgba[:strip]))
     for k, line in enumerate(lines):
         if not oiio.ImageBufAlgo.render_text(buf, 12, 12 + size * (k + 1), line, size, font, TEXT):
-            raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
-                             "full path to a .ttf)")
+            raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
+                             "full path to a .ttf)", field="font")
     rgba[:strip] = buf.get_pixels(oiio.FLOAT).reshape(strip, w, 4)
     return rgba
 
@@ -284,8 +284,8 @@ def _caption(sheet: np.ndarray, text: str, font: str) -> None:
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), np.ascontiguousarray(sheet[:h]))
     if not oiio.ImageBufAlgo.render_text(buf, 8, 19, text, 14, font, TEXT):
-        raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
-                         "full path to a .ttf)")
+        raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
+                         "full path to a .ttf)", field="font")
     sheet[:h] = buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
 
 
@@ -311,8 +311,8 @@ def label_eyes(rgba: np.ndarray, renderer, font: str) -> np.ndarray:
         g = renderer.eyes[side]
         if not oiio.ImageBufAlgo.render_text(buf, int(g.x0 + g.size // 2), base - y0, letter,
                                              size, font, TEXT, alignx="center"):
-            raise UsageError(f"--font: cannot draw text with '{font}' (a bundled font name or a "
-                             "full path to a .ttf)")
+            raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
+                             "full path to a .ttf)", field="font")
     rgba[y0:y1] = buf.get_pixels(oiio.FLOAT).reshape(y1 - y0, w, 4)
     return rgba
 
@@ -366,10 +366,10 @@ def parse_size(text: str) -> tuple[int, int]:
     """``"960x540"`` -> (960, 540), within 64x36 ... 8192x8192."""
     m = re.match(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$", text)
     if not m:
-        raise UsageError(f"--size: '{text}' is not WxH such as 960x540")
+        raise UsageError(f"'{text}' is not WxH such as 960x540", field="size")
     w, h = int(m.group(1)), int(m.group(2))
     if not (64 <= w <= 8192 and 36 <= h <= 8192):
-        raise UsageError(f"--size: {w}x{h} is outside 64x36 ... 8192x8192")
+        raise UsageError(f"{w}x{h} is outside 64x36 ... 8192x8192", field="size")
     return w, h
 
 
@@ -398,13 +398,14 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     from usdgaze.usd.gaze_data import read_gaze
 
     if step < 1:
-        raise UsageError("--step: must be a whole number of at least 1")
+        raise UsageError("must be a whole number of at least 1", field="step")
     if jobs < 1:
-        raise UsageError("--jobs: must be at least 1")
+        raise UsageError("must be at least 1", field="jobs")
     if compression not in COMPRESSIONS:
-        raise UsageError(f"--compression: '{shown(compression)}' is not one of {', '.join(COMPRESSIONS)}")
+        raise UsageError(f"'{shown(compression)}' is not one of {', '.join(COMPRESSIONS)}",
+                         field="compression")
     if pixel_type not in ("half", "float"):
-        raise UsageError("--pixel-type: half or float")
+        raise UsageError("half or float", field="pixel_type")
     data = read_gaze(path)
     missing = [s for s in SIDES if data.eye(s) is None]
     if missing:
@@ -424,7 +425,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     check_layout(data)
     lo, hi = (first, last) if frames is None else frames
     if lo < first or hi > last or hi < lo:
-        raise UsageError(f"--frames: {lo}-{hi} is outside the layer's range {first}-{last}")
+        raise UsageError(f"{lo}-{hi} is outside the layer's range {first}-{last}", field="frames")
     wanted = list(range(lo, hi + 1, step))
     samples = frame_samples(data, wanted)
     from usdgaze.io.paths import check_output_name

@@ -56,11 +56,11 @@ def check_output_path(path: str | os.PathLike, usd_format: str | None = None) ->
         )
     if usd_format is not None:
         if usd_format not in USD_FORMATS:
-            raise UsageError(f"--usd-format: '{usd_format}' is not one of "
-                             f"{', '.join(USD_FORMATS)}")
+            raise UsageError(f"'{usd_format}' is not one of "
+                             f"{', '.join(USD_FORMATS)}", field="usd_format")
         if path.suffix.lower() != ".usd":
-            raise UsageError(f"--usd-format: applies to .usd outputs only; '{path}' is "
-                             f"{path.suffix.lower()[1:]} by its extension")
+            raise UsageError(f"applies to .usd outputs only; '{path}' is "
+                             f"{path.suffix.lower()[1:]} by its extension", field="usd_format")
     if path.suffix not in EXTENSIONS:
         raise UsageError(f"-o: '{path}': write the extension in lower case ({path.suffix.lower()})")
     from usdgaze.io.atomic import output_folder
