@@ -134,7 +134,7 @@ def test_recordings_without_saccades_cannot_be_fitted():
 
 def test_recordings_without_blinks_need_blink_chains_from_elsewhere():
     seg = [s for s in a_segment() if s[0] != BLINK]
-    with pytest.raises(InputError, match="--blinks-from"):
+    with pytest.raises(InputError, match="blinks_from MODEL"):
         fit_model([seg], "m", "x")
 
 

@@ -110,7 +110,7 @@ def test_an_eyelink_asc_reads_binocular_samples_and_blinks(tmp_path):
     assert rec.format == "eyelink" and rec.rate_hz == pytest.approx(500)
     assert rec.x[0] == pytest.approx(0.0, abs=1e-9)
     assert not rec.valid[100:130].any() and rec.valid[:100].all()
-    with pytest.raises(InputError, match="screen-px"):
+    with pytest.raises(InputError, match="give screen_px W H"):
         read_recordings(tmp_path / "e.asc")
 
 
@@ -205,7 +205,7 @@ def test_binary_garbage_and_missing_files_are_clear_errors(tmp_path):
         read_recordings(garbage, "generic")
     with pytest.raises(ReadError, match="not found"):
         read_recordings(tmp_path / "none.csv")
-    with pytest.raises(InputError, match="--format"):
+    with pytest.raises(InputError, match="^format: "):
         read_recordings(garbage, "edf")
 
 

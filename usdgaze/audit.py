@@ -69,7 +69,7 @@ def find_models(dirs: list[str | os.PathLike] = ()) -> dict[str, Any]:
     for d in dirs:
         folder = Path(d)
         if not folder.is_dir():
-            raise UsageError(f"--models: '{folder}' is not a folder")
+            raise UsageError(f"'{folder}' is not a folder", field="models")
         for path in sorted(folder.glob("*.json")):
             if not path.is_file():  # a FIFO or a folder named .json: never opened
                 continue
@@ -97,7 +97,7 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         if found[name] is None:
             raise InputError(f"model '{name}' (sha256 {str(sha)[:12]}...) is not among the "
                              "built-ins or the --models folders (a fitted model: pass the "
-                             "folder holding its JSON with --models DIR)")
+                             "folder holding its JSON with --models DIR)")  # audit's advice
     control = None
     if "emotionControl" in prov:
         from usdgaze.errors import ModelError
@@ -334,29 +334,23 @@ def _compare_default_rotations(data, regenerated: list[dict], result: AuditResul
                                ) -> AuditResult:
     """The default character's ``xformOp:rotateXYZ`` = (-pitch, yaw, 0) of the regenerated
     channels on every time code, as the writer makes it (float32), read in bulk."""
-    from pxr import Tf, Vt
-
     from usdgaze.usd.contract import PITCH, YAW
-    from usdgaze.usd.opening import open_layer
-    from usdgaze.usd.reader import time_samples
+    from usdgaze.usd.specs import vector_samples
     from usdgaze.usd.writer import ROTATE_OP
 
-    layer = open_layer(data.source)
     worst = 0.0
     for side, want in zip(SIDES, regenerated):
         eye = data.eye(side)
         path = f"{eye.path}.{ROTATE_OP}"
         where = {"eye": side, "attribute": path}
-        times, values = time_samples(layer.GetAttributeAtPath(path))
+        times, got = vector_samples(data.source, path)
         t_want = np.asarray(want[YAW][0], np.float64)
-        if not values or not np.array_equal(times, t_want):
+        if not len(times) or not np.array_equal(times, t_want):
             return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} "
-                               f"{'is missing' if not values else 'has other time codes'})",
-                               {**where, "time": None, "file_samples": len(values),
+                               f"{'is missing' if not len(times) else 'has other time codes'})",
+                               {**where, "time": None, "file_samples": len(times),
                                 "regenerated_samples": int(t_want.size)})
-        try:
-            got = np.asarray(Vt.Vec3fArray(values), np.float64)
-        except (TypeError, Tf.ErrorException):
+        if got is None:
             return AuditResult("different", f"the eye rotations differ ({ROTATE_OP} holds no "
                                "float3 values)", {**where, "time": None})
         expected = np.zeros((t_want.size, 3), np.float32)
@@ -385,7 +379,7 @@ def _compare_default_lids(data, regenerated: list[dict], result: AuditResult) ->
     from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
     from usdgaze.usd.contract import BLINK, PITCH, UPPER_LID, YAW
     from usdgaze.usd.opening import open_layer
-    from usdgaze.usd.reader import time_samples
+    from usdgaze.usd.specs import time_samples
     from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
 
     layer = open_layer(data.source)
@@ -434,22 +428,21 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
     data = read_gaze(path)
     if data.mode != "stage" or not data.gaze_layers:
         return _audit_data(data, model_dirs)
-    from pxr import Sdf
-
-    from usdgaze.usd.composed import first_override, path_map
+    from usdgaze.usd.composed import first_override_of, shot_path
 
     result = AuditResult("identical")
     for layer_path in data.gaze_layers:
         one = _audit_data(read_gaze(layer_path), model_dirs)
         where = (one.first_difference or {}).get("attribute")
-        mapping = path_map(data.eyes, layer_path)
-        if isinstance(where, str) and where.startswith("/") and mapping is not None:
+        in_shot = (shot_path(data.eyes, layer_path, where)
+                   if isinstance(where, str) and where.startswith("/") else None)
+        if in_shot is not None:
             # named where the shot has it; the gaze layer's own path beside it
             one.first_difference["layer_attribute"] = where
-            one.first_difference["attribute"] = str(mapping(Sdf.Path(where)))
+            one.first_difference["attribute"] = in_shot
             one.notes.append(f"the difference is in {layer_path}")
         if one.ok:
-            override = first_override(data.stage, data.eyes, Sdf.Layer.FindOrOpen(layer_path))
+            override = first_override_of(data.stage, data.eyes, layer_path)
             if override is not None:
                 one = AuditResult("different", f"the shot does not play what {layer_path} "
                                   f"delivers ({override.pop('reason')})",

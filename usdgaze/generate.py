@@ -76,14 +76,15 @@ def prepare_rig(asset=None, rig=None, eyes=None):
     """
     if asset is None and eyes is None and (rig is None or str(getattr(rig, "name", rig)) == "default"):
         return None
-    from usdgaze.errors import UsageError
+    from usdgaze.errors import UsageError, ref
     from usdgaze.usd.rigs import prepare_rig as prepare
 
     if rig is None:
-        raise UsageError("--asset: give the rig profile too (--rig xform, usdskel, arkit, "
-                         "metahuman or a profile file)")
+        raise UsageError(f"give the rig profile too ({ref('rig')} xform, usdskel, arkit, "
+                         "metahuman or a profile file)", field="asset")
     if asset is None and eyes is not None:
-        raise UsageError("--eyes: name eye prims of an asset (--asset CHAR.usd --rig ...)")
+        raise UsageError(f"name eye prims of an asset (give {ref('asset')} and {ref('rig')})",
+                         field="eyes")
     return prepare(asset, rig, eyes)
 
 

@@ -49,23 +49,24 @@ class AnalysisOptions:
 
     def __post_init__(self) -> None:
         if self.reference not in REFERENCES:
-            raise InputError(f"--reference: '{shown(self.reference)}' is not one of {', '.join(REFERENCES)}")
+            raise InputError(f"'{shown(self.reference)}' is not one of {', '.join(REFERENCES)}",
+                             field="reference")
         if self.detector not in DETECTORS:
-            raise InputError(f"--detector: '{shown(self.detector)}' is not one of "
-                             f"{', '.join(DETECTORS)}")
-        for name, flag, most in (("node_rate_hz", "--node-rate", MAX_NODE_RATE_HZ),
-                                 ("node_ms", "--node-ms", 10_000.0),
-                                 ("threshold_deg", "--threshold-deg", MAX_THRESHOLD_DEG)):
+            raise InputError(f"'{shown(self.detector)}' is not one of {', '.join(DETECTORS)}",
+                             field="detector")
+        for name, option, most in (("node_rate_hz", "node_rate", MAX_NODE_RATE_HZ),
+                                   ("node_ms", "node_ms", 10_000.0),
+                                   ("threshold_deg", "threshold_deg", MAX_THRESHOLD_DEG)):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise InputError(f"{flag}: must be a positive number")
+                raise InputError("must be a positive number", field=option)
             if value > most:
-                raise InputError(f"{flag}: {value:.6g} is more than {most:g}, beyond any "
-                                 "recording")
+                raise InputError(f"{value:.6g} is more than {most:g}, beyond any recording",
+                                 field=option)
         if not 0 < self.blink_invalid_share <= 1:
-            raise InputError("--blink-share: must be in (0, 1]")
+            raise InputError("must be in (0, 1]", field="blink_share")
         if self.samples_per_node < 1:
-            raise InputError("--node-ms: a node must hold at least one resampled sample")
+            raise InputError("a node must hold at least one resampled sample", field="node_ms")
 
     @property
     def samples_per_node(self) -> int:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usdgaze.errors import InputError, ReadError, shown
+from usdgaze.errors import InputError, ReadError, ref, shown
 from usdgaze.io.csv_columns import (
     MAX_LINE_CHARS,
     MAX_RECORDING_BYTES,  # noqa: F401 - the limit, where callers have always found it
@@ -43,6 +43,9 @@ from usdgaze.io.readers import (  # noqa: F401 - the registry, where readers are
     ReadOptions,
 )
 from usdgaze.io.recording import MAX_RECORDING_S, Recording, ScreenGeometry, finish
+
+#: The options that turn screen pixels into degrees, as a message names them.
+GEOMETRY_FLAGS = f"{ref('screen_px')} W H {ref('screen_mm')} W H {ref('distance_mm')} D"
 
 EYES = ("average", "left", "right")
 
@@ -75,8 +78,7 @@ def read_pixel_csv(path: str | os.PathLike, geometry: ScreenGeometry | None) -> 
     at exactly (0, 0) px is a lost eye, as EyeLink and Tobii exports code it."""
     path = Path(path)
     if geometry is None:
-        raise InputError(f"{path}: pixel coordinates need --screen-px W H --screen-mm W H "
-                         "--distance-mm D")
+        raise InputError(f"{path}: pixel coordinates need {GEOMETRY_FLAGS}")
     check_file(path)
     header, _ = header_fields(head_text(path), path, ",")
     wanted = ["t", "x_px", "y_px"] + [c for c in ("valid", "pupil") if c in header]
@@ -182,8 +184,7 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     px is a lost eye. Rows of other sensors (``Sensor`` not ``Eye Tracker``) are skipped."""
     path = Path(path)
     if geometry is None:
-        raise InputError(f"{path}: Tobii gaze points are display pixels; give --screen-px W H "
-                         "--screen-mm W H --distance-mm D")
+        raise InputError(f"{path}: Tobii gaze points are display pixels; give {GEOMETRY_FLAGS}")
     text = read_text(path)
     reader = csv.reader(io.StringIO(text), delimiter="\t")
     try:
@@ -210,7 +211,8 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     sensor = col("Sensor")
     use = [s for s in ("left", "right") if None not in sides[s][:2]] if eye == "average" else [eye]
     if eye != "average" and None in sides[eye][:2]:
-        raise InputError(f"{path}: line 1: no 'Gaze point {eye} X/Y' columns for --eye {eye}")
+        raise InputError(f"{path}: line 1: no 'Gaze point {eye} X/Y' columns for {ref('eye')} "
+                         f"{eye}")
     if eye == "average" and None not in combined:
         use = []
     if eye == "average" and not use and None in combined:
@@ -277,88 +279,100 @@ def read_eyelink_asc(path: str | os.PathLike, geometry: ScreenGeometry | None,
     the geometry flags (``GAZE_COORDS`` messages give the pixel size if not). The pupil
     size is kept (the mean of the eyes used)."""
     path = Path(path)
-    text = read_text(path)
-    t, xs, ys, pupils = [], [], [], []
-    blinks: list[tuple[float, float]] = []
-    eyes = None
-    coords = None
-    for k, line in enumerate(text.splitlines(), start=1):
-        if not line or len(line) > MAX_LINE_CHARS:
-            if line:
-                raise InputError(f"{path}: line {k}: longer than {MAX_LINE_CHARS} characters")
-            continue
-        c = line[0]
-        if c.isdigit():
-            parts = line.split()
-            try:
-                stamp = float(parts[0])
-            except ValueError:
-                raise InputError(f"{path}: line {k}: sample time '{parts[0]}' is not a number") from None
-            vals = []
-            for p in parts[1:7]:
-                if p in (".", "..."):
-                    vals.append(math.nan)
-                    continue
-                try:
-                    vals.append(float(p))
-                except ValueError:
-                    break  # flags such as '...' or 'C.R.' end the numeric part
-            binocular = eyes == ("left", "right") or (eyes is None and len(vals) >= 6)
-            if binocular and len(vals) >= 6:
-                left, right = (vals[0], vals[1], vals[2]), (vals[3], vals[4], vals[5])
-                pick = {"left": [left], "right": [right], "average": [left, right]}[eye]
-                # an eye is lost when its sample is missing, at (0, 0) px or has pupil 0
-                ok = [p for p in pick if all(map(math.isfinite, p[:2])) and p[:2] != (0, 0)
-                      and not p[2] <= 0]
-                x = sum(p[0] for p in ok) / len(ok) if ok else math.nan
-                y = sum(p[1] for p in ok) / len(ok) if ok else math.nan
-                size = sum(p[2] for p in ok) / len(ok) if ok else math.nan
-            elif len(vals) >= 2:
-                x, y = vals[0], vals[1]
-                size = vals[2] if len(vals) >= 3 else math.nan
-            else:
-                raise InputError(f"{path}: line {k}: a sample line needs time, x and y")
-            t.append(stamp / 1000.0)
-            xs.append(x)
-            ys.append(y)
-            pupils.append(size)
-            continue
-        parts = line.split()
-        if not parts:
-            continue
-        head = parts[0]
-        if head in ("SAMPLES", "START"):
-            found = tuple(s for s in ("LEFT", "RIGHT") if s in parts)
-            if found:
-                eyes = tuple(s.lower() for s in found)
-                if eye != "average" and eye not in eyes:
-                    raise InputError(f"{path}: line {k}: --eye {eye} but the file records {', '.join(eyes)}")
-        elif head == "EBLINK" and len(parts) >= 4:
-            try:
-                blinks.append((float(parts[2]) / 1000.0, float(parts[3]) / 1000.0))
-            except ValueError:
-                raise InputError(f"{path}: line {k}: EBLINK times are not numbers") from None
-        elif head == "MSG" and "GAZE_COORDS" in parts:
-            try:
-                i = parts.index("GAZE_COORDS")
-                coords = [float(v) for v in parts[i + 1 : i + 5]]
-            except (ValueError, IndexError):
-                pass
-    if not t:
+    asc = _AscLines(path, eye)
+    for k, line in enumerate(read_text(path).splitlines(), start=1):
+        if len(line) > MAX_LINE_CHARS:
+            raise InputError(f"{path}: line {k}: longer than {MAX_LINE_CHARS} characters")
+        if line and line[0].isdigit():
+            asc.sample(line.split(), k)
+        elif line.strip():
+            asc.event(line.split(), k)
+    if not asc.t:
         raise InputError(f"{path}: no sample lines; not an EyeLink ASC file with samples")
+    coords = asc.coords
     if geometry is None:
-        raise InputError(f"{path}: EyeLink samples are screen pixels; give --screen-px W H "
-                         "--screen-mm W H --distance-mm D"
+        raise InputError(f"{path}: EyeLink samples are screen pixels; give {GEOMETRY_FLAGS}"
                          + (f" (GAZE_COORDS says {coords[2] - coords[0] + 1:g} x "
                             f"{coords[3] - coords[1] + 1:g} px)" if coords else ""))
-    t = np.asarray(t)
+    t, xs, ys = np.asarray(asc.t), asc.xs, asc.ys
     valid = np.isfinite(xs) & np.isfinite(ys) & ~lost_pixels(xs, ys)
-    for start, end in blinks:
+    for start, end in asc.blinks:
         valid[(t >= start) & (t <= end)] = False
     no_infinity(path, {"x": xs, "y": ys}, None)
     x, y = geometry.degrees(np.asarray(xs), np.asarray(ys))
     return finish(str(path), "eyelink", t - t[0], x, y, valid, first_line=None,
-                  meta={"eyes": list(eyes or ())}, pupil=pupils)
+                  meta={"eyes": list(asc.eyes or ())}, pupil=asc.pupils)
+
+
+class _AscLines:
+    """What an ASC file's lines say, one line at a time: samples, blinks, eyes, pixel size."""
+
+    def __init__(self, path: Path, eye: str) -> None:
+        self.path, self.eye = path, eye
+        self.t: list[float] = []
+        self.xs: list[float] = []
+        self.ys: list[float] = []
+        self.pupils: list[float] = []
+        self.blinks: list[tuple[float, float]] = []
+        self.eyes: tuple[str, ...] | None = None
+        self.coords: list[float] | None = None
+
+    def sample(self, parts: list[str], k: int) -> None:
+        """``time x y pupil`` or ``time xl yl pl xr yr pr``: the eye(s) asked for."""
+        try:
+            stamp = float(parts[0])
+        except ValueError:
+            raise InputError(f"{self.path}: line {k}: sample time '{parts[0]}' is not a "
+                             "number") from None
+        vals = []
+        for p in parts[1:7]:
+            if p in (".", "..."):
+                vals.append(math.nan)
+                continue
+            try:
+                vals.append(float(p))
+            except ValueError:
+                break  # flags such as '...' or 'C.R.' end the numeric part
+        binocular = self.eyes == ("left", "right") or (self.eyes is None and len(vals) >= 6)
+        if binocular and len(vals) >= 6:
+            left, right = (vals[0], vals[1], vals[2]), (vals[3], vals[4], vals[5])
+            pick = {"left": [left], "right": [right], "average": [left, right]}[self.eye]
+            # an eye is lost when its sample is missing, at (0, 0) px or has pupil 0
+            ok = [p for p in pick if all(map(math.isfinite, p[:2])) and p[:2] != (0, 0)
+                  and not p[2] <= 0]
+            x, y, size = ([sum(p[i] for p in ok) / len(ok) for i in range(3)] if ok
+                          else [math.nan] * 3)
+        elif len(vals) >= 2:
+            x, y = vals[0], vals[1]
+            size = vals[2] if len(vals) >= 3 else math.nan
+        else:
+            raise InputError(f"{self.path}: line {k}: a sample line needs time, x and y")
+        self.t.append(stamp / 1000.0)
+        self.xs.append(x)
+        self.ys.append(y)
+        self.pupils.append(size)
+
+    def event(self, parts: list[str], k: int) -> None:
+        """``SAMPLES`` / ``START`` (which eyes), ``EBLINK``, ``MSG ... GAZE_COORDS``."""
+        head = parts[0]
+        if head in ("SAMPLES", "START"):
+            found = tuple(s for s in ("LEFT", "RIGHT") if s in parts)
+            if found:
+                self.eyes = tuple(s.lower() for s in found)
+                if self.eye != "average" and self.eye not in self.eyes:
+                    raise InputError(f"{self.path}: line {k}: {ref('eye')} {self.eye} but the "
+                                     f"file records {', '.join(self.eyes)}")
+        elif head == "EBLINK" and len(parts) >= 4:
+            try:
+                self.blinks.append((float(parts[2]) / 1000.0, float(parts[3]) / 1000.0))
+            except ValueError:
+                raise InputError(f"{self.path}: line {k}: EBLINK times are not numbers") from None
+        elif head == "MSG" and "GAZE_COORDS" in parts:
+            try:
+                i = parts.index("GAZE_COORDS")
+                self.coords = [float(v) for v in parts[i + 1 : i + 5]]
+            except (ValueError, IndexError):
+                pass
 
 
 # --- Pupil Labs ---------------------------------------------------------------------------------
@@ -390,11 +404,11 @@ MAX_FIXATION_MS = 60_000.0  # a fixation of a minute is already far beyond a rea
 def parse_id_range(text: str) -> tuple[int, int]:
     m = re.match(r"^\s*(\d+)\s*(?:-\s*(\d+))?\s*$", str(text))
     if not m:
-        raise InputError(f"--participants: '{text}' is not an id range such as 0-9")
+        raise InputError(f"'{text}' is not an id range such as 0-9", field="participants")
     a = int(m.group(1))
     b = int(m.group(2)) if m.group(2) else a
     if b < a:
-        raise InputError(f"--participants: end {b} is before start {a}")
+        raise InputError(f"end {b} is before start {a}", field="participants")
     return a, b
 
 
@@ -413,8 +427,7 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     """
     path = Path(path)
     if geometry is None:
-        raise InputError(f"{path}: fixation centres are pixels; give --screen-px W H "
-                         "--screen-mm W H --distance-mm D")
+        raise InputError(f"{path}: fixation centres are pixels; give {GEOMETRY_FLAGS}")
     text = read_text(path)
     reader = csv.reader(io.StringIO(text))
     try:
@@ -451,7 +464,8 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
         groups.setdefault((pid, row[idx["label"]]), []).append(
             (_segkey(row[idx["segment"]]), k, values))
     if not groups:
-        raise InputError(f"{path}: no fixations match the --label / --participants filters")
+        raise InputError(f"{path}: no fixations match the {ref('label')} / "
+                         f"{ref('participants')} filters")
     out = []
     for (pid, lab), rows in sorted(groups.items()):
         rows.sort(key=lambda r: (r[0], r[1]))
@@ -557,7 +571,7 @@ def sniff_format(path: Path) -> str:
             return reader.name
     if not first:
         raise InputError(f"{path}: empty file")
-    raise InputError(f"{path}: line 1: unknown recording format; give --format "
+    raise InputError(f"{path}: line 1: unknown recording format; give {ref('format')} "
                      f"({', '.join(READERS)})")
 
 
@@ -568,9 +582,10 @@ def read_recordings(path: str | os.PathLike, fmt: str = "auto",
     """Read one file as a list of recordings (fixation lists give one per segment)."""
     path = Path(path)
     if fmt != "auto" and fmt not in READERS:
-        raise InputError(f"--format: '{shown(fmt)}' is not one of auto, {', '.join(READERS)}")
+        raise InputError(f"'{shown(fmt)}' is not one of auto, {', '.join(READERS)}",
+                         field="format")
     if eye not in EYES:
-        raise InputError(f"--eye: '{shown(eye)}' is not one of {', '.join(EYES)}")
+        raise InputError(f"'{shown(eye)}' is not one of {', '.join(EYES)}", field="eye")
     if not path.exists():
         raise ReadError(f"{path}: file not found")
     if fmt == "auto":

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from usdgaze.errors import InputError
+from usdgaze.errors import InputError, ref
 from usdgaze.model.markov import ELEMENTS, STATES, ElementChain, MarkovModel, edge_limits
 
 DEFAULT_ALPHA = 0.5
@@ -342,7 +342,7 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
             continue
         if state == "blink" and not element_runs and not censored[(state, el)]:
             raise InputError("the recordings hold no blinks; take the blink chains from another "
-                             "model with --blinks-from MODEL (a file or a built-in name)")
+                             f"model with {ref('blinks_from')} MODEL (a file or a built-in name)")
         elements[state][el] = _chain(classes[(state, el)], element_runs, alpha,
                                      f"{state}.{el}", censored[(state, el)] or None)
     if cut_intervals and "interval_s" in elements["blink"] and blink_chains is None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from usdgaze import __version__
 from usdgaze.character import lid_options
-from usdgaze.errors import InputError, UsageError, WriteError, shown
+from usdgaze.errors import InputError, UsageError, WriteError, ref, shown
 from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, UPPER_LID, YAW
 
 DATA_CHANNELS = tuple(f"gaze.{s[0].upper()}.{c.split(':')[1]}" for s in SIDES
@@ -186,7 +186,7 @@ def _refuse_other_layers_frames(out: Path, shot: str, frames: list[int], layer: 
         if other and other != layer:
             raise UsageError(f"{existing}: holds frame {frame} of shot {shot} rendered from "
                              f"{other}, not {layer}; render into another folder, or pass "
-                             "--force to replace it")
+                             f"{ref('force')} to replace it")
         return  # one frame tells: the rest were rendered with it
 
 

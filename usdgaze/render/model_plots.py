@@ -17,7 +17,7 @@ def _pyplot():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise UsageError("--plots needs matplotlib: pip install 'usdgaze[plots]'") from None
+        raise UsageError("needs matplotlib: pip install 'usdgaze[plots]'", field="plots") from None
     return plt
 
 

@@ -189,8 +189,8 @@ def read_profile_file(path: str | Path, source: str | None = None) -> RigProfile
 @lru_cache(maxsize=None)
 def load_builtin_rig(name: str) -> RigProfile:
     if name not in BUILTIN_RIGS:
-        raise UsageError(f"--rig: '{name}' is not a built-in rig profile "
-                         f"({', '.join(BUILTIN_RIGS)}) or a profile file")
+        raise UsageError(f"'{name}' is not a built-in rig profile "
+                         f"({', '.join(BUILTIN_RIGS)}) or a profile file", field="rig")
     return read_profile_file(BUILTIN_DIR / f"{name}.json", source="")
 
 

@@ -33,6 +33,18 @@ def path_map(eyes, layer: str) -> Callable[[Sdf.Path], Sdf.Path] | None:
     return lambda path: path.ReplacePrefix(source, target)
 
 
+def shot_path(eyes, layer: str, where: str) -> str | None:
+    """Where the shot has the gaze layer ``layer``'s path ``where`` (strings), None when no
+    eye's samples come from that layer."""
+    mapping = path_map(eyes, layer)
+    return None if mapping is None else str(mapping(Sdf.Path(where)))
+
+
+def first_override_of(stage, eyes, layer_path: str) -> dict[str, Any] | None:
+    """:func:`first_override` for the gaze layer at ``layer_path``."""
+    return first_override(stage, eyes, Sdf.Layer.FindOrOpen(layer_path))
+
+
 def _has_value(spec) -> bool:
     return spec.HasDefaultValue() or bool(spec.layer.GetNumTimeSamplesForPath(spec.path))
 

@@ -30,7 +30,7 @@ from usdgaze.usd.contract import (
 )
 from usdgaze.usd.precheck import MAX_NESTING  # noqa: F401 - read from here too
 from usdgaze.usd.opening import open_layer, open_stage
-from usdgaze.usd.reader import all_eye_prims, find_eye_prims, time_samples
+from usdgaze.usd.specs import all_eye_prims, find_eye_prims, time_samples
 
 CHANNELS = (*FLOAT_CHANNELS, SIDE, STATE, *OPTIONAL_CHANNELS)
 # Per attribute: a gaze layer holds one sample per frame, so twice MAX_FRAMES (1e6) is beyond

@@ -1,4 +1,5 @@
-"""Read a gaze layer back in bulk through Sdf (what validation, renders and audits see)."""
+"""The contract's view of a gaze layer (:class:`GazeLayer`), over the one bulk reader
+:mod:`usdgaze.usd.gaze_data`; the spec-level helpers both use are :mod:`usdgaze.usd.specs`."""
 
 from __future__ import annotations
 
@@ -7,10 +8,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pxr import Sdf
 
 from usdgaze.errors import InputError
 from usdgaze.usd.contract import FLOAT_CHANNELS, SIDE, SIDES, STATE
+from usdgaze.usd.gaze_data import read_gaze
 
 
 @dataclass(frozen=True)
@@ -28,48 +29,11 @@ class GazeLayer:
         return [self.channels[side] for side in SIDES]
 
 
-def time_samples(spec) -> tuple[np.ndarray, list]:
-    """An attribute spec's time samples in time order: (times, values); none for a missing
-    spec or one without samples."""
-    samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
-        "timeSamples") else {}
-    times = np.fromiter(samples.keys(), np.float64, count=len(samples))
-    order = np.argsort(times, kind="stable")
-    values = list(samples.values())
-    return times[order], [values[k] for k in order]
-
-
-def all_eye_prims(layer: Sdf.Layer) -> list[tuple[str, str]]:
-    """(side, prim path) of every prim carrying ``usdgaze:side``, in path order; a side
-    that is not left / right is reported as given."""
-    found: list[tuple[str, str]] = []
-
-    def visit(path: Sdf.Path) -> None:
-        if path.IsPropertyPath() and path.name == SIDE:
-            spec = layer.GetAttributeAtPath(path)
-            side = spec.default if spec is not None else None
-            found.append((str(side), str(path.GetPrimPath())))
-
-    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
-    return sorted(found, key=lambda e: e[1])
-
-
-def find_eye_prims(layer: Sdf.Layer) -> dict[str, str]:
-    """The first prim of each side carrying ``usdgaze:side``, keyed by side."""
-    found: dict[str, str] = {}
-    for side, path in all_eye_prims(layer):
-        if side in SIDES:
-            found.setdefault(side, path)
-    return found
-
-
 def read_gaze_layer(path: str | os.PathLike) -> GazeLayer:
     """The contract's view of a gaze layer: each eye's channels, float32 as written.
 
     A thin view over :func:`usdgaze.usd.gaze_data.read_gaze`, the one bulk reader.
     """
-    from usdgaze.usd.gaze_data import read_gaze
-
     data = read_gaze(path)
     missing = [side for side in SIDES if data.eye(side) is None]
     if missing:

@@ -27,7 +27,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
 from usdgaze.errors import UsdgazeError
 from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
 from usdgaze.usd.contract import BLINK, NAMESPACE, PITCH, SIDES, UPPER_LID, YAW
-from usdgaze.usd.reader import time_samples
+from usdgaze.usd.specs import time_samples
 
 
 @dataclass
