@@ -142,7 +142,7 @@ def _forge(path, key, value):
 @pytest.mark.parametrize("key,value,reason", [
     ("frameEnd", 990, "before start"),
     ("seed", -5, "--seed"),
-    ("options", {"initialState": 5}, "cannot be regenerated"),
+    ("options", {"initialState": 5}, "option 'initialState' is 5, not text"),
 ])
 def test_recorded_inputs_that_generate_would_refuse_are_unverifiable(a_fresh_layer, key, value,
                                                                      reason, run_usdgaze):

@@ -103,19 +103,61 @@ def test_pupils_disappear_when_the_lids_close_and_only_pupils_are_near_black():
     assert luminance(open_[:5, :5, :3]).mean() == pytest.approx(0.18, abs=1e-6)  # background
 
 
-def test_lids_follow_pitch_by_default_as_the_default_characters_lids_do():
+def _skin_rows(r, img, side="left"):
+    """Rows of lid skin above the eye's centre, in the eye's column."""
     from usdgaze.render.eyes import SKIN
 
+    g = r.eyes[side]
+    col = img[g.y0 : g.y0 + g.size // 2, g.x0 + g.size // 2, :3]
+    return int((np.abs(col - SKIN).sum(axis=1) < 0.02).sum())
+
+
+def test_the_upper_lid_follows_pitch_by_its_gain_as_the_default_characters_lids_do():
     r = EyeRenderer(320, 180)
     look = ({"left": 0, "right": 0}, {"left": -20, "right": -20}, {"left": 0, "right": 0})
-    plain, follow = r.render(*look, lids_follow_pitch=False), r.render(*look)
+    still, follow = r.render(*look, lid_pitch_gain=0.0), r.render(*look)
+    assert _skin_rows(r, follow) > _skin_rows(r, still) + 3  # looking down, the lid comes down
 
-    def skin_rows(img):  # rows of lid skin above the eye's centre in the left eye's column
-        g = r.eyes["left"]
-        col = img[: g.y0 + g.size // 2, g.x0 + g.size // 2, :3]
-        return int((np.abs(col - SKIN).sum(axis=1) < 0.02).sum())
 
-    assert skin_rows(follow) > skin_rows(plain) + 3  # looking down, the upper lid comes down
+def test_a_layer_made_with_lids_follow_renders_its_lids_following_pitch(tmp_path):
+    """The real path: the render draws the lids the layer records (its usdgaze:upperLid
+    channel, decision 011) -- low when the eye looks down, high when it looks up."""
+    from usdgaze.cli import main
+
+    layer = tmp_path / "sh010.usda"
+    assert main(["generate", "--emotion", "sad", "--seed", "7", "--frames", "1001-1048",
+                 "--fps", "24", "--lids", "follow", "--quiet", "-o", str(layer)]) == 0
+    data = read_gaze(layer)
+    assert data.provenance["options"]["lids"] == "follow"
+
+    def at(frame, side, name):
+        attr = data.eye(side).attributes[name]
+        return float(attr.values[np.searchsorted(attr.times, frame)])
+
+    frames = range(1001, 1049)
+    open_ = [f for f in frames if at(f, "left", "usdgaze:blink") < 0.02]
+    down = min(open_, key=lambda f: at(f, "left", "usdgaze:pitch"))
+    up = max(open_, key=lambda f: at(f, "left", "usdgaze:pitch"))
+    assert at(up, "left", "usdgaze:pitch") - at(down, "left", "usdgaze:pitch") > 4.0
+    render_layer(layer, tmp_path / "r", size=(320, 180), frames=(min(down, up), max(down, up)))
+    r = EyeRenderer(320, 180)
+    g = r.eyes["left"]
+    # the eye, without the strips the burn-in and the L / R labels take
+    box = (slice(g.y0 + g.size // 8, g.y0 + 3 * g.size // 4), slice(g.x0, g.x0 + g.size))
+
+    def rendered(frame):
+        f = OpenEXR.File(str(tmp_path / "r" / f"sh010.{frame:04d}.exr"), separate_channels=True)
+        return np.stack([f.channels()[c].pixels for c in "RGB"], axis=-1).astype(np.float64)
+
+    for frame in (down, up):
+        yaw, pitch, blink, lid = ({s: at(frame, s, f"usdgaze:{n}") for s in ("left", "right")}
+                                  for n in ("yaw", "pitch", "blink", "upperLid"))
+        img = rendered(frame)
+        want = r.render(yaw, pitch, blink, upper_lid=lid)
+        assert np.abs(img[box] - want[box][..., :3]).max() < 2e-3  # half floats
+        held = r.render(yaw, pitch, blink, lid_pitch_gain=0.0)  # a lid ignoring the pitch
+        assert np.abs(img[box] - held[box][..., :3]).max() > 0.1, frame
+    assert _skin_rows(r, rendered(down)) > _skin_rows(r, rendered(up)) + 3
 
 
 def test_a_small_golden_image_is_reproduced_within_tolerance():

@@ -26,13 +26,21 @@ import numpy as np
 
 from usdgaze import __version__
 from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError
+from usdgaze.options import BY_FIELD
+from usdgaze.provenance import (
+    DEFAULT_RIG,
+    Provenance,
+    TargetRecord,
+    option_key,
+    provenance_sha256,
+    recorded,
+)
 from usdgaze.usd.contract import (
     FLOAT_CHANNELS,
     HASHED_CHANNELS,
     OPTIONAL_CHANNELS,
     SIDES,
     STATE,
-    provenance_sha256,
     samples_sha256,
 )
 
@@ -81,37 +89,34 @@ def find_models(dirs: list[str | os.PathLike] = ()) -> dict[str, Any]:
     return models
 
 
-def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
+def spec_from_provenance(prov: dict[str, Any] | Provenance, models: dict[str, Any]):
     """The ShotSpec the provenance describes, or an explanation of why it cannot be made."""
     from usdgaze.shot import FrameRate, ShotSpec, check_seed, parse_frames
     from usdgaze.synth.curves import SynthOptions
 
-    need = {"shot": str, "character": str, "seed": int, "emotion": str, "frameStart": int,
-            "frameEnd": int, "fps": str, "options": dict, "models": dict}
-    for key, kind in need.items():
-        if not isinstance(prov.get(key), kind) or isinstance(prov.get(key), bool):
-            raise InputError(f"provenance key '{key}' is missing or not a {kind.__name__}")
+    if not isinstance(prov, Provenance):
+        prov = Provenance.from_dict(prov)
     found = {}
-    for name, sha in prov["models"].items():
+    for name, sha in prov.models.items():
         found[name] = models.get(sha)
         if found[name] is None:
             raise InputError(f"model '{name}' (sha256 {str(sha)[:12]}...) is not among the "
                              "built-ins or the --models folders (a fitted model: pass the "
                              "folder holding its JSON with --models DIR)")
     control = None
-    if "emotionControl" in prov:
+    if prov.emotion_control is not None:
         from usdgaze.errors import ModelError
         from usdgaze.model.control import control_from_metadata
 
         from usdgaze.model.control import MAX_INDIVIDUALITY
 
-        recorded = prov["emotionControl"]
+        recorded = prov.emotion_control
         for key, most in (("individuality", MAX_INDIVIDUALITY), ("blendSeconds", 60.0)):
-            if isinstance(recorded, dict) and key in recorded:
+            if key in recorded:
                 _in_range(f"option emotionControl.{key}", recorded[key], most)
         try:
-            control = control_from_metadata(dict(prov["emotionControl"]), prov["emotion"],
-                                            prov.get("intensity", 1.0), prov["frameStart"], found)
+            control = control_from_metadata(dict(recorded), prov.emotion, prov.intensity,
+                                            prov.frame_start, found)
         except (ModelError, UsageError, KeyError, TypeError, ValueError, ArithmeticError) as exc:
             raise InputError(f"the recorded emotion control is not valid: "
                              f"{_option_name(str(exc))}") from None
@@ -120,36 +125,22 @@ def spec_from_provenance(prov: dict[str, Any], models: dict[str, Any]):
         raise InputError(f"provenance names {len(found)} models without an emotion control")
     else:
         (model,) = found.values()
-    fields = {f.name: f for f in dataclasses.fields(SynthOptions)}
-    kwargs = {}
-    for key, value in prov["options"].items():
-        if key == "rig":  # the rig itself is recorded under the provenance key "rig"
-            continue
-        snake = "".join("_" + c.lower() if c.isupper() else c for c in key)
-        if snake not in fields:
-            raise InputError(f"option '{key}' is not known to usdgaze {__version__}")
-        _check_recorded_option(key, snake, value)
-        kwargs[snake] = (None if value == "" else value) if snake == "initial_state" else value
+    kwargs = prov.synth_options()
+    for name, value in kwargs.items():
+        option = BY_FIELD.get(name)
+        _in_range(f"option {option_key(name)}", value, option.maximum if option else None)
     try:
         # the same checks generate makes: a consistent digest does not make inputs valid
-        parse_frames(f"{prov['frameStart']}-{prov['frameEnd']}")
-        check_seed(prov["seed"])
+        parse_frames(f"{prov.frame_start}-{prov.frame_end}")
+        check_seed(prov.seed)
         options = SynthOptions(**kwargs)
-        spec = ShotSpec(shot=prov["shot"], character=prov["character"], seed=prov["seed"],
-                        emotion=prov["emotion"], model=model, frame_start=prov["frameStart"],
-                        frame_end=prov["frameEnd"], fps=FrameRate.parse(prov["fps"]),
+        spec = ShotSpec(shot=prov.shot, character=prov.character, seed=prov.seed,
+                        emotion=prov.emotion, model=model, frame_start=prov.frame_start,
+                        frame_end=prov.frame_end, fps=FrameRate.parse(prov.fps),
                         options=options, control=control)
     except (UsageError, TypeError, ValueError) as exc:
         raise InputError(f"the recorded inputs are not valid: {exc}") from None
     return spec
-
-
-def _check_recorded_option(key: str, snake: str, value: Any) -> None:
-    """The ranges generate checks on the command line, for an option read from a layer."""
-    from usdgaze.request import MAX_GLISSADE_DEG, MAX_MIN_BLINKS, STYLE_LIMITS
-
-    limits = {"min_blinks": MAX_MIN_BLINKS, "glissade_deg": MAX_GLISSADE_DEG, **STYLE_LIMITS}
-    _in_range(f"option {key}", value, limits.get(snake))
 
 
 def _in_range(label: str, value: Any, most: float | None) -> None:
@@ -254,7 +245,7 @@ def _option_name(message: str) -> str:
     return message
 
 
-def rig_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any] | None:
+def rig_from_provenance(prov: Provenance, layer_path: str) -> dict[str, Any] | None:
     """(asset, rig, eyes) to regenerate a rigged layer, None for the default character.
 
     The asset is found by its recorded path (as given, else beside the layer) and must still
@@ -262,52 +253,46 @@ def rig_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any]
     recorded sha256."""
     from usdgaze.rigs import find_profile
 
-    name = prov["options"].get("rig", "default")
-    rig = prov.get("rig")
-    if name == "default" and rig is None:
+    name = prov.rig_profile
+    if name == DEFAULT_RIG and prov.rig is None:
         return None
-    need = ("profile", "profileSha256", "profilePath", "asset", "assetSha256")
-    if not isinstance(rig, dict) or any(not isinstance(rig.get(k), str) for k in need):
+    if prov.rig is None:
         raise InputError(f"rig '{name}' is recorded without its profile and asset")
     from usdgaze.usd.opening import file_sha256
     from usdgaze.usd.rigs import find_asset
 
-    profile = find_profile(rig["profile"], rig["profileSha256"], rig["profilePath"])
-    asset = find_asset(rig["asset"], layer_path)
+    rig = prov.rig
+    profile = find_profile(rig.profile, rig.profile_sha256, rig.profile_path)
+    asset = find_asset(rig.asset, layer_path)
     if asset is None:
-        raise InputError(f"the asset {rig['asset']} is not found (as recorded, or beside the "
+        raise InputError(f"the asset {rig.asset} is not found (as recorded, or beside the "
                          "layer)")
-    if file_sha256(asset) != rig["assetSha256"]:
+    if file_sha256(asset) != rig.asset_sha256:
         raise InputError(f"the asset {asset} has changed since generation (its sha256 does not "
                          "match the recorded one)")
-    eyes = rig.get("eyes")
-    eyes = (str(eyes.get("left")), str(eyes.get("right"))) if isinstance(eyes, dict) else None
-    return {"asset": str(asset), "rig": profile, "eyes": eyes}
+    return {"asset": str(asset), "rig": profile, "eyes": rig.eye_pair()}
 
 
-def target_from_provenance(prov: dict[str, Any], layer_path: str) -> dict[str, Any]:
+def target_from_provenance(prov: Provenance, layer_path: str) -> dict[str, Any]:
     """``target`` / ``target_stage`` keyword arguments to regenerate a layer with a look-at
     target ({} without one). A target stage is found like an asset (as recorded, else
     beside the layer) and must still have the recorded sha256 (decision 010)."""
-    target = prov.get("target")
+    target = prov.target
     if target is None:
         return {}
-    need = ("prim", "stage", "stageSha256", "source")
-    if not isinstance(target, dict) or any(not isinstance(target.get(k), str) for k in need):
-        raise InputError("the look-at target is recorded without its prim and stage")
-    if target["source"] == "asset":  # the rig's asset, checked with the rig
-        return {"target": target["prim"]}
+    if target.source == TargetRecord.IN_ASSET:  # the rig's asset, checked with the rig
+        return {"target": target.prim}
     from usdgaze.usd.opening import file_sha256
     from usdgaze.usd.rigs import find_asset
 
-    stage = find_asset(target["stage"], layer_path)
+    stage = find_asset(target.stage, layer_path)
     if stage is None:
-        raise InputError(f"the target stage {target['stage']} is not found (as recorded, or "
+        raise InputError(f"the target stage {target.stage} is not found (as recorded, or "
                          "beside the layer)")
-    if file_sha256(stage) != target["stageSha256"]:
+    if file_sha256(stage) != target.stage_sha256:
         raise InputError(f"the target stage {stage} has changed since generation (its sha256 "
                          "does not match the recorded one)")
-    return {"target": target["prim"], "target_stage": str(stage)}
+    return {"target": target.prim, "target_stage": str(stage)}
 
 
 def _compare_rigged(layer_path: str, file_eyes: list[dict], spec, rig: dict) -> AuditResult:
@@ -481,36 +466,38 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
     retyped = _retyped(data)
     if retyped is not None:
         return retyped
-    if not isinstance(prov.get("provenanceSha256"), str):
+    made_by = str(recorded(prov, "version", default=""))
+    digest = recorded(prov, "provenance_sha256")
+    if not isinstance(digest, str):
         return AuditResult("unverifiable", "the provenance has no provenanceSha256, so edits to "
-                           "it cannot be ruled out", recorded_version=str(prov.get("version", "")))
-    if provenance_sha256(prov) != prov["provenanceSha256"]:
+                           "it cannot be ruled out", recorded_version=made_by)
+    if provenance_sha256(prov) != digest:
         return AuditResult("unverifiable", "the provenance was edited after generation (its "
                            "provenanceSha256 does not match)",
-                           recorded_version=str(prov.get("version", "")))
-    recorded = prov.get("samplesSha256")
-    digest_ok = isinstance(recorded, str) and samples_sha256(file_eyes) == recorded
-    made_by = str(prov.get("version", ""))
+                           recorded_version=made_by)
+    samples_digest = recorded(prov, "samples_sha256")
+    digest_ok = isinstance(samples_digest, str) and samples_sha256(file_eyes) == samples_digest
     if made_by != __version__:  # another version samples differently (decision 016)
         return AuditResult("unverifiable", f"made by usdgaze {made_by or '(unknown)'} (this is "
                            f"{__version__}); install {made_by or 'that version'} to reproduce it",
                            digest_matches=digest_ok, recorded_version=made_by)
     try:
+        prov = Provenance.from_dict(prov)
         spec = spec_from_provenance(prov, find_models(model_dirs))
     except InputError as exc:
         return AuditResult("unverifiable", str(exc), digest_matches=digest_ok,
-                           recorded_version=str(prov.get("version", "")))
+                           recorded_version=made_by)
     try:
         rig = rig_from_provenance(prov, data.source)
         target = target_from_provenance(prov, data.source)
     except InputError as exc:
         return AuditResult("unverifiable", str(exc), digest_matches=digest_ok,
-                           recorded_version=str(prov.get("version", "")))
+                           recorded_version=made_by)
     if target:
         if rig is None and target.get("target_stage") is None:
             return AuditResult("unverifiable", "the look-at target is recorded in an asset "
                                "but the layer records no rig", digest_matches=digest_ok,
-                               recorded_version=str(prov.get("version", "")))
+                               recorded_version=made_by)
         rig = {**(rig or {}), **target}
     try:
         if rig is None or "asset" not in rig:  # the default character
@@ -531,14 +518,14 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
     except UsdgazeError as exc:  # a recorded option generate would refuse (--min-blinks ...)
         return AuditResult("unverifiable", "the recorded inputs cannot be regenerated: "
                            f"{_option_name(str(exc))}", digest_matches=digest_ok,
-                           recorded_version=str(prov.get("version", "")))
+                           recorded_version=made_by)
     except (TypeError, ValueError, IndexError, KeyError, ArithmeticError) as exc:
         # a recorded option of the wrong type or value (the digest only proves consistency)
         return AuditResult("unverifiable", f"the recorded inputs cannot be regenerated "
                            f"({type(exc).__name__}: {str(exc)[:80]})", digest_matches=digest_ok,
-                           recorded_version=str(prov.get("version", "")))
+                           recorded_version=made_by)
     result.digest_matches = digest_ok
-    result.recorded_version = str(prov.get("version", ""))
+    result.recorded_version = made_by
     if result.recorded_version != __version__:
         result.notes.append(f"generated by usdgaze {result.recorded_version}, audited with "
                             f"{__version__}")

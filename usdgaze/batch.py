@@ -23,15 +23,14 @@ from typing import TYPE_CHECKING, Any
 
 from usdgaze.errors import InputError, ReadError, UsageError, UsdgazeError, WriteError
 from usdgaze.errors import shown as shown_value
+from usdgaze.options import BY_NAME
 
 if TYPE_CHECKING:
     from usdgaze.request import ShotRequest
 
 DEFAULT_TEMPLATE = "{shot}/{shot}_{character}_gaze.usda"
-#: manifest settings that are ``generate`` options of the same name
-CONTROL_KEYS = ("intensity", "mode", "emotion_timeline", "blend", "individuality",
-                "saccade_scale", "micro_scale", "blink_scale", "min_blinks", "lids",
-                "gaze_blink", "glissade")
+#: manifest settings that are ``generate`` options of the same name (usdgaze/options.py)
+CONTROL_KEYS = tuple(BY_NAME)
 
 
 @dataclass(frozen=True)
@@ -75,7 +74,7 @@ class ShotJob:
         args += ["--rig", self.rig] if self.rig else []
         args += ["--eyes", ",".join(self.eyes)] if self.eyes else []
         for name, value in self.controls:
-            args += [f"--{name.replace('_', '-')}", f"{value}"]
+            args += [BY_NAME[name].flag, f"{value}"]
         args += ["--target", self.target] if self.target else []
         args += ["--target-stage", self.target_stage] if self.target_stage else []
         return args
@@ -360,15 +359,10 @@ def _check_job(job: ShotJob, where: str) -> None:
 
 # --- running -------------------------------------------------------------------------------------
 
-INPUT_KEYS = ("shot", "character", "seed", "frameStart", "frameEnd", "fps", "options", "models",
-              "version", "formatVersion", "rig", "emotion", "intensity", "emotionControl",
-              "target")
-
-
 def _expected_inputs(job: ShotJob) -> dict[str, Any]:
     """What the job's output would record about its inputs (samples aside)."""
-    from usdgaze import __version__
     from usdgaze.generate import prepare_rig, provenance
+    from usdgaze.provenance import input_values
     from usdgaze.request import build_spec
 
     spec = build_spec(job.request())
@@ -381,13 +375,13 @@ def _expected_inputs(job: ShotJob) -> dict[str, Any]:
 
         look = prepare_target(job.target, job.target_stage, job.asset, target).provenance()
     prov = provenance(spec, "", "", None if target is None else target.provenance(), look)
-    prov["version"] = __version__
-    return {k: prov.get(k) for k in INPUT_KEYS}
+    return input_values(prov)
 
 
 def up_to_date(job: ShotJob) -> bool:
     """The output exists, records exactly the inputs this job would use, and still holds the
     samples generated (not edited by hand since)."""
+    from usdgaze.provenance import input_values, recorded
     from usdgaze.usd.contract import samples_sha256
     from usdgaze.usd.gaze_data import hashed_channels, read_gaze
 
@@ -395,11 +389,10 @@ def up_to_date(job: ShotJob) -> bool:
         return False
     try:
         data = read_gaze(job.output)
-        prov = dict(data.provenance or {})
-        want = _expected_inputs(job)
-        if not all(prov.get(k) == v for k, v in want.items()):
+        prov = data.provenance or {}
+        if input_values(prov) != _expected_inputs(job):
             return False
-        return samples_sha256(hashed_channels(data)) == prov.get("samplesSha256")
+        return samples_sha256(hashed_channels(data)) == recorded(prov, "samples_sha256")
     except UsdgazeError:
         return False
 

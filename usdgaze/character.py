@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdgaze.provenance import lid_settings
+
 #: the upper margin's elevation, open and looking straight ahead: it covers the iris's top
 UPPER_OPEN_DEG = 25.0
 #: the lower margin's elevation, open
@@ -46,13 +48,4 @@ def lid_margins(pitch_deg, blink, upper_lid_deg=None, gain: float = LID_PITCH_GA
 
 def lid_options(provenance: dict | None) -> tuple[float, float]:
     """(gain, closed_deg) from a layer's recorded options (the defaults where absent)."""
-    options = (provenance or {}).get("options")
-    options = options if isinstance(options, dict) else {}
-
-    def number(key, default):
-        v = options.get(key, default)
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-        return float(v) if ok else default
-
-    closed = number("lidClosedDeg", LID_CLOSED_DEG)
-    return number("lidPitchGain", LID_PITCH_GAIN), closed if closed > 0 else LID_CLOSED_DEG
+    return lid_settings(provenance, LID_PITCH_GAIN, LID_CLOSED_DEG)

@@ -10,12 +10,8 @@ import numpy as np
 from usdgaze import __version__
 from usdgaze.model.markov import STATES
 from usdgaze.shot import ShotCurves, ShotSpec, synthesize_shot
-from usdgaze.usd.contract import (
-    FORMAT_VERSION,
-    channel_samples,
-    provenance_sha256,
-    samples_sha256,
-)
+from usdgaze.provenance import DEFAULT_RIG, Provenance, RigRecord, TargetRecord, record_options
+from usdgaze.usd.contract import channel_samples, samples_sha256
 
 
 def shot_channels(result: ShotCurves) -> list[dict]:
@@ -27,45 +23,32 @@ def shot_channels(result: ShotCurves) -> list[dict]:
 
 
 def provenance(spec: ShotSpec, samples_digest: str, usd_version: str,
-               rig: dict[str, Any] | None = None,
-               target: dict[str, Any] | None = None) -> dict[str, Any]:
+               rig: RigRecord | None = None,
+               target: TargetRecord | None = None) -> dict[str, Any]:
     """``customLayerData["usdgaze"]``: everything needed to regenerate the shot.
 
     ``rig`` (:meth:`usdgaze.usd.rigs.RigTarget.provenance`: profile name and sha256, asset
     path and sha256, eyes) is recorded under the key ``rig`` for a layer over an asset.
     """
-    options = spec.options.to_metadata()
-    options["rig"] = rig["profile"] if rig else "default"
-    meta = {
-        "formatVersion": FORMAT_VERSION,
-        "version": __version__,
-        "shot": spec.shot,
-        "character": spec.character,
-        "seed": spec.seed,
-        "emotion": spec.emotion,
-        "intensity": spec.control.keys[0].intensity if spec.control else 1.0,
-        "frameStart": spec.frame_start,
-        "frameEnd": spec.frame_end,
-        "fps": spec.fps.text,
-        "options": options,
-        "models": {spec.model.name: spec.model.sha256},
-        "numpyVersion": np.__version__,
-        "usdVersion": usd_version,
-        "samplesSha256": samples_digest,
-    }
-    if spec.control is not None and not spec.control.is_plain:
+    control = spec.control
+    timed = control is not None and not control.is_plain
+    models = {spec.model.name: spec.model.sha256}
+    timeline = None
+    if timed:
         from usdgaze.model.control import format_timeline
 
-        meta["models"] = {name: m.sha256 for name, m in spec.control.models().items()}
-        meta["emotionControl"] = spec.control.to_metadata()
-        if len(spec.control.keys) > 1:
-            meta["emotionTimeline"] = format_timeline(spec.control.keys)
-    if rig:
-        meta["rig"] = dict(rig)
-    if target:  # :meth:`usdgaze.usd.target.LookAtTarget.provenance` (decision 010)
-        meta["target"] = dict(target)
-    meta["provenanceSha256"] = provenance_sha256(meta)
-    return meta
+        models = {name: m.sha256 for name, m in control.models().items()}
+        if len(control.keys) > 1:
+            timeline = format_timeline(control.keys)
+    return Provenance(
+        version=__version__, shot=spec.shot, character=spec.character, seed=spec.seed,
+        emotion=spec.emotion, intensity=control.keys[0].intensity if control else 1.0,
+        frame_start=spec.frame_start, frame_end=spec.frame_end, fps=spec.fps.text,
+        options=record_options(spec.options, rig.profile if rig else DEFAULT_RIG),
+        models=models, numpy_version=np.__version__, usd_version=usd_version,
+        samples_sha256=samples_digest,
+        emotion_control=control.to_metadata() if timed else None,
+        emotion_timeline=timeline, rig=rig, target=target).to_dict()
 
 
 def prepare_rig(asset=None, rig=None, eyes=None):

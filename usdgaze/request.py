@@ -10,36 +10,23 @@ manifest's ``min_blinks``).
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, make_dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from usdgaze.errors import UsageError
 from usdgaze.model.builtin import BUILTIN_NAMES, load_builtin
-from usdgaze.model.control import (
-    MAX_INDIVIDUALITY,
-    MODE_REFERENCE,
-    EmotionControl,
-    EmotionKey,
-    check_intensity,
-    parse_timeline,
-)
+from usdgaze.model.control import MODE_REFERENCE, EmotionControl, EmotionKey, parse_timeline
+from usdgaze.options import OPTIONS
 from usdgaze.shot import FrameRate, ShotSpec, SynthOptions, check_prim_name, check_seed, parse_frames
 
-#: stylisation settings and their upper limits (the lower is 0)
-STYLE_LIMITS = {"saccade_scale": 3.0, "micro_scale": 3.0, "blink_scale": 1.0}
-MAX_MIN_BLINKS = 1000
-MAX_BLEND_S = 60.0
-MAX_GAZE_BLINK_DEG = 180.0
-MAX_GLISSADE_DEG = 1.0  # glissades are a few tenths of a degree (docs/decisions/024)
+DEFAULT_BLEND_S = 0.5  # how long a timeline change takes unless --blend says
 
 
 @dataclass(frozen=True)
-class ShotRequest:
-    """What was asked for one shot, as given (unchecked); every field has a flag of the same
-    name (``emotion_timeline`` is ``--emotion-timeline``)."""
+class _Basics:
+    """The request's fields beyond :data:`usdgaze.options.OPTIONS`."""
 
     seed: Any
     frames: str
@@ -50,22 +37,9 @@ class ShotRequest:
     emotion: str | None = None
     model: str | None = None  # a model file
     initial_state: str | None = None
-    # emotion control
-    intensity: float = 1.0
+    # emotion control beyond its options (command line only)
     base: str | None = None
-    mode: str | None = None
-    emotion_timeline: str | None = None
-    blend: float | None = None
-    individuality: float = 0.0
     individuality_seed: int | None = None
-    # stylisation and lids
-    saccade_scale: float = 1.0
-    micro_scale: float = 1.0
-    blink_scale: float = 1.0
-    min_blinks: int = 0
-    lids: str = "off"
-    gaze_blink: float = 0.0
-    glissade: float = 0.0
     # the character's asset and where it looks
     asset: str | None = None
     rig: str | None = None
@@ -73,12 +47,23 @@ class ShotRequest:
     target: str | None = None
     target_stage: str | None = None
 
-    @classmethod
-    def from_values(cls, values: Any) -> "ShotRequest":
-        """From anything with the fields as attributes (parsed arguments); absent ones keep
-        their defaults."""
-        return cls(**{f.name: getattr(values, f.name) for f in fields(cls)
-                      if hasattr(values, f.name)})
+
+def _from_values(cls, values: Any) -> "ShotRequest":
+    """From anything with the fields as attributes (parsed arguments); absent ones keep
+    their defaults."""
+    return cls(**{f.name: getattr(values, f.name) for f in fields(cls)
+                  if hasattr(values, f.name)})
+
+
+#: What was asked for one shot, as given (unchecked): the basics and one field per option of
+#: :data:`usdgaze.options.OPTIONS` (its name and default); every field has a flag of the same
+#: name (``emotion_timeline`` is ``--emotion-timeline``).
+ShotRequest = make_dataclass(
+    "ShotRequest", [(o.name, Any, field(default=o.default)) for o in OPTIONS],
+    bases=(_Basics,), frozen=True,
+    namespace={"from_values": classmethod(_from_values), "__module__": __name__,
+               "__doc__": "What was asked for one shot, as given (unchecked); every field "
+               "has a flag of the same name (``emotion_timeline`` is ``--emotion-timeline``)."})
 
 
 def check_request(request: ShotRequest) -> None:
@@ -119,11 +104,10 @@ def build_spec(request: ShotRequest) -> ShotSpec:
     if not shot:
         raise UsageError("--shot: the shot name is empty")
     emotion, model = _model(request)
+    checked = {o.name: o.check(getattr(request, o.name)) for o in OPTIONS}
     options = replace(SynthOptions(), initial_state=request.initial_state,
-                      min_blinks=_min_blinks(request.min_blinks), **_style(request),
-                      glissade_deg=_glissade(request.glissade))
-    options = _lid_options(request, options)
-    control = build_control(request, emotion, model, start)
+                      **{o.field: checked[o.name] for o in OPTIONS if o.field})
+    control = build_control(request, emotion, model, start, checked)
     if control is not None and len(control.keys) > 1:
         emotion = control.keys[0].emotion
         model = control.keys[0].model
@@ -149,56 +133,13 @@ def _model(request: ShotRequest):
     return emotion.strip(), load_builtin(emotion.strip())
 
 
-def _style(request: ShotRequest) -> dict[str, float]:
-    style = {}
-    for name, limit in STYLE_LIMITS.items():
-        value = getattr(request, name)
-        if not _finite(value) or not 0.0 <= value <= limit:
-            raise UsageError(f"--{name.replace('_', '-')}: '{_g(value)}' must be from 0 to "
-                             f"{limit:g}")
-        style[name] = float(value)
-    return style
-
-
-def _min_blinks(value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or \
-            not 0 <= value <= MAX_MIN_BLINKS:
-        raise UsageError(f"--min-blinks: '{value}' must be a whole number from 0 to "
-                         f"{MAX_MIN_BLINKS}")
-    return value
-
-
-def _glissade(value) -> float:
-    if not _finite(value) or not 0.0 <= value <= MAX_GLISSADE_DEG:
-        raise UsageError(f"--glissade: '{_g(value)}' must be from 0 (none) to "
-                         f"{MAX_GLISSADE_DEG:g} degree")
-    return float(value)
-
-
-def _lid_options(request: ShotRequest, options: SynthOptions) -> SynthOptions:
-    """--lids / --gaze-blink onto the options (docs/decisions/011)."""
-    gaze_blink = request.gaze_blink or 0.0
-    if not _finite(gaze_blink) or not 0.0 <= gaze_blink <= MAX_GAZE_BLINK_DEG:
-        raise UsageError(f"--gaze-blink: {_g(gaze_blink)} must be 0 (off) or an angle up to "
-                         f"{MAX_GAZE_BLINK_DEG:g} deg")
-    lids = request.lids or "off"
-    if lids not in ("follow", "off"):
-        raise UsageError(f"--lids: '{lids}' must be follow or off")
-    return replace(options, lids=lids, gaze_blink_deg=float(gaze_blink))
-
-
-def build_control(request: ShotRequest, emotion: str, model, start: int):
-    """The shot's EmotionControl from the request (None: the model as it is)."""
-    intensity = check_intensity(request.intensity)
-    timeline, mode, sigma = request.emotion_timeline, request.mode, request.individuality
-    if not _finite(sigma) or not 0.0 <= sigma <= MAX_INDIVIDUALITY:
-        raise UsageError(f"--individuality: '{_g(sigma)}' must be from 0 to "
-                         f"{MAX_INDIVIDUALITY:g}")
-    blend = 0.5 if request.blend is None else request.blend
-    if not _finite(blend) or not 0.0 <= blend <= MAX_BLEND_S:
-        raise UsageError(f"--blend: '{_g(blend)}' must be from 0 to {MAX_BLEND_S:g} seconds")
-    if mode is not None and mode not in ("talking", "listening"):
-        raise UsageError(f"--mode: '{mode}' must be talking or listening")
+def build_control(request: ShotRequest, emotion: str, model, start: int,
+                  checked: dict[str, Any]):
+    """The shot's EmotionControl from the request (None: the model as it is); ``checked``:
+    the request's options as :meth:`usdgaze.options.Option.check` returned them."""
+    intensity = checked["intensity"]
+    timeline, mode, sigma = checked["emotion_timeline"], checked["mode"], checked["individuality"]
+    blend = DEFAULT_BLEND_S if checked["blend"] is None else checked["blend"]
     base_name = request.base or "neutral"
     if timeline:
         if request.intensity != 1.0:
@@ -221,14 +162,4 @@ def build_control(request: ShotRequest, emotion: str, model, start: int):
         individuality_seed=request.individuality_seed or 0)
 
 
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and \
-        math.isfinite(value)
-
-
-def _g(value) -> str:
-    return f"{value:g}" if isinstance(value, (int, float)) else str(value)[:40]
-
-
-__all__ = ["ShotRequest", "build_spec", "check_request", "STYLE_LIMITS", "MAX_MIN_BLINKS",
-           "MAX_GLISSADE_DEG"]
+__all__ = ["ShotRequest", "build_spec", "check_request"]

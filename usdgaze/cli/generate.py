@@ -83,49 +83,32 @@ def register(sub) -> None:
                    "reference gaze and vergence follow its world position frame by frame")
     p.add_argument("--target-stage", metavar="SHOT.usd",
                    help="stage holding --target (default: the --asset stage)")
-    p.add_argument("--lids", choices=("follow", "off"), default="off",
-                   help="follow: write usdgaze:upperLid, the upper lid following pitch "
-                   "(default off, which keeps earlier outputs unchanged)")
-    p.add_argument("--gaze-blink", metavar="DEG", type=float, default=0.0,
-                   help="gaze shifts larger than DEG trigger a blink at their onset (33 after "
-                   "Evinger et al. 1994; default 0 = off)")
+    add_options(p, "lids")
     emotion = p.add_argument_group("emotion control (beyond the paper)")
-    emotion.add_argument("--intensity", type=_number("--intensity"), default=1.0,
-                         metavar="ALPHA",
-                         help="0 = the base model, 1 = the emotion as fitted (default), up to 3 "
-                         "exaggerates (geometric interpolation of every probability row)")
+    add_options(emotion, "emotion")
     emotion.add_argument("--base", default=None, metavar="MODEL",
                          help="the model intensity 0 means (built-in name; default neutral)")
-    emotion.add_argument("--mode", choices=("talking", "listening"),
-                         help="the character speaks or listens: the emotion's difference from "
-                         "ordinary conversation applied to that mode")
-    emotion.add_argument("--emotion-timeline", metavar="FRAME:EMOTION[@ALPHA],...",
-                         help="emotion changes inside the shot, e.g. 1001:happy,1049:sad@1.5 "
-                         "(replaces --emotion and --intensity)")
-    emotion.add_argument("--blend", type=_number("--blend"), default=None, metavar="SECONDS",
-                         help="how long a timeline change takes (default 0.5 s)")
-    emotion.add_argument("--individuality", type=_number("--individuality"), default=0.0,
-                         metavar="SIGMA",
-                         help="perturb the model per character (0 = none, 0.1 = subtle, max 1); "
-                         "the same character name and --individuality-seed give the same person")
     emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N",
                          help="which person --individuality makes of the character (default "
                          "0); another seed, another manner, the same from shot to shot")
-    style = p.add_argument_group("stylisation")
-    style.add_argument("--saccade-scale", type=_number("--saccade-scale"), default=1.0,
-                       metavar="S", help="scale the gaze shifts (0-3; 1 = as the model says)")
-    style.add_argument("--micro-scale", type=_number("--micro-scale"), default=1.0, metavar="S",
-                       help="scale drift and microsaccades (0-3)")
-    style.add_argument("--blink-scale", type=_number("--blink-scale"), default=1.0, metavar="S",
-                       help="scale lid closure (0-1; 0 = no visible blinks)")
-    style.add_argument("--glissade", type=_number("--glissade"), default=0.0, metavar="DEG",
-                       help="a post-saccadic glissade of up to DEG after each gaze shift (0-1; "
-                       "default 0 = none: on a character most of what trackers show is the "
-                       "pupil wobbling, not the eye)")
-    style.add_argument("--min-blinks", type=_seed, default=0, metavar="N",
-                       help="at least N blinks start inside the shot (for short shots)")
+    add_options(p.add_argument_group("stylisation"), "style")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=run)
+
+
+def add_options(parser, group: str) -> None:
+    """The flags of the options of ``group`` (usdgaze/options.py, decision 027)."""
+    from usdgaze.options import OPTIONS
+
+    for option in OPTIONS:
+        if option.group != group:
+            continue
+        kind = {float: _number(option.flag), int: _seed}.get(option.type)
+        extra = {"choices": option.choices} if option.choices else {}
+        if option.metavar:
+            extra["metavar"] = option.metavar
+        parser.add_argument(option.flag, type=None if option.choices else kind,
+                            default=option.default, help=option.help, **extra)
 
 
 def _number(flag: str):

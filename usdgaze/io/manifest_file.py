@@ -20,18 +20,20 @@ from pathlib import Path
 from typing import Any
 
 from usdgaze.errors import InputError, ReadError, UsageError
+from usdgaze.options import OPTIONS, numeric_names
 
 MAX_MANIFEST_BYTES = 16 * 1024 * 1024
-CONTROL_FLOATS = ("intensity", "blend", "individuality", "saccade_scale", "micro_scale",
-                  "blink_scale", "gaze_blink", "glissade")
+#: the options (usdgaze/options.py) whose manifest values are numbers, whole numbers
+CONTROL_FLOATS = numeric_names(float)
+CONTROL_INTS = numeric_names(int)
 CSV_FIELDS = ("name", "seed", "emotion", "frames", "fps", "model", "initial_state",
-              "character", "output", "mode", "emotion_timeline", "min_blinks", "lids",
+              "character", "output", *(o.name for o in OPTIONS if o.type is not float),
               "target_stage", *CONTROL_FLOATS)
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # fullmatch
 _DECIMAL_INT = re.compile(r"^[-+]?(0|[1-9][0-9_]*)$")
 # Fields that hold numbers: there, 010 or 0x10 would silently become another number. Where
 # text belongs, the schema refuses any number and describe_schema_error says to quote it.
-NUMBER_FIELDS = ("version", "seed", "fps", "min_blinks", *CONTROL_FLOATS)
+NUMBER_FIELDS = ("version", "seed", "fps", *CONTROL_INTS, *CONTROL_FLOATS)
 
 # where(path) -> (the text as written, its 1-based line), or None when unknown
 Locator = Callable[[tuple], "tuple[str, int] | None"]
@@ -175,7 +177,7 @@ def _csv(path: Path, text: str) -> dict:
             for key, value in row.items():
                 if value is None or value == "":
                     continue
-                if key in ("seed", "min_blinks"):
+                if key in ("seed", *CONTROL_INTS):
                     if not re.fullmatch(r"[0-9]+", value.strip()):
                         raise InputError(f"{path}: line {k}: {key} '{value}' is not a whole "
                                          "number")

@@ -130,7 +130,7 @@ class EyeRenderer:
                            np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)).astype(f32))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
-               blink: dict[str, float], lids_follow_pitch: bool = True,
+               blink: dict[str, float],
                upper_lid: dict[str, float] | None = None,
                lid_closed_deg: float = LID_CLOSED_DEG,
                lid_pitch_gain: float = LID_PITCH_GAIN) -> np.ndarray:
@@ -138,9 +138,9 @@ class EyeRenderer:
 
         The lids are where :func:`usdgaze.character.lid_margins` puts the default
         character's: closing linearly with the blink (the upper margin crosses the pupil's
-        centre at 0.5 and meets the lower lid at 1) and, with ``lids_follow_pitch`` (the
-        default, as real lids do), the open upper lid riding with the pitch by
-        ``lid_pitch_gain``. With ``upper_lid`` (the layer's ``usdgaze:upperLid``, degrees)
+        centre at 0.5 and meets the lower lid at 1) and the open upper lid riding with the
+        pitch by ``lid_pitch_gain``, as real lids do (the layer's recorded gain; 0 holds it
+        still). With ``upper_lid`` (the layer's ``usdgaze:upperLid``, degrees)
         the upper lid is drawn where that channel puts it.
         """
         img = self.base.copy()
@@ -148,7 +148,7 @@ class EyeRenderer:
             upper, lower = lid_margins(
                 pitch_deg[side], blink[side],
                 None if upper_lid is None else float(upper_lid[side]),
-                lid_pitch_gain if lids_follow_pitch else 0.0, lid_closed_deg)
+                lid_pitch_gain, lid_closed_deg)
             img[g.y0 : g.y0 + g.size, g.x0 : g.x0 + g.size, :3] = self._eye(
                 g, yaw_deg[side], pitch_deg[side], float(np.clip(blink[side], 0.0, 1.0)),
                 float(upper), float(lower))

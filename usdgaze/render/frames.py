@@ -20,7 +20,8 @@ from typing import Any, Callable
 import numpy as np
 
 from usdgaze import __version__
-from usdgaze.character import lid_options
+from usdgaze.character import LID_CLOSED_DEG, LID_PITCH_GAIN, lid_options
+from usdgaze.provenance import recorded
 from usdgaze.errors import InputError, UsageError, WriteError, shown
 from usdgaze.usd.contract import BLINK, FLOAT_CHANNELS, PITCH, SIDES, STATE, UPPER_LID, YAW
 
@@ -65,9 +66,10 @@ class RenderJob:
     burn_in: str  # shot, emotion and seed; frame and state are added per frame
     warning: str
     font: str
-    lids_follow_pitch: bool = True  # the open upper lid follows the pitch (decision 025)
-    lid_closed_deg: float = 50.0
-    lid_pitch_gain: float = 1.0
+    #: the default character's lids as the layer records them (decisions 011, 025): the upper
+    #: lid follows the pitch by the gain, or sits where the layer's usdgaze:upperLid says
+    lid_closed_deg: float = LID_CLOSED_DEG
+    lid_pitch_gain: float = LID_PITCH_GAIN
 
 
 def _value_at(times: np.ndarray, values, frame: float):
@@ -156,14 +158,14 @@ def frame_samples(data, frames: list[int]) -> list[FrameSamples]:
 
 
 def header_attributes(data) -> dict[str, Any]:
-    prov = data.provenance or {}
+    prov = data.provenance
     return {
-        "usdgaze:shot": str(prov.get("shot", "")),
-        "usdgaze:seed": int(prov.get("seed", -1)) if isinstance(prov.get("seed"), int) else -1,
-        "usdgaze:emotion": str(prov.get("emotion", "")),
+        "usdgaze:shot": str(recorded(prov, "shot", default="")),
+        "usdgaze:seed": int(recorded(prov, "seed", int, -1)),
+        "usdgaze:emotion": str(recorded(prov, "emotion", default="")),
         "usdgaze:layer": Path(data.source).name,
         "usdgaze:version": __version__,
-        "usdgaze:samplesSha256": str(prov.get("samplesSha256", "")),
+        "usdgaze:samplesSha256": str(recorded(prov, "samples_sha256", default="")),
     }
 
 
@@ -188,13 +190,6 @@ def _refuse_other_layers_frames(out: Path, shot: str, frames: list[int], layer: 
                              f"{other}, not {layer}; render into another folder, or pass "
                              "--force to replace it")
         return  # one frame tells: the rest were rendered with it
-
-
-def _lid_closed(options: dict) -> float:
-    value = options.get("lidClosedDeg", 50.0)
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0 \
-        and np.isfinite(value)
-    return float(value) if ok else 50.0
 
 
 def _fps_rational(fps: float) -> tuple[int, int]:
@@ -348,8 +343,8 @@ def burn_in_lines(job: RenderJob, samples: FrameSamples) -> list[str]:
 
 def render_one(job: RenderJob, samples: FrameSamples, fps: tuple[int, int]) -> str:
     renderer = _renderer(job)
-    rgba = renderer.render(samples.yaw, samples.pitch, samples.blink, job.lids_follow_pitch,
-                           samples.upper_lid, job.lid_closed_deg, job.lid_pitch_gain)
+    rgba = renderer.render(samples.yaw, samples.pitch, samples.blink, samples.upper_lid,
+                           job.lid_closed_deg, job.lid_pitch_gain)
     rgba = burn_in(rgba, burn_in_lines(job, samples), job.font)
     rgba = label_eyes(rgba, renderer, job.font)
     path = Path(job.out_dir) / f"{job.shot}.{samples.frame:04d}.exr"
@@ -416,7 +411,8 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
             and meta.get("endTimeCode") is not None:
         first, last = meta["startTimeCode"], meta["endTimeCode"]  # the shot places the layer
     else:
-        first, last = prov.get("frameStart", data.start), prov.get("frameEnd", data.end)
+        first = recorded(prov, "frame_start", default=data.start)
+        last = recorded(prov, "frame_end", default=data.end)
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
                for v in (first, last)):
         raise InputError(f"{path}: the recorded frame range {first!r}-{last!r} is not numbers")
@@ -433,7 +429,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise WriteError(f"{out}: cannot write renders: not a folder")
-    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
+    shot = safe_stem(str(recorded(prov, "shot") or Path(path).stem))
     _check_render_writes(data, path, out, shot, wanted)
     header = header_attributes(data)
     if not force and out.is_dir():
@@ -447,13 +443,13 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
 
 def render_job(prov: dict, out: Path, shot: str, size, pixel_type: str, compression: str,
                header: dict, warning: str, font: str | None) -> RenderJob:
-    """What every frame (and the contact sheet) of a render of this layer shares."""
-    options = prov.get("options") if isinstance(prov.get("options"), dict) else {}
+    """What every frame (and the contact sheet) of a render of this layer shares: the lids
+    follow what the layer records (decisions 011, 025)."""
+    gain, closed = lid_options(prov)
     return RenderJob(str(out), shot, size[0], size[1], pixel_type, compression, header,
-                     f"{shot}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}",
-                     warning, font or default_font(),
-                     lid_closed_deg=_lid_closed(options),
-                     lid_pitch_gain=lid_options(prov)[0])
+                     f"{shot}  {recorded(prov, 'emotion', default='')}  seed "
+                     f"{recorded(prov, 'seed', default='')}",
+                     warning, font or default_font(), lid_closed_deg=closed, lid_pitch_gain=gain)
 
 
 def contact_sheet_of(path: str | os.PathLike, out_dir: str | os.PathLike,
@@ -465,9 +461,10 @@ def contact_sheet_of(path: str | os.PathLike, out_dir: str | os.PathLike,
     data = read_gaze(path)
     check_layout(data)
     prov = data.provenance or {}
-    first, last = int(prov.get("frameStart", data.start)), int(prov.get("frameEnd", data.end))
+    first = int(recorded(prov, "frame_start", default=data.start))
+    last = int(recorded(prov, "frame_end", default=data.end))
     samples = frame_samples(data, list(range(first, last + 1)))
-    shot = safe_stem(str(prov.get("shot") or Path(path).stem))
+    shot = safe_stem(str(recorded(prov, "shot") or Path(path).stem))
     out = Path(out_dir)
     job = render_job(prov, out, shot, size, "half", "zip", header_attributes(data), "", None)
     return contact_sheet(samples, out, shot, job)
@@ -578,8 +575,8 @@ def contact_sheet(samples: list[FrameSamples], out: Path, shot: str, job: Render
     sheet = np.full((caption + rows * tile_h, cols * tile_w, 4), 0.1, dtype=np.float32)
     sheet[..., 3] = 1.0
     for k, smp in enumerate(pick):
-        tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink, job.lids_follow_pitch,
-                                       smp.upper_lid, job.lid_closed_deg, job.lid_pitch_gain),
+        tile = burn_in(renderer.render(smp.yaw, smp.pitch, smp.blink, smp.upper_lid,
+                                       job.lid_closed_deg, job.lid_pitch_gain),
                        [f"{smp.frame} {state_word(smp.state)}"], job.font)
         r, c = divmod(k, columns)
         y = caption + r * tile_h

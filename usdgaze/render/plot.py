@@ -12,6 +12,8 @@ from typing import Sequence
 
 import numpy as np
 
+from usdgaze.provenance import recorded
+
 BACKGROUND = (1.0, 1.0, 1.0)
 AXIS = (0.35, 0.35, 0.35)
 GRID = (0.88, 0.88, 0.88)
@@ -151,9 +153,11 @@ def plot_gaze_layer(path: str | Path, out_png: str | Path, title: str | None = N
     ]
     bands = state_bands(left[STATE][0], left[STATE][1], t[-1])
     if title is None:
-        title = (f"{prov.get('shot', '')}  {prov.get('emotion', '')}  seed {prov.get('seed', '')}"
-                 f"  frames {prov.get('frameStart', '')}-{prov.get('frameEnd', '')} at "
-                 f"{prov.get('fps', '')} fps   bands: aversion orange, fixation green, blink grey")
+        said = {name: recorded(prov, name, default="") for name in
+                ("shot", "emotion", "seed", "frame_start", "frame_end", "fps")}
+        title = (f"{said['shot']}  {said['emotion']}  seed {said['seed']}"
+                 f"  frames {said['frame_start']}-{said['frame_end']} at "
+                 f"{said['fps']} fps   bands: aversion orange, fixation green, blink grey")
     buf = plot_panels(panels, (float(t[0]), float(t[-1])), bands, title)
     if not buf.write(str(out_png)):
         raise WriteError(f"{out_png}: cannot write ({buf.geterror() or 'disk full?'})")

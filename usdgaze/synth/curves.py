@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -90,33 +90,12 @@ class SynthOptions:
     glissade_deg: float = 0.0
 
     def to_metadata(self) -> dict:
-        """camelCase dictionary for the layer's ``options`` (None becomes an empty string).
+        """camelCase dictionary for the layer's ``options`` (:func:`usdgaze.provenance.
+        record_options`: options added later are recorded only when switched on)."""
+        from usdgaze.provenance import record_options
 
-        Options added after the first layers were delivered are recorded only when they
-        are switched on (:data:`RECORDED_WHEN`), so earlier outputs stay byte-identical; an
-        absent key reads back as the default, which is what made those layers."""
-        out = {}
-        for key, value in asdict(self).items():
-            if key in RECORDED_WHEN and not RECORDED_WHEN[key](self):
-                continue
-            head, *rest = key.split("_")
-            name = head + "".join(part.capitalize() for part in rest)
-            out[name] = "" if value is None else value
-        return out
+        return record_options(self)
 
-
-#: Later options, recorded only when their predicate holds (see SynthOptions.to_metadata).
-RECORDED_WHEN = {
-    "lids": lambda o: o.lids != "off",
-    "lid_pitch_gain": lambda o: o.lids != "off",
-    "lid_closed_deg": lambda o: o.lids != "off",
-    "gaze_blink_deg": lambda o: o.gaze_blink_deg != 0.0,
-    "saccade_scale": lambda o: o.saccade_scale != 1.0,
-    "micro_scale": lambda o: o.micro_scale != 1.0,
-    "blink_scale": lambda o: o.blink_scale != 1.0,
-    "min_blinks": lambda o: o.min_blinks != 0,
-    "glissade_deg": lambda o: o.glissade_deg != 0.0,
-}
 
 # Post-saccadic glissade (Bahill, Clark & Stark 1975; Kapoula, Robinson & Hain 1986): the
 # eye overshoots and settles in a damped wobble of a few tenths of a degree, 10-40 ms.

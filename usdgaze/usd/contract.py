@@ -16,7 +16,9 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-FORMAT_VERSION = 1
+# the provenance and its keys are usdgaze/provenance.py's (decision 027)
+from usdgaze.provenance import FORMAT_VERSION, PROVENANCE_KEYS, provenance_sha256  # noqa: F401
+
 NAMESPACE = "usdgaze"
 YAW, PITCH, BLINK, SIDE, STATE = (f"{NAMESPACE}:{n}" for n in ("yaw", "pitch", "blink", "side", "state"))
 #: Upper-lid margin in degrees about the eye centre from its neutral open position, positive
@@ -26,26 +28,6 @@ FLOAT_CHANNELS = (YAW, PITCH, BLINK)
 HASHED_CHANNELS = (YAW, PITCH, BLINK, STATE)
 OPTIONAL_CHANNELS = (UPPER_LID,)  # hashed after HASHED_CHANNELS where an eye has them
 SIDES = ("left", "right")
-
-#: The fixed keys of ``customLayerData["usdgaze"]`` and their Python types.
-PROVENANCE_KEYS: dict[str, type | tuple[type, ...]] = {
-    "formatVersion": int,
-    "version": str,
-    "shot": str,
-    "character": str,
-    "seed": int,
-    "emotion": str,
-    "intensity": float,
-    "frameStart": int,
-    "frameEnd": int,
-    "fps": str,
-    "options": dict,
-    "models": dict,
-    "numpyVersion": str,
-    "usdVersion": str,
-    "samplesSha256": str,
-}
-
 
 def samples_sha256(eyes: Sequence[dict[str, tuple[np.ndarray, Sequence]]]) -> str:
     """Digest of both eyes' channels; ``eyes[i][channel] = (time_codes, values)``."""
@@ -108,13 +90,3 @@ def tf_message(exc: BaseException, limit: int = 160) -> str:
     if last.startswith("Error in '") and " : " in last:
         last = last.split(" : ", 1)[1]
     return last.strip(" '\"")[:limit] or "unreadable"
-
-
-def provenance_sha256(provenance: dict) -> str:
-    """sha256 of the provenance dictionary itself (sorted-key JSON, without this key), so an
-    audit can tell that metadata was edited even where it does not change the samples."""
-    import json
-
-    body = {k: v for k, v in provenance.items() if k != "provenanceSha256"}
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-    return hashlib.sha256(text.encode("ascii")).hexdigest()

@@ -25,6 +25,7 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
 
 from usdgaze.errors import UsdgazeError
+from usdgaze.provenance import profile_of, recorded_option, recorded_rig, rig_value
 from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
 from usdgaze.usd.contract import BLINK, NAMESPACE, PITCH, SIDES, UPPER_LID, YAW
 from usdgaze.usd.reader import time_samples
@@ -52,12 +53,11 @@ def _provenance(layer: Sdf.Layer) -> dict | None:
 def _profile(prov: dict):
     from usdgaze.rigs import find_profile
 
-    rig = prov.get("rig")
-    if not isinstance(rig, dict):
+    rig = recorded_rig(prov)
+    if rig is None:
         return None
     try:
-        return find_profile(str(rig.get("profile")), str(rig.get("profileSha256")),
-                            str(rig.get("profilePath", "")))
+        return find_profile(*profile_of(rig))
     except (UsdgazeError, OSError):
         return None
 
@@ -309,7 +309,7 @@ def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
 def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
     from usdgaze.usd.rigs import eye_weights
 
-    closed = (prov.get("options") or {}).get("lidClosedDeg")
+    closed = recorded_option(prov, "lid_closed_deg")
     closed = float(closed) if isinstance(closed, (int, float)) else 50.0
     want = eye_weights(profile, side, samples, closed)
     times = samples[YAW][0]
@@ -360,7 +360,7 @@ def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) ->
     skel_joints = [str(j) for j in (skel.GetJointsAttr().Get() or [])]
     rest = skel.GetRestTransformsAttr().Get()
     neutral = {k: profile.neutral(k) for k in ("up", "facing")}
-    eyes = rig.get("eyes") if isinstance(rig.get("eyes"), dict) else {}
+    eyes = rig_value(rig, "eyes") if isinstance(rig_value(rig, "eyes"), dict) else {}
     for side, samples in eyes_samples.items():
         times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
         joint = eyes.get(side)
@@ -431,8 +431,8 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
         samples = {s: v for s, v in samples.items() if v is not None}
         if not samples:
             continue
-        rig = prov.get("rig") if isinstance(prov.get("rig"), dict) else None
-        mode = str(rig.get("mode")) if rig else "default"
+        rig = recorded_rig(prov)
+        mode = str(rig_value(rig, "mode")) if rig else "default"
         profile = _profile(prov) if rig else None
         if rig and profile is None:
             continue  # the profile is not found: nothing to map the channels with
@@ -463,7 +463,7 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
             signs = (1.0, 1.0) if profile is None else (profile.sign("yaw"), profile.sign("pitch"))
             for side, s in samples.items():
                 path = by_side[side].path if mode == "default" else \
-                    str(mapping_fn(Sdf.Path(str((rig.get("eyes") or {}).get(side, "")))))
+                    str(mapping_fn(Sdf.Path(str((rig_value(rig, "eyes") or {}).get(side, "")))))
                 prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
                 found = _xform_eye(prim, s, neutral, signs, tol) if prim else None
                 if found is not None:
@@ -491,7 +491,7 @@ def _stage_for_layer(layer: Sdf.Layer, rig: dict | None) -> Usd.Stage | None:
         return Usd.Stage.Open(layer)
     from usdgaze.usd.rigs import find_asset
 
-    asset = find_asset(str(rig.get("asset", "")), layer.realPath)
+    asset = find_asset(str(rig_value(rig, "asset", "")), layer.realPath)
     if asset is None:
         return None
     shot = Sdf.Layer.CreateAnonymous(".usda")
@@ -522,8 +522,8 @@ def _dropped_ops(data) -> list[Mismatch]:
         stages = [(data.stage, set(data.gaze_layers))]
     else:
         prov = data.provenance if isinstance(data.provenance, dict) else None
-        rig = prov.get("rig") if prov and isinstance(prov.get("rig"), dict) else None
-        if rig is None or rig.get("mode") != "xform":
+        rig = recorded_rig(prov)
+        if rig is None or rig_value(rig, "mode") != "xform":
             return []
         layer = Sdf.Layer.FindOrOpen(data.source)
         stage = _stage_for_layer(layer, rig)

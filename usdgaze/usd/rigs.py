@@ -25,6 +25,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
 
 from usdgaze.errors import UsageError
+from usdgaze.provenance import RigRecord, recorded_option
 from usdgaze.rigs import RigProfile, load_profile
 from usdgaze.rigs import mapping
 from usdgaze.usd.contract import BLINK, PITCH, SIDES, UPPER_LID, YAW
@@ -81,13 +82,10 @@ class RigTarget:
     channels_on_eyes: bool = False
 
     # -- what the layer records -------------------------------------------------------------
-    def provenance(self) -> dict[str, Any]:
-        out = {"profile": self.profile.name, "profileSha256": self.profile.sha256,
-               "profilePath": self.profile.source, "mode": self.profile.mode,
-               "asset": self.asset, "assetSha256": self.asset_sha256}
-        if self.eyes:
-            out["eyes"] = dict(self.eyes)
-        return out
+    def provenance(self) -> RigRecord:
+        return RigRecord(self.profile.name, self.profile.sha256, self.profile.source,
+                         self.profile.mode, self.asset, self.asset_sha256,
+                         dict(self.eyes) if self.eyes else None)
 
     def constrain(self, spec):
         """The shot with the synthesis limits capped by the profile's ``limits_deg``."""
@@ -102,7 +100,7 @@ class RigTarget:
     # -- the layer --------------------------------------------------------------------------
     def build_layer(self, eyes: Sequence[dict], provenance: dict[str, Any],
                     timing: LayerTiming) -> Sdf.Layer:
-        closed = (provenance.get("options") or {}).get("lidClosedDeg")
+        closed = recorded_option(provenance, "lid_closed_deg")
         self._lid_closed = float(closed) if isinstance(closed, (int, float)) else 50.0
         layer = Sdf.Layer.CreateAnonymous(".usda")
         with Sdf.ChangeBlock():

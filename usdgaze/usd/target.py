@@ -24,6 +24,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from usdgaze.errors import UsageError
+from usdgaze.provenance import TargetRecord
 from usdgaze.rigs import mapping
 from usdgaze.synth.reference import ReferenceTrack, interpolate
 from usdgaze.usd.opening import MAX_ASSET_BYTES, open_stage, open_stage_sha256
@@ -117,9 +118,9 @@ class LookAtTarget:
     stage: Usd.Stage
     head: HeadFrame = field(default_factory=lambda: HeadFrame(None))
 
-    def provenance(self) -> dict[str, Any]:
-        return {"prim": self.prim, "stage": self.stage_path, "stageSha256": self.stage_sha256,
-                "source": self.source, "head": self.head.source}
+    def provenance(self) -> TargetRecord:
+        return TargetRecord(self.prim, self.stage_path, self.stage_sha256, self.source,
+                            self.head.source)
 
     def track(self, time_codes: np.ndarray, spec) -> ReferenceTrack:
         """The target relative to the point between the eyes, in head axes (L, U, F) and

@@ -17,6 +17,7 @@ from typing import Any, Callable
 import numpy as np
 
 from usdgaze.errors import InputError
+from usdgaze.provenance import key_of, option_key, recorded
 from usdgaze.resources import schemas_dir
 from usdgaze.usd.contract import (
     BLINK,
@@ -32,6 +33,7 @@ from usdgaze.usd.contract import (
 
 ERROR, WARNING = "error", "warning"
 _SHA = re.compile(r"^[0-9a-f]{64}$")
+_ABSENT = object()  # a provenance key not recorded at all
 _PY_TYPES = {"int": (int,), "double": (float,), "string": (str,), "dictionary": (dict,)}
 
 
@@ -225,8 +227,8 @@ def _frame_range(data, ctx):
     if data.mode == "stage" and meta.get("startTimeCode") is not None \
             and meta.get("endTimeCode") is not None:
         return float(meta["startTimeCode"]), float(meta["endTimeCode"])
-    prov = ctx.get("provenance") or {}
-    start, end = prov.get("frameStart"), prov.get("frameEnd")
+    prov = ctx.get("provenance")
+    start, end = recorded(prov, "frame_start"), recorded(prov, "frame_end")
     if isinstance(start, int) and isinstance(end, int) and not isinstance(start, bool):
         return float(start), float(end)
     return float(data.start), float(data.end)
@@ -245,7 +247,7 @@ def time_scale_mismatches(data) -> list[tuple[str, float, float]]:
 
 def check_time_scale(data, rule, ctx):
     out = []
-    start = (ctx.get("provenance") or {}).get("frameStart")
+    start = recorded(ctx.get("provenance"), "frame_start")
     for name, tcps, stage_tcps in ctx.get("time_scale", ()):
         ratio = stage_tcps / tcps
         moved = (f" (frame {start} plays at time {start * ratio:.6g})"
@@ -412,29 +414,31 @@ def check_provenance(data, rule, ctx):
         if isinstance(value, bool) or not isinstance(value, _PY_TYPES[kind]):
             out.append(Finding(rule["severity"], rule["id"], "provenance key has the wrong type",
                                attribute=key, value=repr(value)[:80], expected=kind))
-    if prov.get("formatVersion") not in rule["format_versions"] and "formatVersion" in prov:
+    version = recorded(prov, "format_version", default=_ABSENT)
+    if version is not _ABSENT and version not in rule["format_versions"]:
         out.append(Finding(rule["severity"], rule["id"], "unknown format version",
-                           attribute="formatVersion", value=repr(prov.get("formatVersion")),
+                           attribute=key_of("format_version"), value=repr(version),
                            expected=" or ".join(map(str, rule["format_versions"]))))
-    digest = prov.get("samplesSha256")
+    digest = recorded(prov, "samples_sha256")
     if isinstance(digest, str) and not _SHA.match(digest):
-        out.append(Finding(rule["severity"], rule["id"], "not a sha256", attribute="samplesSha256",
+        out.append(Finding(rule["severity"], rule["id"], "not a sha256",
+                           attribute=key_of("samples_sha256"),
                            value=digest[:80], expected="64 lower-case hex digits"))
-    models = prov.get("models")
+    models = recorded(prov, "models")
     if isinstance(models, dict):
         if not models:
             out.append(Finding(rule["severity"], rule["id"], "no model recorded",
-                               attribute="models", expected="model name -> sha256"))
+                               attribute=key_of("models"), expected="model name -> sha256"))
         for name, sha in models.items():
             if not (isinstance(sha, str) and _SHA.match(sha)):
                 out.append(Finding(rule["severity"], rule["id"], "model sha256 is not a sha256",
-                                   attribute=f"models.{name}", value=repr(sha)[:80],
+                                   attribute=f"{key_of('models')}.{name}", value=repr(sha)[:80],
                                    expected="64 lower-case hex digits"))
-    seed = prov.get("seed")
+    seed = recorded(prov, "seed")
     if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
-        out.append(Finding(rule["severity"], rule["id"], "negative seed", attribute="seed",
+        out.append(Finding(rule["severity"], rule["id"], "negative seed", attribute=key_of("seed"),
                            value=seed, expected="a non-negative integer"))
-    fps = prov.get("fps")
+    fps = recorded(prov, "fps")
     if isinstance(fps, str):
         from usdgaze.errors import UsageError
         from usdgaze.shot import FrameRate
@@ -442,22 +446,24 @@ def check_provenance(data, rule, ctx):
         try:
             FrameRate.parse(fps)
         except UsageError:
-            out.append(Finding(rule["severity"], rule["id"], "not a frame rate", attribute="fps",
+            out.append(Finding(rule["severity"], rule["id"], "not a frame rate",
+                               attribute=key_of("fps"),
                                value=fps[:40], expected="a rate such as 24 or 24000/1001"))
     return out
 
 
 def check_layer_metadata(data, rule, ctx):
     """The layer plays at the rate and over the range it recorded."""
-    prov = ctx.get("provenance") or {}
+    prov = ctx.get("provenance")
     meta = getattr(data, "layer_meta", {}) or {}
-    if data.mode != "layer" or not isinstance(prov.get("fps"), str):
+    recorded_fps = recorded(prov, "fps")
+    if data.mode != "layer" or not isinstance(recorded_fps, str):
         return []
     from usdgaze.errors import UsageError
     from usdgaze.shot import FrameRate
 
     try:
-        fps = float(FrameRate.parse(prov["fps"]).value)
+        fps = float(FrameRate.parse(recorded_fps).value)
     except UsageError:
         return []  # the provenance rule reports it
     out = []
@@ -465,9 +471,9 @@ def check_layer_metadata(data, rule, ctx):
         value = meta.get(key)
         if value is None or abs(float(value) - fps) > 1e-6 * fps:
             out.append(Finding(rule["severity"], rule["id"], f"{key} differs from the recorded fps",
-                               attribute=key, value=value, expected=f"{fps:.10g} (fps {prov['fps']})"))
-    for key, pkey in (("startTimeCode", "frameStart"), ("endTimeCode", "frameEnd")):
-        value, want = meta.get(key), prov.get(pkey)
+                               attribute=key, value=value, expected=f"{fps:.10g} (fps {recorded_fps})"))
+    for key, name in (("startTimeCode", "frame_start"), ("endTimeCode", "frame_end")):
+        value, want, pkey = meta.get(key), recorded(prov, name), key_of(name)
         if isinstance(want, int) and (value is None or float(value) != float(want)):
             out.append(Finding(rule["severity"], rule["id"], f"{key} differs from the recorded "
                                f"{pkey}", attribute=key, value=value, expected=str(want)))
@@ -475,9 +481,8 @@ def check_layer_metadata(data, rule, ctx):
 
 
 def check_samples_sha256(data, rule, ctx):
-    prov = ctx.get("provenance") or {}
-    recorded = prov.get("samplesSha256")
-    if not isinstance(recorded, str):
+    digest = recorded(ctx.get("provenance"), "samples_sha256")
+    if not isinstance(digest, str):
         return []
     source = getattr(data, "provenance_layer", None)
     if data.mode == "stage" and source:
@@ -505,10 +510,10 @@ def check_samples_sha256(data, rule, ctx):
         actual = samples_sha256(eyes)
     except (TypeError, ValueError):
         return []
-    if actual != recorded:
+    if actual != digest:
         return [Finding(rule["severity"], rule["id"], "the samples differ from those recorded at "
                         "generation (edited after it?)", attribute="samplesSha256",
-                        value=actual, expected=recorded)]
+                        value=actual, expected=digest)]
     return []
 
 
@@ -526,16 +531,16 @@ def check_upper_lid(data, rule, ctx):
     opts = ctx.get("options")
     opts = opts if isinstance(opts, dict) else {}  # not a dictionary: nothing to read from it
     defaults = SynthOptions()
-    gain = _option(opts, "lidPitchGain", defaults.lid_pitch_gain)
-    closed = _option(opts, "lidClosedDeg", defaults.lid_closed_deg)
-    up = _option(opts, "pitchUpLimitDeg", defaults.pitch_up_limit_deg)
+    gain = _option(opts, option_key("lid_pitch_gain"), defaults.lid_pitch_gain)
+    closed = _option(opts, option_key("lid_closed_deg"), defaults.lid_closed_deg)
+    up = _option(opts, option_key("pitch_up_limit_deg"), defaults.pitch_up_limit_deg)
     tol = float(rule.get("tolerance_deg", 1e-3))
     sev, rid = rule["severity"], rule["id"]
     out = []
     for e in data.eyes:
         lid = _floats(e, UPPER_LID)
         if lid is None:
-            if opts.get("lids") == "follow":
+            if opts.get(option_key("lids")) == "follow":
                 out.append(Finding(sev, rid, "missing attribute", e.path, UPPER_LID,
                                    expected="a time-sampled float (the layer's options.lids is "
                                    "follow)"))
@@ -594,8 +599,8 @@ def apply_rules(data, rules=None) -> list[Finding]:
     """Every rule on the data; the eye-presence rule short-circuits the sample rules."""
     rules = load_rules() if rules is None else rules
     prov = data.provenance
-    ctx = {"provenance": prov, "options": (prov or {}).get("options") if isinstance(prov, dict)
-           else None, "time_scale": time_scale_mismatches(data)}
+    ctx = {"provenance": prov, "options": recorded(prov, "options"),
+           "time_scale": time_scale_mismatches(data)}
     findings: list[Finding] = []
     for rule in rules:
         findings += CHECKS[rule["check"]](data, rule, ctx)
