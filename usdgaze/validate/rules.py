@@ -512,7 +512,7 @@ def check_samples_sha256(data, rule, ctx):
         return []
     if actual != digest:
         return [Finding(rule["severity"], rule["id"], "the samples differ from those recorded at "
-                        "generation (edited after it?)", attribute="samplesSha256",
+                        "generation (edited after it?)", attribute=key_of("samples_sha256"),
                         value=actual, expected=digest)]
     return []
 
