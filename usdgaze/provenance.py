@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Any, Mapping
 
 from usdgaze.errors import InputError
@@ -226,7 +226,8 @@ def check_options(options: Mapping[str, Any]) -> None:
         else:
             ok = isinstance(value, kind) and not isinstance(value, bool)
         if not ok:
-            wanted = {float: "a number", int: "a whole number", str: "text"}.get(kind, kind.__name__)
+            wanted = {float: "a number", int: "a whole number", str: "text"}.get(
+                kind, kind.__name__)
             raise ProvenanceError(f"option '{key}' is {value!r:.40}, not {wanted}")
 
 
