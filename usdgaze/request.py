@@ -47,23 +47,21 @@ class _Basics:
     target: str | None = None
     target_stage: str | None = None
 
+    @classmethod
+    def from_values(cls, values: Any) -> "ShotRequest":
+        """From anything with the fields as attributes (parsed arguments); absent ones keep
+        their defaults."""
+        return cls(**{f.name: getattr(values, f.name) for f in fields(cls)
+                      if hasattr(values, f.name)})
 
-def _from_values(cls, values: Any) -> "ShotRequest":
-    """From anything with the fields as attributes (parsed arguments); absent ones keep
-    their defaults."""
-    return cls(**{f.name: getattr(values, f.name) for f in fields(cls)
-                  if hasattr(values, f.name)})
 
-
-#: What was asked for one shot, as given (unchecked): the basics and one field per option of
-#: :data:`usdgaze.options.OPTIONS` (its name and default); every field has a flag of the same
-#: name (``emotion_timeline`` is ``--emotion-timeline``).
+#: One field per option of :data:`usdgaze.options.OPTIONS` (its name and default) after the
+#: basics: a new option needs no field here.
 ShotRequest = make_dataclass(
     "ShotRequest", [(o.name, Any, field(default=o.default)) for o in OPTIONS],
-    bases=(_Basics,), frozen=True,
-    namespace={"from_values": classmethod(_from_values), "__module__": __name__,
-               "__doc__": "What was asked for one shot, as given (unchecked); every field "
-               "has a flag of the same name (``emotion_timeline`` is ``--emotion-timeline``)."})
+    bases=(_Basics,), frozen=True, namespace={"__module__": __name__})
+ShotRequest.__doc__ = """What was asked for one shot, as given (unchecked); every field has a flag
+of the same name (``emotion_timeline`` is ``--emotion-timeline``)."""
 
 
 def check_request(request: ShotRequest) -> None:
