@@ -193,14 +193,10 @@ class Provenance:
             out[name] = (None if value == "" else value) if name == "initial_state" else value
         return out
 
-    def inputs(self) -> dict[str, Any]:
-        """What the output is a function of, samples and library versions aside, as the
-        dictionary spells it (batch compares these to skip a shot already made)."""
-        return input_values(self.to_dict())
-
 
 def input_values(data: Mapping[str, Any]) -> dict[str, Any]:
-    """The input keys of a recorded dictionary and their values (None where absent)."""
+    """What an output is a function of (samples and library versions aside), as a recorded
+    dictionary says it, None where absent: batch compares these to skip a shot already made."""
     return {k.key: data.get(k.key) for k in KEYS if k.input}
 
 
