@@ -91,8 +91,8 @@ REFUSALS = [
 ]
 
 
-@pytest.mark.parametrize("key, value, says", REFUSALS, ids=[f"{k}={v!r}"[:40] for k, v, _ in
-                                                            REFUSALS])
+@pytest.mark.parametrize("key, value, says", REFUSALS, ids=[
+    f"{k}={'(absent)' if v is _DROP else repr(v)}"[:40] for k, v, _ in REFUSALS])
 def test_a_provenance_with_an_unknown_missing_or_ill_typed_value_is_refused_naming_the_key(
         tmp_path, key, value, says):
     recorded = _layer(tmp_path, "--emotion", "sad")
