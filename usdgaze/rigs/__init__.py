@@ -1,7 +1,8 @@
 """Rig profiles: how the usdgaze:* channels land on a rig (docs/design.md, "Rig profiles").
 
 No pxr here. A profile is a JSON file checked against ``schemas/rig_profile.schema.json``
-and then for what the schema cannot say (mode-specific keys, axes that make a frame). The
+and then for what the schema cannot say (axes that make a frame; each mode's own keys, by
+its module in :mod:`usdgaze.usd.rig_modes`). The
 built-ins are package data (``usdgaze/rigs/builtin/*.json``); any other name is a path.
 """
 
@@ -23,24 +24,6 @@ BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
 MAX_BYTES = 1 << 20
 ROLES = ("blink", "lookUp", "lookDown", "lookIn", "lookOut", "lookLeft", "lookRight", "squint",
          "wide", "upperLidUp", "upperLidDown")
-#: Roles a mode needs for each eye (one of each tuple).
-REQUIRED_ROLES = {
-    "arkit": (("blink",), ("lookUp",), ("lookDown",), ("lookIn", "lookLeft"),
-              ("lookOut", "lookRight")),
-    "metahuman": (("blink",), ("lookUp",), ("lookDown",), ("lookLeft", "lookIn"),
-                  ("lookRight", "lookOut")),
-}
-#: Keys that only some modes read (a key a mode ignores is refused, not silently dropped).
-MODE_KEYS = {
-    "eyes": ("xform", "usdskel"),
-    "skeleton": ("usdskel", "arkit"),
-    "channels": ("usdskel", "arkit", "metahuman"),
-    "saturation_deg": ("arkit", "metahuman"),
-    "curves_prim": ("metahuman",),
-    "neutral": ("default", "xform", "usdskel"),
-    "signs": ("xform", "usdskel", "arkit", "metahuman"),
-    "limits_deg": ("xform", "usdskel", "arkit", "metahuman"),
-}
 DEFAULT_NEUTRAL = {"up": (0.0, 1.0, 0.0), "facing": (0.0, 0.0, 1.0),
                    "eye_forward": (0.0, 0.0, 1.0)}
 DEFAULT_SATURATION = {"up": 30.0, "down": 30.0, "sideways": 35.0}
@@ -128,33 +111,11 @@ def profile_from_dict(data: Any, where: str, source: str = "") -> RigProfile:
     facing = _unit((data.get("neutral") or {}).get("facing", DEFAULT_NEUTRAL["facing"]))
     if abs(sum(a * b for a, b in zip(up, facing))) > 1e-6:
         raise InputError(f"{where}: neutral: 'up' and 'facing' must be perpendicular")
-    if mode in REQUIRED_ROLES:
-        channels = data.get("channels")
-        if channels is None:
-            raise InputError(f"{where}: channels: a {mode} profile names its channels per side")
-        for side in ("left", "right"):
-            have = channels[side]
-            for options in REQUIRED_ROLES[mode]:
-                if not any(role in have for role in options):
-                    raise InputError(f"{where}: channels/{side}: '{options[0]}' is missing")
-            for a, b in (("lookIn", "lookLeft"), ("lookOut", "lookRight"), ("lookIn", "lookRight"),
-                         ("lookOut", "lookLeft")):
-                if a in have and b in have:
-                    raise InputError(f"{where}: channels/{side}: give '{a}' or '{b}', not both")
-        names = [n for side in ("left", "right") for n in channels[side].values()]
-        dup = next((n for n in names if names.count(n) > 1), None)
-        if dup is not None:
-            raise InputError(f"{where}: channels: '{dup}' is used twice")
-    elif mode == "usdskel" and "channels" in data:
-        extra = [r for s in ("left", "right") for r in data["channels"][s]
-                 if r not in ("blink", "upperLidUp", "upperLidDown")]
-        if extra:
-            raise InputError(f"{where}: channels/{extra[0]}: a usdskel profile maps only "
-                             "the lids ('blink', 'upperLidUp', 'upperLidDown') as blend shapes")
-    for key, modes in MODE_KEYS.items():
-        if key in data and mode not in modes:
-            raise InputError(f"{where}: {key}: not used by {mode} profiles (only by "
-                             f"{' / '.join(modes)})")
+    # each mode's module checks its keys; imported here, when a profile is read, because
+    # the modes (usdgaze.usd, pxr) build on this package
+    from usdgaze.usd.rig_modes import check_profile_fields
+
+    check_profile_fields(data, where)
     return RigProfile(data["name"], mode, data, canonical_sha256(data), source)
 
 

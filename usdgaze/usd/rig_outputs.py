@@ -9,9 +9,11 @@ MetaHuman curves). An edit of the latter alone would go unseen, so the composed 
   transformation turns the profile's ``eye_forward`` onto the gaze direction of (yaw, pitch)
   in the parent's frame (decision 008), whatever the ops are;
 * ``usdskel``: the animation's rotation of each eye joint is Fick(yaw, pitch) x its rest;
-* blend-shape weights and curves: the weights of :func:`usdgaze.usd.rigs.eye_weights`.
+* blend-shape weights and curves: the weights of
+  :func:`usdgaze.usd.rig_modes.base.eye_weights`.
 
-A rigged layer read alone holds only overs; it is composed over its recorded asset (found
+Each mode reads back its own outputs (``read_back`` in :mod:`usdgaze.usd.rig_modes`) with
+the helpers here; this module finds the layers, their channels and the stage. A rigged layer read alone holds only overs; it is composed over its recorded asset (found
 as audits find it) and not checked when the asset is not there.
 """
 
@@ -22,10 +24,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
+from pxr import Sdf, Tf, Usd, UsdGeom, Vt
 
 from usdgaze.errors import UsdgazeError
-from usdgaze.rigs import DEFAULT_NEUTRAL, mapping
+from usdgaze.rigs import mapping
 from usdgaze.usd.contract import BLINK, NAMESPACE, PITCH, SIDES, UPPER_LID, YAW
 from usdgaze.usd.reader import time_samples
 
@@ -76,7 +78,7 @@ def _samples(eye) -> dict | None:
     return out
 
 
-def _turned_elsewhere(times, bad, angle, yaw, pitch, tol, prim, attribute,
+def turned_elsewhere(times, bad, angle, yaw, pitch, tol, prim, attribute,
                      what) -> Mismatch:
     """The first sample where ``what`` turns the eye ``angle`` degrees off the channels."""
     k = int(np.argmax(bad))
@@ -86,14 +88,14 @@ def _turned_elsewhere(times, bad, angle, yaw, pitch, tol, prim, attribute,
                     f"{what} elsewhere than usdgaze:yaw / usdgaze:pitch (degrees off)")
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles between rows; ``b`` unit already (gaze directions)."""
     dot = np.einsum("ij,ij->i", a, b) / np.sqrt(np.einsum("ij,ij->i", a, a))
     return np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
 
 
-def _xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
-               layer: Sdf.Layer | None = None, path: str = "") -> Mismatch | None:
+def check_xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
+                    layer: Sdf.Layer | None = None, path: str = "") -> Mismatch | None:
     """``prim`` in a stage, or (``layer``, ``path``) for the default character's own layer."""
     times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
     forward = np.asarray(neutral["eye_forward"], np.float64)
@@ -102,7 +104,7 @@ def _xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
         names = ", ".join(str(t) for t in layer.GetAttributeAtPath(f"{path}.xformOpOrder").default)
     else:
         if layer is not None:
-            prim = _stage_for_layer(layer, None).GetPrimAtPath(path)
+            prim = stage_for_layer(layer, None).GetPrimAtPath(path)
         xf = UsdGeom.Xformable(prim) if prim else None
         if not xf:
             return None
@@ -113,45 +115,12 @@ def _xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
     want = mapping.gaze_directions(signs[0] * yaw, signs[1] * pitch, neutral["up"],
                                    neutral["facing"])
     with np.errstate(invalid="ignore"):
-        angle = _angle_deg(got, want)
+        angle = angle_deg(got, want)
     bad = ~(angle <= tol) & np.isfinite(want).all(axis=1)
     if not bad.any():
         return None
-    return _turned_elsewhere(times, bad, angle, yaw, pitch, tol, path, names,
+    return turned_elsewhere(times, bad, angle, yaw, pitch, tol, path, names,
                              "the eye's xform ops turn it")
-
-
-def _default_lids(stage: Usd.Stage, eye_path: str, side: str, samples: dict, prov: dict,
-                  tol: float) -> list[Mismatch]:
-    """The default character's lids (docs/decisions/025): each lid's rotateX is where
-    :func:`usdgaze.character.lid_margins` puts it from the eye's channels. A layer made
-    before the default character had lids has none: nothing to check."""
-    from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
-    from usdgaze.usd.writer import LID_PRIM_NAMES, ROTATE_X_OP
-
-    times = samples[YAW][0]
-    lid = samples[UPPER_LID][1] if UPPER_LID in samples else None
-    gain, closed = lid_options(prov)
-    margins = dict(zip(("upper", "lower"), lid_margins(samples[PITCH][1], samples[BLINK][1],
-                                                        lid, gain, closed)))
-    head = Sdf.Path(eye_path).GetParentPath()
-    out = []
-    for part, open_deg in (("upper", UPPER_OPEN_DEG), ("lower", LOWER_OPEN_DEG)):
-        prim = stage.GetPrimAtPath(head.AppendChild(LID_PRIM_NAMES[side, part]))
-        attr = prim.GetAttribute(ROTATE_X_OP) if prim else None
-        if not attr or not attr.HasAuthoredValue():
-            continue
-        got = _samples_at(attr, times).reshape(-1)
-        want = open_deg - margins[part]
-        bad = ~(np.abs(got - want) <= tol + 1e-4 * np.abs(want))
-        if bad.any():
-            k = int(np.argmax(bad))
-            out.append(Mismatch(str(prim.GetPath()), ROTATE_X_OP, float(times[k]),
-                                round(float(got[k]), 4),
-                                f"{want[k]:.4g} (from usdgaze:blink {samples[BLINK][1][k]:.4g}"
-                                f" and the pitch, within {tol:g} deg)", int(bad.sum()),
-                                f"the {part} lid is turned elsewhere than the channels put it"))
-    return out
 
 
 def _winning_samples(attr: Usd.Attribute) -> tuple[np.ndarray, list]:
@@ -252,21 +221,21 @@ def _turned_forward(ops, times: np.ndarray, forward: np.ndarray) -> np.ndarray:
     """(n, 3) the eye's forward in its parent's frame at each time. The usual stack (static
     ops around one animated three-axis rotate op, as the writers make it) turns the vector
     axis by axis; any other stack goes through :func:`_linear_parts`."""
-    from usdgaze.usd.rigs import _ROTATE3
+    from usdgaze.usd.rig_modes.base import ROTATE3
 
     animated = [i for i, op in enumerate(ops)
                 if op.GetOpType() != UsdGeom.XformOp.TypeTranslate and op.GetNumTimeSamples()]
-    if len(animated) == 1 and ops[animated[0]].GetOpType() in _ROTATE3 \
+    if len(animated) == 1 and ops[animated[0]].GetOpType() in ROTATE3 \
             and not ops[animated[0]].IsInverseOp():
         k = animated[0]
         op = ops[k]
         v = np.broadcast_to(_static_linear(ops[k + 1:]) @ forward, (times.size, 3))
-        v = _euler_turn(_vec3_at(op.GetAttr(), times), _ROTATE3[op.GetOpType()], v)
+        v = _euler_turn(_vec3_at(op.GetAttr(), times), ROTATE3[op.GetOpType()], v)
         return v @ _static_linear(ops[:k]).T
     return np.einsum("nij,j->ni", _linear_parts(ops, times), forward)
 
 
-def _samples_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
+def samples_at(attr: Usd.Attribute, times: np.ndarray) -> np.ndarray:
     """Values of a time-sampled attribute at ``times`` (stage time codes) as one array
     (n, ...): from the winning layer's samples in one call where its times map one to one
     onto the stage's, else asked of USD per time. Arrays (joint rotations, weights) come
@@ -286,7 +255,7 @@ def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
     time: op1 @ op2 @ ... as the order lists them. Static ops are evaluated once and an
     animated three-axis rotate op from its values in one pass (per-sample
     GetLocalTransformation costs more than the rest of a validation)."""
-    from usdgaze.usd.rigs import _ROTATE3
+    from usdgaze.usd.rig_modes.base import ROTATE3
 
     n = times.size
     lin = np.broadcast_to(np.eye(3), (n, 3, 3))
@@ -297,17 +266,17 @@ def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
         if op.GetNumTimeSamples() == 0:
             m = np.array(op.GetOpTransform(Usd.TimeCode.Default()), np.float64)[:3, :3].T
             lin = lin @ m
-        elif kind in _ROTATE3 and not op.IsInverseOp():
+        elif kind in ROTATE3 and not op.IsInverseOp():
             lin = lin @ mapping.matrices_from_euler(_vec3_at(op.GetAttr(), times),
-                                                    _ROTATE3[kind])
+                                                    ROTATE3[kind])
         else:  # rare: an animated scale, orient or matrix
             lin = lin @ np.array([np.array(op.GetOpTransform(float(t)))[:3, :3].T
                                   for t in times], np.float64)
     return lin
 
 
-def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
-    from usdgaze.usd.rigs import eye_weights
+def check_weights(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
+    from usdgaze.usd.rig_modes.base import eye_weights
 
     closed = (prov.get("options") or {}).get("lidClosedDeg")
     closed = float(closed) if isinstance(closed, (int, float)) else 50.0
@@ -328,72 +297,6 @@ def _weights_check(side, samples, profile, prov, weights_at, where, attribute) -
     return None
 
 
-def _curves(stage, root, profile):
-    prim = stage.GetPrimAtPath(root.AppendChild(profile.curves_prim))
-
-    def at(name, times):
-        attr = prim.GetAttribute(name) if prim else None
-        if not attr or not attr.HasAuthoredValue():
-            return None
-        return _samples_at(attr, times)
-    return at, str(prim.GetPath()) if prim else str(root)
-
-
-def _skel(stage, root: Sdf.Path, rig: dict, profile, eyes_samples, prov, tol) -> list[Mismatch]:
-    from usdgaze.usd.rigs import ANIM_NAME
-
-    anim_prim = stage.GetPrimAtPath(root.AppendChild(ANIM_NAME))
-    anim = UsdSkel.Animation(anim_prim)
-    if not anim:
-        return []
-    out = []
-    skel = next((UsdSkel.Skeleton(p) for p in Usd.PrimRange(stage.GetPrimAtPath(root),
-                                                            Usd.TraverseInstanceProxies())
-                 if p.IsA(UsdSkel.Skeleton) and anim_prim.GetPath() in
-                 UsdSkel.BindingAPI(p).GetAnimationSourceRel().GetTargets()), None)
-    joints = [str(j) for j in (anim.GetJointsAttr().Get() or [])]
-    shapes = [str(n) for n in (anim.GetBlendShapesAttr().Get() or [])]
-    if skel is None:
-        return [Mismatch(str(anim_prim.GetPath()), "skel:animationSource", float("nan"), None,
-                         f"a Skeleton under {root} bound to {anim_prim.GetPath()}", 1,
-                         "no Skeleton plays usdgaze's eye animation")]
-    skel_joints = [str(j) for j in (skel.GetJointsAttr().Get() or [])]
-    rest = skel.GetRestTransformsAttr().Get()
-    neutral = {k: profile.neutral(k) for k in ("up", "facing")}
-    eyes = rig.get("eyes") if isinstance(rig.get("eyes"), dict) else {}
-    for side, samples in eyes_samples.items():
-        times, yaw, pitch = samples[YAW][0], samples[YAW][1], samples[PITCH][1]
-        joint = eyes.get(side)
-        if joint in joints and joint in skel_joints and rest is not None:
-            i = joints.index(joint)
-            _, q, _ = UsdSkel.DecomposeTransform(rest[skel_joints.index(joint)])
-            rest_m = mapping.quat_to_matrices(np.array([[*q.GetImaginary(), q.GetReal()]]))[0]
-            quats = _samples_at(anim.GetRotationsAttr(), times)[:, i, :]  # x y z w
-            fick = mapping.quat_to_matrices(quats) @ np.linalg.inv(rest_m)
-            facing = np.asarray(neutral["facing"], np.float64)
-            got = fick @ (facing / np.linalg.norm(facing))
-            want = mapping.gaze_directions(profile.sign("yaw") * yaw,
-                                           profile.sign("pitch") * pitch, neutral["up"],
-                                           neutral["facing"])
-            with np.errstate(invalid="ignore"):
-                angle = _angle_deg(got, want)
-            bad = ~(angle <= tol)
-            if bad.any():
-                out.append(_turned_elsewhere(times, bad, angle, yaw, pitch, tol,
-                                             str(anim_prim.GetPath()), f"rotations[{joint}]",
-                                             f"the {side} eye joint's rotation turns it"))
-        if shapes:
-            table = _samples_at(anim.GetBlendShapeWeightsAttr(), times)  # (n, shapes)
-
-            def at(name, times, table=table):
-                return table[:, shapes.index(name)] if name in shapes else None
-            found = _weights_check(side, samples, profile, prov, at, str(anim_prim.GetPath()),
-                                   lambda n: f"blendShapeWeights[{n}]")
-            if found is not None:
-                out.append(found)
-    return out
-
-
 def check(data, tolerance_deg: float) -> list[Mismatch]:
     """Every rig output of ``data`` (a GazeData) that disagrees with its channels.
 
@@ -410,6 +313,9 @@ def check(data, tolerance_deg: float) -> list[Mismatch]:
 
 def _check(data, tolerance_deg: float) -> list[Mismatch]:
     from usdgaze.usd.composed import path_map
+    # the modes read back with this module's helpers, so they are imported when used
+    from usdgaze.usd.rig_modes import rig_mode
+    from usdgaze.usd.rig_modes.base import ReadBack
 
     if data.mode == "stage":
         stage = data.stage
@@ -432,23 +338,17 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
         if not samples:
             continue
         rig = prov.get("rig") if isinstance(prov.get("rig"), dict) else None
-        mode = str(rig.get("mode")) if rig else "default"
+        mode = rig_mode(str(rig.get("mode")) if rig else "default")
         profile = _profile(prov) if rig else None
-        if rig and profile is None:
-            continue  # the profile is not found: nothing to map the channels with
-        if stage is None and mode == "default":  # the layer is the whole character
-            alone = _stage_for_layer(layer, None)
-            for side, s in samples.items():
-                found = _xform_eye(None, s, DEFAULT_NEUTRAL, (1.0, 1.0), tolerance_deg,
-                                   layer=layer, path=by_side[side].path)
-                if found is not None:
-                    out.append(found)
-                if alone is not None:
-                    out += _default_lids(alone, by_side[side].path, side, s, prov,
-                                         tolerance_deg)
-            continue
+        if mode is None or (rig and profile is None):
+            continue  # a mode or profile this usdgaze lacks: nothing to map the channels with
+        paths = {side: e.path for side, e in by_side.items()}
         if stage is None:
-            stage = _stage_for_layer(layer, rig)
+            found = mode.read_alone(layer, samples, paths, prov, tolerance_deg)
+            if found is not None:  # the layer is the whole character
+                out += found
+                continue
+            stage = stage_for_layer(layer, rig)
             if stage is None:
                 continue
         mapping_fn = (path_map(data.eyes, layer_path) if data.mode == "stage"
@@ -456,34 +356,15 @@ def _check(data, tolerance_deg: float) -> list[Mismatch]:
         if mapping_fn is None:
             continue
         root = mapping_fn(Sdf.Path(f"/{layer.defaultPrim}")) if layer.defaultPrim else None
-        tol = tolerance_deg
-        if mode in ("default", "xform"):
-            neutral = DEFAULT_NEUTRAL if profile is None else {
-                k: profile.neutral(k) for k in ("up", "facing", "eye_forward")}
-            signs = (1.0, 1.0) if profile is None else (profile.sign("yaw"), profile.sign("pitch"))
-            for side, s in samples.items():
-                path = by_side[side].path if mode == "default" else \
-                    str(mapping_fn(Sdf.Path(str((rig.get("eyes") or {}).get(side, "")))))
-                prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
-                found = _xform_eye(prim, s, neutral, signs, tol) if prim else None
-                if found is not None:
-                    out.append(found)
-                if prim and mode == "default":
-                    out += _default_lids(stage, path, side, s, prov, tol)
-        elif mode in ("usdskel", "arkit") and root is not None:
-            out += _skel(stage, root, rig, profile, samples, prov, tol)
-        elif mode == "metahuman" and root is not None:
-            at, where = _curves(stage, root, profile)
-            for side, s in samples.items():
-                found = _weights_check(side, s, profile, prov, at, where, lambda n: n)
-                if found is not None:
-                    out.append(found)
+        recorded = rig.get("eyes") if rig and isinstance(rig.get("eyes"), dict) else {}
+        out += mode.read_back(ReadBack(stage, root, profile, samples, paths, recorded, prov,
+                                       tolerance_deg, mapping_fn))
         if data.mode == "layer":
             stage = None
     return out
 
 
-def _stage_for_layer(layer: Sdf.Layer, rig: dict | None) -> Usd.Stage | None:
+def stage_for_layer(layer: Sdf.Layer, rig: dict | None) -> Usd.Stage | None:
     """The layer as it plays: alone (the default character), or over its recorded asset."""
     import usdgaze.usd.schema  # noqa: F401 - GazeAPI known before the stage composes
 
@@ -518,15 +399,18 @@ def _dropped_ops(data) -> list[Mismatch]:
     that appended its op) and no longer lists the ops the weaker layers (the asset) order:
     an asset edited after generation whose new ops the gaze layer's copy of the order
     silently drops, or an op it orders that the asset no longer has."""
+    from usdgaze.usd.rig_modes import rig_mode  # as in _check
+
     if data.mode == "stage":
         stages = [(data.stage, set(data.gaze_layers))]
     else:
         prov = data.provenance if isinstance(data.provenance, dict) else None
         rig = prov.get("rig") if prov and isinstance(prov.get("rig"), dict) else None
-        if rig is None or rig.get("mode") != "xform":
+        mode = rig_mode(str(rig.get("mode"))) if rig is not None else None
+        if mode is None or not mode.orders_ops:
             return []
         layer = Sdf.Layer.FindOrOpen(data.source)
-        stage = _stage_for_layer(layer, rig)
+        stage = stage_for_layer(layer, rig)
         stages = [(stage, {layer.realPath})] if stage is not None else []
     out = []
     for stage, gaze_layers in stages:

@@ -26,7 +26,7 @@ from pxr import Sdf, Usd, UsdGeom
 from usdgaze.errors import UsageError
 from usdgaze.rigs import mapping
 from usdgaze.synth.reference import ReferenceTrack, interpolate
-from usdgaze.usd.opening import MAX_ASSET_BYTES, open_stage, open_stage_sha256
+from usdgaze.usd.opening import open_stage_sha256
 
 DEFAULT_MPU = 0.01  # the default character is in centimetres
 DEFAULT_EYE_HEIGHT_CM, DEFAULT_EYE_DEPTH_CM = 2.5, 7.6  # usdgaze.usd.writer.EYE_CENTRES_CM
@@ -167,59 +167,6 @@ def prepare_target(target: str | None, target_stage: str | os.PathLike | None,
                          "SHOT.usd (or --asset)")
     prim = _prim(stage, str(target), stage_path)
     look = LookAtTarget(str(prim.GetPath()), stage_path, digest, source, stage)
-    if rig_target is not None:
-        look.head = _rig_head(rig_target, stage, source)
+    if rig_target is not None:  # the rig's mode knows where its head is
+        look.head = rig_target.rig.head(rig_target, stage, source)
     return look
-
-
-def _skel_head(rig_target, target_stage: Usd.Stage, source: str) -> HeadFrame:
-    """usdskel: head space is the eye joints' parent joint at rest (the Skeleton has no
-    animation of its own: decision 008), carried by the Skeleton prim's world transform."""
-    from pxr import UsdSkel
-
-    left, right = (rig_target.eyes[s] for s in ("left", "right"))
-    head = left.rsplit("/", 1)[0] if "/" in left else ""
-    if (right.rsplit("/", 1)[0] if "/" in right else "") != head or not head:
-        raise UsageError(f"--target: the eye joints {left} and {right} need one parent joint "
-                         "(the head) to aim from")
-    profile = rig_target.profile
-    composes = bool(target_stage.GetPrimAtPath(rig_target.skeleton))
-    if source == "target-stage" and composes:
-        stage, where = target_stage, "target-stage"
-    else:
-        stage, where = open_stage(rig_target.asset, "asset", MAX_ASSET_BYTES), "asset"
-    skel = UsdSkel.Skeleton(stage.GetPrimAtPath(rig_target.skeleton))
-    joints = [str(j) for j in skel.GetJointsAttr().Get()]
-    if head not in joints:
-        raise UsageError(f"--target: the head joint {head} is not in {rig_target.skeleton}'s "
-                         "joints")
-    rest = skel.GetRestTransformsAttr().Get()
-    skel_space = UsdSkel.ConcatJointTransforms(UsdSkel.Topology(joints), rest)
-    mats = np.array([np.array(skel_space[joints.index(j)]) for j in (head, left, right)])
-    return HeadFrame(stage, head, (left, right), profile.neutral("up"),
-                     profile.neutral("facing"), where, rig_target.skeleton, mats)
-
-
-def _rig_head(rig_target, target_stage: Usd.Stage, source: str) -> HeadFrame:
-    mode = rig_target.profile.mode
-    if mode == "usdskel":
-        return _skel_head(rig_target, target_stage, source)
-    if mode != "xform":
-        raise UsageError(f"--target: the {mode} rig has no eye prims or joints to aim from; "
-                         "look-at targets work with the default character and the xform and "
-                         "usdskel rigs")
-    left, right = (rig_target.eyes[s] for s in ("left", "right"))
-    head = Sdf.Path(left).GetParentPath()
-    if Sdf.Path(right).GetParentPath() != head:
-        raise UsageError(f"--target: the eyes {left} and {right} have different parents; "
-                         "look-at targets need both eyes under one head prim")
-    profile = rig_target.profile
-    frame = HeadFrame(None, str(head), (left, right), profile.neutral("up"),
-                      profile.neutral("facing"))
-    composes = all(target_stage.GetPrimAtPath(p) for p in (str(head), left, right))
-    if source == "target-stage" and composes:
-        frame.stage, frame.source = target_stage, "target-stage"
-    else:
-        frame.stage = open_stage(rig_target.asset, "asset", MAX_ASSET_BYTES)
-        frame.source = "asset"
-    return frame
