@@ -2,8 +2,8 @@
 
 No pxr here. A profile is a JSON file checked against ``schemas/rig_profile.schema.json``
 and then for what the schema cannot say (axes that make a frame; each mode's own keys, by
-its module in :mod:`usdgaze.usd.rig_modes`). The
-built-ins are package data (``usdgaze/rigs/builtin/*.json``); any other name is a path.
+its module in :mod:`usdgaze.usd.rig_modes`). The built-ins are package data
+(``usdgaze/rigs/builtin/*.json``); any other name is a path.
 """
 
 from __future__ import annotations

@@ -13,8 +13,9 @@ MetaHuman curves). An edit of the latter alone would go unseen, so the composed 
   :func:`usdgaze.usd.rig_modes.base.eye_weights`.
 
 Each mode reads back its own outputs (``read_back`` in :mod:`usdgaze.usd.rig_modes`) with
-the helpers here; this module finds the layers, their channels and the stage. A rigged layer read alone holds only overs; it is composed over its recorded asset (found
-as audits find it) and not checked when the asset is not there.
+the helpers here; this module finds the layers, their channels and the stage. A rigged
+layer read alone holds only overs; it is composed over its recorded asset (found as audits
+find it) and not checked when the asset is not there.
 """
 
 from __future__ import annotations
@@ -120,7 +121,7 @@ def check_xform_eye(prim: Usd.Prim | None, samples: dict, neutral, signs, tol,
     if not bad.any():
         return None
     return turned_elsewhere(times, bad, angle, yaw, pitch, tol, path, names,
-                             "the eye's xform ops turn it")
+                            "the eye's xform ops turn it")
 
 
 def _winning_samples(attr: Usd.Attribute) -> tuple[np.ndarray, list]:

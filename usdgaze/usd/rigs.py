@@ -3,11 +3,11 @@
 :func:`prepare_rig` opens the asset and checks everything the profile needs before any
 synthesis; the profile's mode (:mod:`usdgaze.usd.rig_modes`: eye prims and their xform
 ops, the Skeleton, joints, blend shapes) finds what it drives, and the :class:`RigTarget`
-it returns builds the layer: the channels here, the rig data by the mode. The layer does not sublayer the asset
-(docs/decisions/008): it holds ``over`` specs at the asset's own paths, so it composes over
-the asset as a stronger sublayer, or referenced together with it under the same default
-prim. Its only ``def`` specs are prims of its own: ``usdgaze_L`` / ``usdgaze_R`` channel
-scopes, a ``usdgaze_EyeAnim`` SkelAnimation, a curves Scope.
+it returns builds the layer: the channels here, the rig data by the mode. The layer does
+not sublayer the asset (docs/decisions/008): it holds ``over`` specs at the asset's own
+paths, so it composes over the asset as a stronger sublayer, or referenced together with it
+under the same default prim. Its only ``def`` specs are prims of its own: ``usdgaze_L`` /
+``usdgaze_R`` channel scopes, a ``usdgaze_EyeAnim`` SkelAnimation, a curves Scope.
 
 Writes go through Sdf inside one ``Sdf.ChangeBlock``, time samples through
 ``map(layer.SetTimeSample, ...)`` as in :mod:`usdgaze.usd.writer`.

@@ -4,14 +4,21 @@ curve (``eyeLookUpL`` ...), so an importer maps them 1:1 (decision 008)."""
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from pxr import Sdf
 
 from usdgaze.usd.contract import SIDES, YAW
-from usdgaze.usd.rig_modes.base import (ReadBack, RigMode, RigState, check_channels,
-                                        eye_weights, set_samples)
+from usdgaze.usd.rig_modes.base import (
+    ReadBack,
+    RigMode,
+    RigState,
+    check_channels,
+    eye_weights,
+    set_samples,
+)
 from usdgaze.usd.rig_outputs import Mismatch, check_weights, samples_at
 
 #: the roles a metahuman profile names for each eye (one of each tuple)

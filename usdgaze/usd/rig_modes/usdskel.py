@@ -10,8 +10,9 @@ usdgaze channels go on the usdgaze_L / usdgaze_R scopes. The ``arkit`` mode
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from pxr import Sdf, Usd, UsdSkel, Vt
@@ -20,11 +21,19 @@ from usdgaze.errors import InputError, UsageError
 from usdgaze.rigs import RigProfile, mapping
 from usdgaze.usd.contract import PITCH, SIDES, YAW
 from usdgaze.usd.opening import MAX_ASSET_BYTES, open_stage
-from usdgaze.usd.rig_modes.base import (ANIM_NAME, ReadBack, RigMode, RigState, abs_path,
-                                        eye_weights, set_samples, signed_angles, uniform,
-                                        varying)
-from usdgaze.usd.rig_outputs import (Mismatch, angle_deg, check_weights, samples_at,
-                                     turned_elsewhere)
+from usdgaze.usd.rig_modes.base import (
+    ANIM_NAME,
+    ReadBack,
+    RigMode,
+    RigState,
+    abs_path,
+    eye_weights,
+    set_samples,
+    signed_angles,
+    uniform,
+    varying,
+)
+from usdgaze.usd.rig_outputs import Mismatch, angle_deg, check_weights, samples_at, turned_elsewhere
 from usdgaze.usd.target import HeadFrame
 
 #: the roles a usdskel profile may map to blend shapes (the lids)

@@ -8,8 +8,9 @@ two eyes have different parents.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
@@ -18,8 +19,16 @@ from usdgaze.errors import UsageError
 from usdgaze.rigs import DEFAULT_NEUTRAL, RigProfile, mapping
 from usdgaze.usd.contract import SIDES
 from usdgaze.usd.opening import MAX_ASSET_BYTES, open_stage
-from usdgaze.usd.rig_modes.base import (GAZE_OP, ROTATE3, ReadBack, RigMode, RigState,
-                                        abs_path, set_samples, signed_angles)
+from usdgaze.usd.rig_modes.base import (
+    GAZE_OP,
+    ROTATE3,
+    ReadBack,
+    RigMode,
+    RigState,
+    abs_path,
+    set_samples,
+    signed_angles,
+)
 from usdgaze.usd.rig_outputs import Mismatch, check_xform_eye
 from usdgaze.usd.target import HeadFrame
 from usdgaze.usd.writer import vec3_values
