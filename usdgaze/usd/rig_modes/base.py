@@ -22,7 +22,7 @@ from usdgaze.errors import InputError, UsageError
 from usdgaze.rigs import RigProfile, mapping
 from usdgaze.usd.contract import BLINK, PITCH, SIDES, UPPER_LID, YAW
 
-if TYPE_CHECKING:  # the target and readback modules are the modes' callers' too
+if TYPE_CHECKING:  # for annotations only: these modules import the modes
     from usdgaze.usd.rig_outputs import Mismatch
     from usdgaze.usd.rigs import RigTarget
     from usdgaze.usd.target import HeadFrame
