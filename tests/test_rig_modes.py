@@ -134,6 +134,32 @@ def test_no_state_is_kept_as_a_private_attribute_read_back_with_a_default():
     assert found == []
 
 
+def test_a_rig_target_holds_what_modes_share_and_the_state_its_mode_prepared(tmp_path):
+    from dataclasses import fields
+
+    from tests.rig_assets import skel_asset
+    from usdgaze.usd.rig_modes.metahuman import CurvesState
+    from usdgaze.usd.rig_modes.usdskel import SkelState
+    from usdgaze.usd.rig_modes.xform import XformState
+    from usdgaze.usd.rigs import RigTarget, prepare_rig
+
+    assert [f.name for f in fields(RigTarget)] == [
+        "profile", "asset", "asset_sha256", "root", "up_axis", "meters_per_unit", "existing",
+        "rig"]
+    xform, skel = xform_asset(tmp_path / "x.usda"), skel_asset(tmp_path / "s.usda")
+    target = prepare_rig(xform, "xform")
+    assert type(target.rig) is XformState and target.rig.channels_on_eyes
+    assert target.eyes == {"left": "/Alice/Head/Eye_L", "right": "/Alice/Head/Eye_R"}
+    target = prepare_rig(skel, "usdskel")
+    assert type(target.rig) is SkelState and target.rig.skeleton.endswith("Skel")
+    assert target.eyes == {"left": "Root/Head/Eye_L", "right": "Root/Head/Eye_R"}
+    target = prepare_rig(skel, "arkit")
+    assert type(target.rig) is SkelState and target.eyes == {}
+    assert len(target.rig.blend_shapes) == 14
+    target = prepare_rig(skel, "metahuman")
+    assert type(target.rig) is CurvesState and target.eyes == {}
+
+
 # -- a mode is one module and a registry entry -------------------------------------------------
 
 
