@@ -72,9 +72,10 @@ def check_request(request: ShotRequest) -> None:
     if request.output is not None:
         rig_file = request.rig if request.rig and os.path.isfile(request.rig) else None
         check_writes([("-o", request.output)],
-                     [("the --asset file", request.asset),
-                      ("the --target-stage file", request.target_stage),
-                      ("the --model file", request.model), ("the --rig profile", rig_file)])
+                     [(f"the {ref('asset')} file", request.asset),
+                      (f"the {ref('target_stage')} file", request.target_stage),
+                      (f"the {ref('model')} file", request.model),
+                      (f"the {ref('rig')} profile", rig_file)])
     if request.base is not None and request.base not in BUILTIN_NAMES:
         raise UsageError(f"unknown model '{request.base}'; built-in models are: "
                          f"{', '.join(BUILTIN_NAMES)}", field="base")

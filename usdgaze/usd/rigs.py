@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from usdgaze.errors import UsageError
+from usdgaze.errors import UsageError, ref
 from usdgaze.provenance import RigRecord, recorded_option
 from usdgaze.rigs import RigProfile, load_profile
 from usdgaze.usd.contract import SIDES
@@ -109,8 +109,8 @@ def _root_prim(stage: Usd.Stage, asset: str) -> Usd.Prim:
     roots = [p for p in stage.GetPseudoRoot().GetChildren() if p.IsDefined()]
     if len(roots) == 1:
         return roots[0]
-    raise UsageError(f"--asset: {asset} has no defaultPrim and {len(roots)} root prims; set "
-                     "its defaultPrim to the character's root")
+    raise UsageError(f"{asset} has no defaultPrim and {len(roots)} root prims; set "
+                     "its defaultPrim to the character's root", field="asset")
 
 
 def prepare_rig(asset: str | os.PathLike | None, rig: str | os.PathLike | RigProfile,
@@ -121,14 +121,15 @@ def prepare_rig(asset: str | os.PathLike | None, rig: str | os.PathLike | RigPro
     mode = rig_mode(profile.mode)
     mode.check_request(profile, asset)
     if asset is None or str(asset) == "":
-        raise UsageError(f"--rig {profile.name}: give the character asset with --asset")
+        raise UsageError(f"{ref('rig')} {profile.name}: give the character asset with "
+                         f"{ref('asset')}")
     if eyes is not None:
         eyes = tuple(str(e) for e in eyes)
         if len(eyes) != 2 or not all(eyes):
-            raise UsageError("--eyes: give two eyes, LEFT,RIGHT (the subject's left first)")
+            raise UsageError("give two eyes, LEFT,RIGHT (the subject's left first)", field="eyes")
         if not mode.takes_eyes:
-            raise UsageError(f"--eyes: the {profile.mode} rig drives blend shapes or curves, "
-                             "not eye prims")
+            raise UsageError(f"the {profile.mode} rig drives blend shapes or curves, "
+                             "not eye prims", field="eyes")
     stage, digest = open_stage_sha256(asset, "asset")
     root = _root_prim(stage, str(asset))
     up = UsdGeom.GetStageUpAxis(stage) if stage.HasAuthoredMetadata("upAxis") else "Y"
@@ -141,12 +142,13 @@ def prepare_rig(asset: str | os.PathLike | None, rig: str | os.PathLike | RigPro
                                           profile.curves_prim)]
     taken = next((p for p in own if p in existing), None)
     if taken is not None:
-        raise UsageError(f"--asset: {asset} already has a prim {taken}, which usdgaze writes "
-                         "(is a gaze layer already composed into the asset?)")
+        raise UsageError(f"{asset} already has a prim {taken}, which usdgaze writes "
+                         "(is a gaze layer already composed into the asset?)", field="asset")
     eye_names = eyes or profile.eyes
     if mode.takes_eyes and eye_names is None:
-        raise UsageError(f"--rig {profile.name}: the profile names no eyes; give --eyes LEFT,RIGHT")
-    what = "--eyes" if eyes else f"rig profile {profile.label} eyes"
+        raise UsageError(f"{ref('rig')} {profile.name}: the profile names no eyes; give "
+                         f"{ref('eyes')} LEFT,RIGHT")
+    what = ref("eyes") if eyes else f"rig profile {profile.label} eyes"
     target.rig = mode.prepare(stage, root, target, eye_names, what)
     return target
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from usdgaze.errors import UsageError
+from usdgaze.errors import UsageError, ref
 from usdgaze.provenance import TargetRecord
 from usdgaze.rigs import mapping
 from usdgaze.synth.reference import ReferenceTrack, interpolate
@@ -41,19 +41,19 @@ def _stage_info(stage: Usd.Stage) -> tuple[str, float, float]:
 
 def _prim(stage: Usd.Stage, text: str, where: str) -> Usd.Prim:
     if not text or not Sdf.Path.IsValidPathString(text):
-        raise UsageError(f"--target: '{text}' is not a prim path")
+        raise UsageError(f"'{text}' is not a prim path", field="target")
     path = Sdf.Path(text)
     if not path.IsAbsolutePath():
         root = stage.GetDefaultPrim()
         if not root:
-            raise UsageError(f"--target: '{text}' is relative and {where} has no defaultPrim; "
-                             "give an absolute prim path")
+            raise UsageError(f"'{text}' is relative and {where} has no defaultPrim; "
+                             "give an absolute prim path", field="target")
         path = path.MakeAbsolutePath(root.GetPath())
     if not path.IsPrimPath():
-        raise UsageError(f"--target: '{text}' is not a prim path")
+        raise UsageError(f"'{text}' is not a prim path", field="target")
     prim = stage.GetPrimAtPath(path)
     if not prim or not prim.IsValid() or not prim.IsActive():
-        raise UsageError(f"--target: prim {path} is not in {where}")
+        raise UsageError(f"prim {path} is not in {where}", field="target")
     return prim
 
 
@@ -131,9 +131,9 @@ class LookAtTarget:
         head_m, eyes, head_mpu, head_up = self.head.positions(frames, fps,
                                                               spec.options.interocular_mm)
         if up != head_up:
-            raise UsageError(f"--target: {self.stage_path} is {up}-up but the character is "
+            raise UsageError(f"{self.stage_path} is {up}-up but the character is "
                              f"{head_up}-up; give the target in a stage with the character's "
-                             "up axis")
+                             "up axis", field="target")
         world = target[:, 3, :].copy()
         world[:, :3] *= mpu / head_mpu  # into the head stage's units
         point = np.einsum("nj,nji->ni", world, np.linalg.inv(head_m))[:, :3]
@@ -154,7 +154,8 @@ def prepare_target(target: str | None, target_stage: str | os.PathLike | None,
     for no stage or a missing prim, ReadError (exit 4) for an unreadable stage."""
     if target is None:
         if target_stage is not None:
-            raise UsageError("--target-stage: give the look-at prim with --target PRIM")
+            raise UsageError(f"give the look-at prim with {ref('target')} PRIM",
+                             field="target_stage")
         return None
     if target_stage is not None:
         stage, digest = open_stage_sha256(target_stage, "stage")
@@ -163,8 +164,8 @@ def prepare_target(target: str | None, target_stage: str | os.PathLike | None,
         stage, digest = open_stage_sha256(asset, "asset")
         stage_path, source = str(asset), "asset"
     else:
-        raise UsageError(f"--target {target}: give the stage it is in with --target-stage "
-                         "SHOT.usd (or --asset)")
+        raise UsageError(f"{ref('target')} {target}: give the stage it is in with "
+                         f"{ref('target_stage')} SHOT.usd (or {ref('asset')})")
     prim = _prim(stage, str(target), stage_path)
     look = LookAtTarget(str(prim.GetPath()), stage_path, digest, source, stage)
     if rig_target is not None:  # the rig's mode knows where its head is

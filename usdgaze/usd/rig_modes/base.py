@@ -54,9 +54,9 @@ class RigState:
 
     def head(self, target: RigTarget, target_stage: Usd.Stage, source: str) -> HeadFrame:
         """Where a look-at target is aimed from (:mod:`usdgaze.usd.target`)."""
-        raise UsageError(f"--target: the {self.profile.mode} rig has no eye prims or joints to "
+        raise UsageError(f"the {self.profile.mode} rig has no eye prims or joints to "
                          "aim from; look-at targets work with the default character and the "
-                         "xform and usdskel rigs")
+                         "xform and usdskel rigs", field="target")
 
 
 @dataclass

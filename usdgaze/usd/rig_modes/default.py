@@ -8,7 +8,7 @@ import numpy as np
 from pxr import Sdf, Usd
 
 from usdgaze.character import LOWER_OPEN_DEG, UPPER_OPEN_DEG, lid_margins, lid_options
-from usdgaze.errors import UsageError
+from usdgaze.errors import UsageError, ref
 from usdgaze.rigs import DEFAULT_NEUTRAL
 from usdgaze.usd.contract import BLINK, PITCH, UPPER_LID, YAW
 from usdgaze.usd.rig_modes.base import ReadBack, RigMode
@@ -23,10 +23,12 @@ class DefaultMode(RigMode):
 
     def check_request(self, profile, asset) -> None:
         if asset is None:
-            raise UsageError(f"--rig {profile.name}: a profile of mode 'default' is the built-in "
-                             "character; use --rig default (or omit --rig)")
-        raise UsageError("--rig default is the self-contained default character; it takes no "
-                         "--asset (give --rig xform, usdskel, arkit, metahuman or a profile file)")
+            raise UsageError(f"{ref('rig')} {profile.name}: a profile of mode 'default' is the "
+                             f"built-in character; use {ref('rig')} default (or omit "
+                             f"{ref('rig')})")
+        raise UsageError(f"{ref('rig')} default is the self-contained default character; it "
+                         f"takes no {ref('asset')} (give {ref('rig')} xform, usdskel, arkit, "
+                         "metahuman or a profile file)")
 
     def read_alone(self, layer: Sdf.Layer, samples: dict[str, dict], paths: dict[str, str],
                    provenance: dict, tolerance_deg: float) -> list[Mismatch]:

@@ -101,8 +101,8 @@ class SkelState(RigState):
         left, right = (self.eyes[s] for s in ("left", "right"))
         head = left.rsplit("/", 1)[0] if "/" in left else ""
         if (right.rsplit("/", 1)[0] if "/" in right else "") != head or not head:
-            raise UsageError(f"--target: the eye joints {left} and {right} need one parent "
-                             "joint (the head) to aim from")
+            raise UsageError(f"the eye joints {left} and {right} need one parent "
+                             "joint (the head) to aim from", field="target")
         profile = self.profile
         composes = bool(target_stage.GetPrimAtPath(self.skeleton))
         if source == "target-stage" and composes:
@@ -112,8 +112,8 @@ class SkelState(RigState):
         skel = UsdSkel.Skeleton(stage.GetPrimAtPath(self.skeleton))
         joints = [str(j) for j in skel.GetJointsAttr().Get()]
         if head not in joints:
-            raise UsageError(f"--target: the head joint {head} is not in {self.skeleton}'s "
-                             "joints")
+            raise UsageError(f"the head joint {head} is not in {self.skeleton}'s "
+                             "joints", field="target")
         rest = skel.GetRestTransformsAttr().Get()
         skel_space = UsdSkel.ConcatJointTransforms(UsdSkel.Topology(joints), rest)
         mats = np.array([np.array(skel_space[joints.index(j)]) for j in (head, left, right)])
@@ -199,11 +199,11 @@ def _skeleton(stage, root, target) -> UsdSkel.Skeleton:
         return skel
     skels = [UsdSkel.Skeleton(p) for p in Usd.PrimRange(root) if p.IsA(UsdSkel.Skeleton)]
     if not skels:
-        raise UsageError(f"--asset: {target.asset} has no Skeleton under {root.GetPath()} "
-                         f"(the {profile.mode} rig needs one)")
+        raise UsageError(f"{target.asset} has no Skeleton under {root.GetPath()} "
+                         f"(the {profile.mode} rig needs one)", field="asset")
     if len(skels) > 1:
-        raise UsageError(f"--asset: {target.asset} has {len(skels)} Skeletons; name one in "
-                         "the rig profile's 'skeleton'")
+        raise UsageError(f"{target.asset} has {len(skels)} Skeletons; name one in "
+                         "the rig profile's 'skeleton'", field="asset")
     return skels[0]
 
 

@@ -83,8 +83,8 @@ class XformState(RigState):
         left, right = (self.eyes[s] for s in ("left", "right"))
         head = Sdf.Path(left).GetParentPath()
         if Sdf.Path(right).GetParentPath() != head:
-            raise UsageError(f"--target: the eyes {left} and {right} have different parents; "
-                             "look-at targets need both eyes under one head prim")
+            raise UsageError(f"the eyes {left} and {right} have different parents; "
+                             "look-at targets need both eyes under one head prim", field="target")
         profile = self.profile
         frame = HeadFrame(None, str(head), (left, right), profile.neutral("up"),
                           profile.neutral("facing"))
