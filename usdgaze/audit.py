@@ -444,6 +444,24 @@ def audit_layer(path: str | os.PathLike, model_dirs: list = ()) -> AuditResult:
     return result
 
 
+def _regenerate_and_compare(data, file_eyes, spec, rig: dict | None) -> AuditResult:
+    """The shot regenerated from its spec, compared with what the layer holds: channels,
+    then the default character's rotate ops and lids, or what the rig reads."""
+    if rig is not None and "asset" in rig:  # the channels, then what the rig reads
+        return _compare_rigged(data.source, file_eyes, spec, rig)
+    from usdgaze.generate import generate_layer, shot_channels
+    from usdgaze.shot import synthesize_shot
+
+    curves = synthesize_shot(spec) if rig is None else generate_layer(spec, **rig)[1]
+    regenerated = shot_channels(curves)
+    result = compare(file_eyes, regenerated)
+    if result.ok and data.mode == "layer":  # then the rotate ops that turn its eyes
+        result = _compare_default_rotations(data, regenerated, result)
+    if result.ok and data.mode == "layer":  # and the lids over them
+        result = _compare_default_lids(data, regenerated, result)
+    return result
+
+
 def _audit_data(data, model_dirs: list = ()) -> AuditResult:
     """The audit of one gaze layer's data (or of a stage carrying its provenance)."""
     from usdgaze.usd.gaze_data import hashed_channels
@@ -493,19 +511,7 @@ def _audit_data(data, model_dirs: list = ()) -> AuditResult:
                                recorded_version=made_by)
         rig = {**(rig or {}), **target}
     try:
-        if rig is None or "asset" not in rig:  # the default character
-            from usdgaze.generate import generate_layer, shot_channels
-            from usdgaze.shot import synthesize_shot
-
-            curves = synthesize_shot(spec) if rig is None else generate_layer(spec, **rig)[1]
-            regenerated = shot_channels(curves)
-            result = compare(file_eyes, regenerated)
-            if result.ok and data.mode == "layer":  # then the rotate ops that turn its eyes
-                result = _compare_default_rotations(data, regenerated, result)
-            if result.ok and data.mode == "layer":  # and the lids over them
-                result = _compare_default_lids(data, regenerated, result)
-        else:  # the channels, then what the rig reads
-            result = _compare_rigged(data.source, file_eyes, spec, rig)
+        result = _regenerate_and_compare(data, file_eyes, spec, rig)
     except ReadError:
         raise  # an asset or stage that cannot be read: exit 4, as for the layer itself
     except UsdgazeError as exc:  # a recorded option generate would refuse (--min-blinks ...)

@@ -185,52 +185,84 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     path = Path(path)
     if geometry is None:
         raise InputError(f"{path}: Tobii gaze points are display pixels; give {GEOMETRY_FLAGS}")
-    text = read_text(path)
-    reader = csv.reader(io.StringIO(text), delimiter="\t")
+    reader = csv.reader(io.StringIO(read_text(path)), delimiter="\t")
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
         raise InputError(f"{path}: empty file") from None
-    if sum(map(len, header)) + len(header) - 1 > MAX_LINE_CHARS:
-        raise InputError(f"{path}: line 1: longer than {MAX_LINE_CHARS} characters")
-    time_col = next((i for i, h in enumerate(header) if _TOBII_TIME.match(h)), None)
-    if time_col is None:
-        raise InputError(f"{path}: line 1: no 'Recording timestamp' column; not a Tobii Pro Lab export")
-    unit = _TOBII_TIME.match(header[time_col]).group("unit") or "ms"
-    scale = {"ms": 1e-3, "μs": 1e-6, "us": 1e-6, "µs": 1e-6, "s": 1.0}.get(unit)
-    if scale is None:
-        raise InputError(f"{path}: line 1: unknown time unit '{unit}'")
-
-    def col(prefix: str) -> int | None:
-        return next((i for i, h in enumerate(header) if h.startswith(prefix)), None)
-
-    sides = {"left": (col("Gaze point left X"), col("Gaze point left Y"), col("Validity left")),
-             "right": (col("Gaze point right X"), col("Gaze point right Y"), col("Validity right"))}
-    combined = (col("Gaze point X"), col("Gaze point Y"))
-    pupil_cols = {"left": col("Pupil diameter left"), "right": col("Pupil diameter right")}
-    sensor = col("Sensor")
-    use = [s for s in ("left", "right") if None not in sides[s][:2]] if eye == "average" else [eye]
-    if eye != "average" and None in sides[eye][:2]:
-        raise InputError(f"{path}: line 1: no 'Gaze point {eye} X/Y' columns for {ref('eye')} "
-                         f"{eye}")
-    if eye == "average" and None not in combined:
-        use = []
-    if eye == "average" and not use and None in combined:
-        raise InputError(f"{path}: line 1: no 'Gaze point X/Y' columns")
-
+    cols = _TobiiColumns(path, header, eye)
     t, xs, ys, valid, pupils = [], [], [], [], []
-    needed = 1 + max(i for i in (time_col, sensor, *combined, *sides["left"], *sides["right"])
-                     if i is not None)
     for k, row in enumerate(reader, start=2):
+        sample = cols.sample(row, k)
+        if sample is None:
+            continue
+        stamp, x, y, size = sample
+        t.append(stamp)
+        xs.append(x)
+        ys.append(y)
+        pupils.append(size)
+        valid.append(math.isfinite(x) and math.isfinite(y) and (x, y) != (0.0, 0.0))
+    t = np.asarray(t)
+    if t.size:
+        t = t - t[0]
+    no_infinity(path, {"Gaze point X": xs, "Gaze point Y": ys}, None)
+    dx, dy = geometry.degrees(np.asarray(xs), np.asarray(ys))
+    return finish(str(path), "tobii", t, dx, dy, valid, first_line=None,
+                  pupil=pupils if any(p == p for p in pupils) else None)
+
+
+class _TobiiColumns:
+    """Where a Tobii export's header puts time, gaze, validity, pupil and sensor, and one row
+    read through it."""
+
+    def __init__(self, path: Path, header: list[str], eye: str) -> None:
+        self.path, self.header = path, header
+        if sum(map(len, header)) + len(header) - 1 > MAX_LINE_CHARS:
+            raise InputError(f"{path}: line 1: longer than {MAX_LINE_CHARS} characters")
+        self.time = next((i for i, h in enumerate(header) if _TOBII_TIME.match(h)), None)
+        if self.time is None:
+            raise InputError(f"{path}: line 1: no 'Recording timestamp' column; not a Tobii "
+                             "Pro Lab export")
+        unit = _TOBII_TIME.match(header[self.time]).group("unit") or "ms"
+        self.scale = {"ms": 1e-3, "μs": 1e-6, "us": 1e-6, "µs": 1e-6, "s": 1.0}.get(unit)
+        if self.scale is None:
+            raise InputError(f"{path}: line 1: unknown time unit '{unit}'")
+        col = self._col
+        self.sides = {s: (col(f"Gaze point {s} X"), col(f"Gaze point {s} Y"),
+                          col(f"Validity {s}")) for s in ("left", "right")}
+        self.combined = (col("Gaze point X"), col("Gaze point Y"))
+        self.pupil = {s: col(f"Pupil diameter {s}") for s in ("left", "right")}
+        self.sensor = col("Sensor")
+        if eye != "average" and None in self.sides[eye][:2]:
+            raise InputError(f"{path}: line 1: no 'Gaze point {eye} X/Y' columns for "
+                             f"{ref('eye')} {eye}")
+        if eye != "average":
+            self.use = [eye]
+        elif None not in self.combined:
+            self.use = []
+        else:
+            self.use = [s for s in ("left", "right") if None not in self.sides[s][:2]]
+            if not self.use:
+                raise InputError(f"{path}: line 1: no 'Gaze point X/Y' columns")
+        self.needed = 1 + max(i for i in (self.time, self.sensor, *self.combined,
+                                          *self.sides["left"], *self.sides["right"])
+                              if i is not None)
+
+    def _col(self, prefix: str) -> int | None:
+        return next((i for i, h in enumerate(self.header) if h.startswith(prefix)), None)
+
+    def sample(self, row: list[str], k: int) -> tuple[float, float, float, float] | None:
+        """(time s, x px, y px, pupil) of line ``k``; None for a row of another sensor."""
+        path = self.path
         if row and sum(map(len, row)) + len(row) - 1 > MAX_LINE_CHARS:
             raise InputError(f"{path}: line {k}: longer than {MAX_LINE_CHARS} characters")
-        if row and len(row) < needed:
-            raise InputError(f"{path}: line {k}: {len(row)} fields, expected {len(header)}")
-        if not row or (sensor is not None and len(row) > sensor and row[sensor]
-                       and row[sensor] != "Eye Tracker"):
-            continue
+        if row and len(row) < self.needed:
+            raise InputError(f"{path}: line {k}: {len(row)} fields, expected {len(self.header)}")
+        if not row or (self.sensor is not None and len(row) > self.sensor and row[self.sensor]
+                       and row[self.sensor] != "Eye Tracker"):
+            return None
         try:
-            stamp = float(row[time_col])
+            stamp = float(row[self.time])
         except (ValueError, IndexError):
             raise InputError(f"{path}: line {k}: Recording timestamp is not a number") from None
 
@@ -240,31 +272,21 @@ def read_tobii_tsv(path: str | os.PathLike, geometry: ScreenGeometry | None,
             try:
                 return float(row[i].replace(",", "."))
             except ValueError:
-                raise InputError(f"{path}: line {k}: '{header[i]}' is not a number") from None
+                raise InputError(f"{path}: line {k}: '{self.header[i]}' is not a number") \
+                    from None
 
-        if use:
-            px = [(num(sides[s][0]), num(sides[s][1]),
-                   sides[s][2] is None or row[sides[s][2]].strip() == "Valid") for s in use]
+        if self.use:
+            px = [(num(self.sides[s][0]), num(self.sides[s][1]), self.sides[s][2] is None
+                   or row[self.sides[s][2]].strip() == "Valid") for s in self.use]
             ok = [(a, b) for a, b, v in px if v and math.isfinite(a) and math.isfinite(b)]
             x = sum(a for a, _ in ok) / len(ok) if ok else math.nan
             y = sum(b for _, b in ok) / len(ok) if ok else math.nan
         else:
-            x, y = num(combined[0]), num(combined[1])
-        sizes = [num(pupil_cols[s]) for s in (use or ("left", "right"))
-                 if pupil_cols[s] is not None]
+            x, y = num(self.combined[0]), num(self.combined[1])
+        sizes = [num(self.pupil[s]) for s in (self.use or ("left", "right"))
+                 if self.pupil[s] is not None]
         sizes = [v for v in sizes if math.isfinite(v) and v > 0]
-        t.append(stamp * scale)
-        xs.append(x)
-        ys.append(y)
-        pupils.append(sum(sizes) / len(sizes) if sizes else math.nan)
-        valid.append(math.isfinite(x) and math.isfinite(y) and (x, y) != (0.0, 0.0))
-    t = np.asarray(t)
-    if t.size:
-        t = t - t[0]
-    no_infinity(path, {"Gaze point X": xs, "Gaze point Y": ys}, None)
-    dx, dy = geometry.degrees(np.asarray(xs), np.asarray(ys))
-    return finish(str(path), "tobii", t, dx, dy, valid, first_line=None,
-                  pupil=pupils if any(p == p for p in pupils) else None)
+        return stamp * self.scale, x, y, (sum(sizes) / len(sizes) if sizes else math.nan)
 
 
 # --- EyeLink ASC --------------------------------------------------------------------------------

@@ -287,43 +287,7 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
     if not (math.isfinite(alpha) and alpha > 0):
         raise InputError("smoothing must be a positive number", field="alpha")
     segments = [list(s) for s in segments]
-    n_states = len(STATES)
-    first = np.zeros(n_states)
-    marginal = np.zeros(n_states)
-    counts = np.zeros((n_states, n_states))
-    runs: dict[tuple[str, str], list[list[tuple[float, float]]]] = {
-        (state, el): [] for state, names in ELEMENTS.items() for el in names}
-    censored: dict[tuple[str, str], list[float]] = {key: [] for key in runs}
-    for seg in segments:
-        if not seg:
-            continue
-        # Blinks bridged inside one gaze sequence count for the blink chains only.
-        states = [s for s, v in seg if v.get("chain", 1.0)]
-        if not states:
-            continue
-        first[states[0]] += 1
-        for s in states:
-            marginal[s] += 1
-        for a, b in zip(states, states[1:]):
-            if a != b:
-                counts[a, b] += 1
-        last = len(seg) - 1
-        for state_i, state in enumerate(STATES):
-            occurrences = [(k, v) for k, (s, v) in enumerate(seg) if s == state_i]
-            for el in ELEMENTS[state]:
-                # The first and last sequence of a segment are cut by its ends: their
-                # durations are lower bounds (right-censored; by time reversal the first
-                # one too), which enter the Kaplan-Meier masses but not the class chain.
-                vals = []
-                for k, o in occurrences:
-                    if el not in o or not math.isfinite(o[el]):
-                        continue
-                    if el == "duration_s" and k == last:
-                        censored[(state, el)].append(o[el])
-                    else:
-                        vals.append((o[el], 1.0))
-                if vals:
-                    runs[(state, el)].append(vals)
+    first, marginal, counts, runs, censored = _tally(segments)
     cut_intervals = [float(v) for v in blink_interval_censored if math.isfinite(v) and v > 0]
     if cut_intervals and runs[("blink", "duration_s")]:
         censored[("blink", "interval_s")] += cut_intervals
@@ -357,3 +321,52 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
                         elements=elements, node_s=node_s, threshold_deg=threshold_deg,
                         description=description, provenance=provenance)
     return model, Counts(len(segments), n_seq, counts)
+
+
+def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict, dict]:
+    """What the segments hold: first states, sequences per state, transitions, and per
+    (state, element) the runs of values and the censored (cut) durations."""
+    n_states = len(STATES)
+    first = np.zeros(n_states)
+    marginal = np.zeros(n_states)
+    counts = np.zeros((n_states, n_states))
+    runs: dict[tuple[str, str], list[list[tuple[float, float]]]] = {
+        (state, el): [] for state, names in ELEMENTS.items() for el in names}
+    censored: dict[tuple[str, str], list[float]] = {key: [] for key in runs}
+    for seg in segments:
+        if not seg:
+            continue
+        # Blinks bridged inside one gaze sequence count for the blink chains only.
+        states = [s for s, v in seg if v.get("chain", 1.0)]
+        if not states:
+            continue
+        first[states[0]] += 1
+        for s in states:
+            marginal[s] += 1
+        for a, b in zip(states, states[1:]):
+            if a != b:
+                counts[a, b] += 1
+        _element_runs(seg, runs, censored)
+    return first, marginal, counts, runs, censored
+
+
+def _element_runs(seg: list, runs: dict, censored: dict) -> None:
+    """One segment's element values into ``runs``; the last sequence's duration into
+    ``censored``."""
+    last = len(seg) - 1
+    for state_i, state in enumerate(STATES):
+        occurrences = [(k, v) for k, (s, v) in enumerate(seg) if s == state_i]
+        for el in ELEMENTS[state]:
+            # The first and last sequence of a segment are cut by its ends: their
+            # durations are lower bounds (right-censored; by time reversal the first
+            # one too), which enter the Kaplan-Meier masses but not the class chain.
+            vals = []
+            for k, o in occurrences:
+                if el not in o or not math.isfinite(o[el]):
+                    continue
+                if el == "duration_s" and k == last:
+                    censored[(state, el)].append(o[el])
+                else:
+                    vals.append((o[el], 1.0))
+            if vals:
+                runs[(state, el)].append(vals)

@@ -310,11 +310,29 @@ def build(recipe: Recipe) -> MarkovModel:
     p_fb = blink_rate_hz * mean_f / (1.0 + blink_rate_hz * mean_f)
     transitions = _state_matrix(p_sb, p_fb, 1.0 - share)
 
+    elements = _elements(recipe, aversion, fixation_duration, interval)
+    # Recordings start in a state in proportion to the time spent in it; blinks are brief.
+    blink_share = min(0.05, blink_rate_hz * BLINK_DURATION_MEDIAN_S)
+    initial = np.array([(1 - share) * (1 - blink_share), share * (1 - blink_share), blink_share])
+    return MarkovModel(
+        name=recipe.name,
+        emotion=recipe.emotion,
+        description=recipe.description,
+        initial=initial,
+        transitions=transitions,
+        elements=elements,
+        provenance=_provenance(recipe, share),
+    )
+
+
+def _elements(recipe: Recipe, aversion: ElementChain, fixation_duration: ElementChain,
+              interval: ElementChain) -> dict[str, dict[str, ElementChain]]:
+    """The element chains of a recipe's model, with the durations and intervals solved."""
     directions = np.asarray(DIRECTION_PERCENT) * np.asarray(recipe.direction_weights)
     directions /= directions.sum()
     blink_duration = lognormal_masses(BLINK_DURATION_EDGES, BLINK_DURATION_MEDIAN_S,
                                       BLINK_DURATION_SIGMA)
-    elements = {
+    return {
         "saccade": {
             "magnitude_deg": _chain(
                 SACCADE_MAGNITUDE_EDGES, "linear",
@@ -334,30 +352,23 @@ def build(recipe: Recipe) -> MarkovModel:
             "interval_s": interval,
         },
     }
-    # Recordings start in a state in proportion to the time spent in it; blinks are brief.
-    blink_share = min(0.05, blink_rate_hz * BLINK_DURATION_MEDIAN_S)
-    initial = np.array([(1 - share) * (1 - blink_share), share * (1 - blink_share), blink_share])
-    return MarkovModel(
-        name=recipe.name,
-        emotion=recipe.emotion,
-        description=recipe.description,
-        initial=initial,
-        transitions=transitions,
-        elements=elements,
-        provenance={
-            "source": "literature",
-            "built_by": "python -m usdgaze.model.literature",
-            "fitted_on": "none: published statistics (docs/method.md sec. 5)",
-            "emotion_labelled_data": False,
-            "notes": list(recipe.notes),
-            "references": sorted(REFERENCES.values()),
-            "targets": {
-                "mutual_gaze_share": round(share, 4),
-                "blinks_per_min": round(recipe.blinks_per_min, 4),
-                "aversion_median_s": recipe.aversion_median_s,
-            },
+
+
+def _provenance(recipe: Recipe, share: float) -> dict:
+    """What a literature model records of how it was made."""
+    return {
+        "source": "literature",
+        "built_by": "python -m usdgaze.model.literature",
+        "fitted_on": "none: published statistics (docs/method.md sec. 5)",
+        "emotion_labelled_data": False,
+        "notes": list(recipe.notes),
+        "references": sorted(REFERENCES.values()),
+        "targets": {
+            "mutual_gaze_share": round(share, 4),
+            "blinks_per_min": round(recipe.blinks_per_min, 4),
+            "aversion_median_s": recipe.aversion_median_s,
         },
-    )
+    }
 
 
 def _state_matrix(p_sb: float, p_fb: float, p_bs: float) -> np.ndarray:
