@@ -27,16 +27,22 @@ import sys
 STATE_CHOICES = ("saccade", "fixation", "blink")
 
 
-def _seed(text: str) -> int:
-    from usdgaze.errors import UsageError
+def _whole(flag: str):
+    """The parser of a whole-number flag, naming that flag when the text is no number."""
+    def parse(text: str) -> int:
+        from usdgaze.errors import UsageError
 
-    try:
-        if not (text.strip().lstrip("+-").isdigit() and text.isascii()):
-            raise ValueError
-        value = int(text, 10)
-    except ValueError:
-        raise UsageError(f"--seed: '{text}' is not a whole number") from None
-    return value
+        try:
+            if not (text.strip().lstrip("+-").isdigit() and text.isascii()):
+                raise ValueError
+            value = int(text, 10)
+        except ValueError:
+            raise UsageError(f"{flag}: '{text}' is not a whole number") from None
+        return value
+    return parse
+
+
+_seed = _whole("--seed")
 
 
 def _eyes(text: str) -> tuple[str, str]:
@@ -88,7 +94,7 @@ def register(sub) -> None:
     add_options(emotion, "emotion")
     emotion.add_argument("--base", default=None, metavar="MODEL",
                          help="the model intensity 0 means (built-in name; default neutral)")
-    emotion.add_argument("--individuality-seed", type=_seed, default=None, metavar="N",
+    emotion.add_argument("--individuality-seed", type=_whole("--individuality-seed"), default=None, metavar="N",
                          help="which person --individuality makes of the character (default "
                          "0); another seed, another manner, the same from shot to shot")
     add_options(p.add_argument_group("stylisation"), "style")
@@ -103,7 +109,7 @@ def add_options(parser, group: str) -> None:
     for option in OPTIONS:
         if option.group != group:
             continue
-        kind = {float: _number(option.flag), int: _seed}.get(option.type)
+        kind = {float: _number(option.flag), int: _whole(option.flag)}.get(option.type)
         extra = {"choices": option.choices} if option.choices else {}
         if option.metavar:
             extra["metavar"] = option.metavar
