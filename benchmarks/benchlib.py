@@ -17,6 +17,15 @@ import time
 from pathlib import Path
 
 
+# Every child runs from bytecode, as an installed package does (pip compiles a wheel's
+# modules at install): a shell with PYTHONDONTWRITEBYTECODE set (this machine's) would make
+# each usdgaze process compile its ~100 modules again, 40-50 ms no user pays. The cache goes
+# to a folder of its own, never into the source tree; the first round fills it.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+os.environ.setdefault("PYTHONPYCACHEPREFIX", os.path.join(
+    os.environ.get("TMPDIR", "/tmp"), f"usdgaze-bench-pycache-{os.getuid()}"))
+
+
 def usdgaze_script() -> str:
     return str(Path(sysconfig.get_path("scripts")) / "usdgaze")
 
