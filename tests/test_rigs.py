@@ -97,6 +97,25 @@ def test_a_bad_profile_file_exits_2_naming_file_and_key(tmp_path, capsys, edit, 
     assert not (tmp_path / "out.usda").exists()
 
 
+@pytest.mark.parametrize("edit, key", [
+    ({"neutral": {"up": [0, 1, 0], "facing": [0, 1, 0]}}, "neutral"),  # a parallel frame
+    ({"channels": {"left": {"blink": "eyeBlinkLeft"}, "right": {"blink": "eyeBlinkRight"}}},
+     "channels"),  # read only by blend-shape modes
+])
+def test_validate_refuses_a_profile_generate_would_refuse(tmp_path, capsys, edit, key):
+    """The schema alone lets these through; the mode's own checks do not, in either command."""
+    data = dict(load_builtin_rig("xform").data, name="studio")
+    data.update(edit)
+    path = tmp_path / "studio_rig.json"
+    path.write_text(json.dumps(data))
+    code, err = fails(capsys, "generate", *FRAMES, "--asset", xform_asset(tmp_path / "a.usda"),
+                      "--rig", path, "-o", tmp_path / "out.usda")
+    assert code == 2 and key in err
+    assert main(["validate", str(path)]) == 3
+    out = capsys.readouterr().out
+    assert "RIG" in out and key in out, out
+
+
 def test_profiles_load_by_name_or_path(tmp_path):
     path = tmp_path / "mine.json"
     path.write_text(json.dumps(dict(load_builtin_rig("usdskel").data, name="mine")))

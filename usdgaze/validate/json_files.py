@@ -71,7 +71,23 @@ def validate_json_file(path: Path) -> tuple[str, list[Finding]]:
             model_from_dict(data)
         except ModelError as exc:
             findings.append(Finding(ERROR, "MODEL", str(exc)))
+    if kind == "usdgaze-rig-profile" and not findings:
+        findings += _profile_findings(data, path)
     return kind, findings
+
+
+def _profile_findings(data: dict, path: Path) -> list[Finding]:
+    """What ``generate --rig`` checks of a profile beyond its schema (its mode's own keys, a
+    zero axis ...), as a finding: a profile that validates is one generate takes."""
+    from usdgaze.errors import InputError
+    from usdgaze.rigs import profile_from_dict
+
+    try:
+        profile_from_dict(data, str(path), str(path))
+    except InputError as exc:
+        message, prefix = str(exc), f"{path}: "
+        return [Finding(ERROR, "RIG", message.removeprefix(prefix), attribute=path.name)]
+    return []
 
 
 MANIFEST_SUFFIXES = (".yaml", ".yml", ".csv")
