@@ -122,8 +122,13 @@ def test_hops_inside_a_sequence_are_resolvable_and_leave_their_fixations_their_t
         r = max(s.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if s.state == FIXATION else s.magnitude_deg
         f = s.fixations
         for j in range(1, len(f)):
-            chord = 2 * r * abs(np.sin(np.radians(f[j][1] - f[j - 1][1]) / 2))
+            # a fixation's own distance (an aversion hopping outward and back) or the sequence's
+            r0, r1 = (f[k][2] if len(f[k]) > 2 else r for k in (j - 1, j))
+            da = np.radians(f[j][1] - f[j - 1][1])
+            chord = np.sqrt(max(r0 * r0 + r1 * r1 - 2 * r0 * r1 * np.cos(da), 0.0))
             assert chord >= MIN_HOP_DEG - 1e-9  # (an aversion's angles are re-centred alike)
+            if len(f[j]) > 2:
+                assert s.state == SACCADE and f[j][2] > r
             # each window holds the hop into it, and what is left is a fixation's time
             end = f[j + 1][0] if j + 1 < len(f) else s.t_end
             own.append(end - f[j][0] - max(0.03, float(saccade_duration_s(chord))))
@@ -174,3 +179,21 @@ def test_the_fitted_durations_are_the_real_lists_median():
     # the 0.14-0.24 s classes hold most starts, as the real median (178 ms) says
     lo, hi = talking.class_of(0.141), talking.class_of(0.239)
     assert talking.initial[lo:hi + 1].sum() > 0.4
+
+
+@pytest.mark.parametrize("magnitude", [2.02, 2.06, 2.3])
+def test_a_long_aversion_just_outside_the_threshold_still_hops(magnitude):
+    # 0.2.0 held such an aversion as one point for its whole length (no hop along a circle
+    # that close to the threshold resolves): the outsider's I-VT saw fixations of 5-9 s
+    from usdgaze.synth.timeline import MIN_HOP_DEG, _LevelWalker, inner_fixations
+
+    model = load_builtin("talking")
+    walkers = {(g, n): _LevelWalker(g, n, Streams(3, "sh", "C"))
+               for g, names in CHAINS.items() for n in names}
+    fixations = inner_fixations(SACCADE, 10.0, 18.0, magnitude, 250.0, model, walkers)
+    starts = np.array([f[0] for f in fixations] + [18.0])
+    assert len(fixations) >= 8 and np.diff(starts).max() < 2.5
+    points = [(f[2] if len(f) > 2 else magnitude, np.radians(f[1])) for f in fixations]
+    xy = np.array([(r * np.cos(a), r * np.sin(a)) for r, a in points])
+    assert np.all(np.hypot(*np.diff(xy, axis=0).T) >= MIN_HOP_DEG - 1e-9)
+    assert np.all(np.hypot(*xy.T) >= magnitude - 1e-9)

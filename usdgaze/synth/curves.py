@@ -244,19 +244,22 @@ class Motion:
 
     # -- construction ---------------------------------------------------------------------
 
-    def _resting_point(self, seq, threshold_deg: float,
-                       direction_deg: float | None = None) -> tuple[float, float]:
-        x, y = self._model_resting_point(seq, threshold_deg, direction_deg)
+    def _resting_point(self, seq, threshold_deg: float, direction_deg: float | None = None,
+                       *radius_deg: float) -> tuple[float, float]:
+        x, y = self._model_resting_point(seq, threshold_deg, direction_deg, *radius_deg)
         s = self.options.saccade_scale
         return (x * s, y * s)
 
-    def _model_resting_point(self, seq, threshold_deg: float,
-                             direction_deg: float | None = None) -> tuple[float, float]:
+    def _model_resting_point(self, seq, threshold_deg: float, direction_deg: float | None = None,
+                             *radius_deg: float) -> tuple[float, float]:
         if direction_deg is None:
             direction_deg = seq.direction_deg
         if seq.state == SACCADE:
+            # an aversion's fixation rests at the sequence's distance, or its own (one
+            # hopping outward, :func:`usdgaze.synth.timeline.inner_fixations`)
+            r = radius_deg[0] if radius_deg else seq.magnitude_deg
             a = math.radians(direction_deg)
-            return (seq.magnitude_deg * math.cos(a), seq.magnitude_deg * math.sin(a))
+            return (r * math.cos(a), r * math.sin(a))
         # A fixation's sampled magnitude is its RMS distance from the reference: the resting
         # point sits where drift and microsaccades on top make up that RMS, and far enough
         # inside the threshold that the micro-movement never crosses it.
@@ -284,7 +287,7 @@ class Motion:
             # one resting point per sequence (version-1 models), or its fixations
             windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
                        if not seq.fixations else
-                       [(t0, self._resting_point(seq, threshold_deg, a)) for t0, a in seq.fixations])
+                       [(t0, self._resting_point(seq, threshold_deg, a, *r)) for t0, a, *r in seq.fixations])
             for w, (start, rest) in enumerate(windows):
                 end = windows[w + 1][0] if w + 1 < len(windows) else seq.t_end
                 if position is None:

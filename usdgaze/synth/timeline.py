@@ -49,8 +49,9 @@ class GazeSequence:
     direction_deg: float
     classes: dict[str, int] = field(default_factory=dict)
     #: fixations inside the sequence (a version-2 model): (start s, direction deg) of each,
-    #: the first at ``t_start``; empty: one resting point (a version-1 model)
-    fixations: tuple[tuple[float, float], ...] = ()
+    #: the first at ``t_start``; empty: one resting point (a version-1 model); a third
+    #: element is that fixation's own distance from the partner (an aversion hopping out)
+    fixations: tuple[tuple[float, ...], ...] = ()
 
     @property
     def offset_deg(self) -> tuple[float, float]:
@@ -89,7 +90,7 @@ HOP_S = 0.03
 #: a sequence's last fixation is at least this long, or the one before it runs on instead
 MIN_LAST_FIXATION_S = 0.06
 #: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart
-MIN_HOP_DEG = 0.8
+MIN_HOP_DEG = 1.0
 HOP_REDRAWS = 4
 #: the straight hop between two fixations of an aversion keeps its midpoint this far out
 #: (times the threshold): the hold radius an aversion keeps once landed (curves)
@@ -99,7 +100,7 @@ CHORD_CLEARANCE = 1.01
 MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
-MIN_MUTUAL_RADIUS_DEG = 0.45
+MIN_MUTUAL_RADIUS_DEG = 0.55
 
 
 class _ElementWalker:
@@ -155,7 +156,7 @@ def _reflected(angle: float, bound: float) -> float:
 def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: float,
                     direction_deg: float, model: MarkovModel, walkers: dict,
                     previous: tuple[float, float] | None = None,
-                    ) -> tuple[tuple[float, float], ...]:
+                    ) -> tuple[tuple[float, ...], ...]:
     """The fixations of one sequence: (start, direction) each, durations and directions from
     the model's fixation-level chains; every fixation keeps the sequence's distance from
     the partner (its magnitude), so the paper's sequence statistics hold.
@@ -165,68 +166,119 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
     circle around the partner by the arc chain, and the walk is centred (duration-weighted)
     on the sequence's own direction, so the sequence keeps the direction its chain chose.
     A hop a fixation filter would not resolve (below :data:`MIN_HOP_DEG`) is drawn again
-    (up to :data:`HOP_REDRAWS` times), then turned to the smallest resolvable hop; only an
-    aversion too close to the threshold for any resolvable hop runs on. Each hop takes its
-    main-sequence duration from the window of the fixation it lands in (``previous``: where
-    the gaze was before the sequence, offset from the partner; the saccade into it)."""
-    mutual = state == FIXATION
-    group = "mutual" if mutual else "aversion"
-    durations = walkers[(group, "duration_s")]
-    values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
-    durations.current = values.current = None
-    threshold = model.threshold_deg
-    if mutual:
-        radius = max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
-        angle = values.next(model)[1]
-    else:
-        radius = magnitude_deg
-        angle = 0.0
-        # the straight hop between two points of the circle keeps clear of the threshold
-        max_turn = 2.0 * math.degrees(math.acos(min(1.0, CHORD_CLEARANCE * threshold / radius)))
-    # the smallest turn along the circle that makes a resolvable hop
-    min_turn = 2.0 * math.degrees(math.asin(min(1.0, MIN_HOP_DEG / (2.0 * radius))))
-    from usdgaze.synth.curves import saccade_duration_s
-
-    def hop_s(amplitude_deg: float) -> float:
-        # the time a hop takes from its fixation's window: its main-sequence duration
-        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
-
-    # Draw fixations (own durations) and the hops into them until they fill the sequence,
-    # then fit them to it: the drawn ones scaled to fill it exactly, with or without the
-    # last (whichever needs the smaller change), so no fixation is cut short by the
-    # sequence's end (a cut one would be a residual time, shorter than any real one).
+    (up to :data:`HOP_REDRAWS` times), then turned to the smallest resolvable hop. An
+    aversion too close to the threshold for any resolvable hop along its circle hops
+    outward and back instead (:data:`MIN_HOP_DEG` further out, a third element: that
+    fixation's own distance), so no aversion is one frozen point. Each hop takes its
+    main-sequence duration from the window of the fixation it lands in (``previous``:
+    where the gaze was before the sequence, offset from the partner; the saccade into it)."""
+    walk = _FixationWalk(state == FIXATION, magnitude_deg, model, walkers)
     window = t_end - t_start
     hops = [HOP_S]  # the saccade into the sequence takes the first window's start
     if previous is not None:
-        a = math.radians(direction_deg if not mutual else angle)
-        hops[0] = hop_s(math.hypot(radius * math.cos(a) - previous[0],
-                                   radius * math.sin(a) - previous[1]))
-    owns, angles = [durations.next(model)[1]], [angle]
+        a = math.radians(direction_deg if not walk.mutual else walk.angle)
+        hops[0] = walk.hop_s(math.hypot(walk.radius * math.cos(a) - previous[0],
+                                        walk.radius * math.sin(a) - previous[1]))
+    owns, points = [walk.duration()], [(walk.angle, walk.radius)]
     limit = 1 + int(window / MIN_LAST_FIXATION_S)
     while sum(hops) + sum(owns) < window and len(owns) < limit:
+        point = walk.next_point()
+        if point is None:  # nothing resolvable: the fixation runs on
+            owns[-1] += HOP_S + walk.duration()
+            continue
+        hops.append(walk.hop_s(walk.chord(points[-1], point)))
+        owns.append(walk.duration())
+        points.append(point)
+    starts = _fitted_starts(t_start, window, hops, owns)
+    angles = [a for a, _ in points[:len(starts)]]
+    if not walk.mutual:
+        w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
+        centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
+        angles = [direction_deg + a - centre for a in angles]
+    return tuple((float(t0), float(a % 360.0)) + ((float(r),) if r != walk.radius else ())
+                 for t0, a, (_, r) in zip(starts, angles, points))
+
+
+class _FixationWalk:
+    """Where the fixations of one sequence rest: the fixation-level chains' draws, kept
+    resolvable (see :func:`inner_fixations`)."""
+
+    def __init__(self, mutual: bool, magnitude_deg: float, model: MarkovModel,
+                 walkers: dict) -> None:
+        self.mutual, self.model = mutual, model
+        group = "mutual" if mutual else "aversion"
+        self._durations = walkers[(group, "duration_s")]
+        self._values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
+        self._durations.current = self._values.current = None
+        threshold = model.threshold_deg
+        if mutual:
+            self.radius = max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
+            self.angle = self._values.next(model)[1]
+            self.max_turn = 360.0
+        else:
+            self.radius, self.angle = magnitude_deg, 0.0
+            # the straight hop between two points of the circle keeps clear of the threshold
+            self.max_turn = 2.0 * math.degrees(math.acos(min(
+                1.0, CHORD_CLEARANCE * threshold / self.radius)))
+        # the smallest turn along the circle that makes a resolvable hop
+        self.min_turn = 2.0 * math.degrees(math.asin(min(1.0, MIN_HOP_DEG / (2.0 * self.radius))))
+        self._out = False  # an aversion hopping outward and back: now further out
+
+    def duration(self) -> float:
+        return self._durations.next(self.model)[1]
+
+    @staticmethod
+    def hop_s(amplitude_deg: float) -> float:
+        """The time a hop takes from its fixation's window: its main-sequence duration."""
+        from usdgaze.synth.curves import saccade_duration_s
+
+        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
+
+    @staticmethod
+    def chord(a: tuple[float, float], b: tuple[float, float]) -> float:
+        """The straight distance between two (angle deg, radius deg) points."""
+        (a1, r1), (a2, r2) = a, b
+        return math.sqrt(max(r1 * r1 + r2 * r2 - 2.0 * r1 * r2 * math.cos(math.radians(a2 - a1)), 0.0))
+
+    def _turned(self, step: float) -> float:
+        if self.mutual:
+            return step
+        turn = max(-self.max_turn, min(self.max_turn, math.degrees(step / self.radius)))
+        return _reflected(self.angle + turn, MAX_WANDER_DEG)
+
+    def next_point(self) -> tuple[float, float] | None:
+        """The next fixation's (angle, radius), or None when no resolvable hop exists."""
+        here = (self.angle, self.radius + (MIN_HOP_DEG if self._out else 0.0))
+        if not self.mutual and self.min_turn > self.max_turn:
+            # too close to the threshold to hop along the circle: outward and back
+            new = self._turned(self._values.next(self.model)[1])
+            self._out = not self._out
+            self.angle = new
+            return (new, self.radius + (MIN_HOP_DEG if self._out else 0.0))
         for _ in range(HOP_REDRAWS):
-            step = values.next(model)[1]
-            new = step if mutual else _reflected(angle + max(-max_turn, min(max_turn, math.degrees(
-                step / radius))), MAX_WANDER_DEG)
-            if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) >= MIN_HOP_DEG:
+            new = self._turned(self._values.next(self.model)[1])
+            if self.chord(here, (new, self.radius)) >= MIN_HOP_DEG:
                 break
         else:
             # no draw resolvable: the last one pushed out to the smallest resolvable turn
             # (the same side), where the circle allows it; else the fixation runs on
-            turn = (new - angle + 180.0) % 360.0 - 180.0
-            turn = math.copysign(min_turn, turn if turn else 1.0)
-            new = angle + turn
-            if not mutual and abs(new) > MAX_WANDER_DEG:
-                new = angle - turn
-            if ((not mutual and min_turn > max_turn)
-                    or 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))
-                    < MIN_HOP_DEG - 1e-9):
-                owns[-1] += HOP_S + durations.next(model)[1]
-                continue
-        hops.append(hop_s(2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))))
-        owns.append(durations.next(model)[1])
-        angles.append(new)
-        angle = new
+            turn = (new - self.angle + 180.0) % 360.0 - 180.0
+            turn = math.copysign(self.min_turn, turn if turn else 1.0)
+            new = self.angle + turn
+            if not self.mutual and abs(new) > MAX_WANDER_DEG:
+                new = self.angle - turn
+            if self.chord(here, (new, self.radius)) < MIN_HOP_DEG - 1e-9:
+                return None
+        self.angle = new
+        return (new, self.radius)
+
+
+def _fitted_starts(t_start: float, window: float, hops: list[float],
+                   owns: list[float]) -> list[float]:
+    """Fixation starts with the drawn durations fitted to the sequence: scaled to fill it
+    exactly, with or without the last drawn (whichever needs the smaller change), so no
+    fixation is cut short by the sequence's end (a cut one would be a residual time,
+    shorter than any real one)."""
 
     def scale(n: int) -> float:
         free = window - sum(hops[:n])
@@ -244,12 +296,7 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
     for j in range(n - 1):
         t += hops[j] + k * owns[j]
         starts.append(t)
-    angles = angles[:n]
-    if not mutual:
-        w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
-        centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
-        angles = [direction_deg + a - centre for a in angles]
-    return tuple((float(a), float(b % 360.0)) for a, b in zip(starts, angles))
+    return starts
 
 
 def _last_point(seq: GazeSequence) -> tuple[float, float]:
@@ -257,6 +304,7 @@ def _last_point(seq: GazeSequence) -> tuple[float, float]:
     if not seq.fixations:
         return seq.offset_deg
     radius = max(seq.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if seq.state == FIXATION else seq.magnitude_deg
+    radius = seq.fixations[-1][2] if len(seq.fixations[-1]) > 2 else radius
     a = math.radians(seq.fixations[-1][1])
     return (radius * math.cos(a), radius * math.sin(a))
 

@@ -1,0 +1,108 @@
+"""An outsider's check of written gaze layers: pxr and numpy only, no usdgaze import.
+
+    python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames]
+
+For each layer: the cyclopean gaze (mean of both eyes' usdgaze:yaw / usdgaze:pitch) at every
+time sample (or, with --frames, at whole frames only, as a viewer or a frame-based tool
+sees it), a sample lost while either eye's usdgaze:blink >= 0.5, I-VT at 30 deg/s,
+fixations merged across gaps < 75 ms whose centres lie < 0.5 deg apart, kept from 60 ms;
+then fixations per minute of tracked time, the median fixation and the share of fixation
+time in fixations longer than 1 s (the way the conversation fixation lists were made; issue
+15's table). It knows nothing of how the layer was made, on purpose: it is the yardstick
+usdgaze's own detector (usdgaze/analysis/realism.py) is checked against.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from pxr import Sdf, Usd
+
+IVT = 30.0
+MERGE_GAP_S, MERGE_DEG, MIN_FIX_S = 0.075, 0.5, 0.060
+
+
+def _direction(yaw, pitch):
+    y, p = np.radians(yaw), np.radians(pitch)
+    return np.stack([np.sin(y) * np.cos(p), np.sin(p), np.cos(y) * np.cos(p)])
+
+
+def _angle(a, b):
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b, axis=0), axis=0),
+                                 np.sum(a * b, axis=0)))
+
+
+def read(path, frames_only=False):
+    stage = Usd.Stage.Open(str(path))
+    eyes = [p for p in stage.Traverse() if p.HasAttribute("usdgaze:yaw")]
+    if len(eyes) < 2:
+        raise SystemExit(f"{path}: no two eye prims with usdgaze:yaw")
+    times = np.asarray(eyes[0].GetAttribute("usdgaze:yaw").GetTimeSamples(), dtype=float)
+    if frames_only:
+        times = times[times == np.round(times)]
+
+    def channel(eye, name):
+        attr = eye.GetAttribute(name)
+        return np.asarray([attr.Get(float(t)) for t in times], dtype=float)
+
+    yaw = np.mean([channel(e, "usdgaze:yaw") for e in eyes[:2]], axis=0)
+    pitch = np.mean([channel(e, "usdgaze:pitch") for e in eyes[:2]], axis=0)
+    blink = np.max([channel(e, "usdgaze:blink") for e in eyes[:2]], axis=0)
+    return times / stage.GetTimeCodesPerSecond(), yaw, pitch, blink >= 0.5
+
+
+def fixations(t, yaw, pitch, lost):
+    d = _direction(yaw, pitch)
+    dt = np.diff(t)
+    speed = _angle(d[:, :-1], d[:, 1:]) / np.where(dt > 0, dt, np.inf)
+    slow = (speed < IVT) & ~lost[:-1] & ~lost[1:] & (dt > 0)
+    out = []  # [start, end, sum w*yaw, sum w*pitch, sum w]
+    i = 0
+    n = slow.size
+    while i < n:
+        if not slow[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and slow[j]:
+            j += 1
+        w = dt[i:j]
+        out.append([t[i], t[j], float(np.sum(w * 0.5 * (yaw[i:j] + yaw[i + 1:j + 1]))),
+                    float(np.sum(w * 0.5 * (pitch[i:j] + pitch[i + 1:j + 1]))), float(w.sum())])
+        i = j
+    merged = []
+    for f in out:
+        if merged:
+            p = merged[-1]
+            a = _direction(np.array([p[2] / p[4]]), np.array([p[3] / p[4]]))
+            b = _direction(np.array([f[2] / f[4]]), np.array([f[3] / f[4]]))
+            if f[0] - p[1] < MERGE_GAP_S and float(_angle(a, b)[0]) < MERGE_DEG:
+                p[1] = f[1]
+                for k in (2, 3, 4):
+                    p[k] += f[k]
+                continue
+        merged.append(list(f))
+    dur = np.asarray([m[1] - m[0] for m in merged if m[1] - m[0] >= MIN_FIX_S])
+    tracked = float(np.sum(dt * (~lost[:-1] & ~lost[1:])))
+    return dur, tracked
+
+
+def main(argv):
+    frames_only = "--frames" in argv
+    paths = [a for a in argv if a != "--frames"]
+    if not paths:
+        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
+        return 2
+    Sdf.Layer  # noqa: B018 (pxr is the only USD reader used)
+    for path in paths:
+        dur, tracked = fixations(*read(path, frames_only))
+        long_share = float(dur[dur > 1.0].sum() / dur.sum()) if dur.size else float("nan")
+        print(f"{path}: {dur.size} fixations, {60.0 * dur.size / tracked:.0f} per minute of "
+              f"tracked time, median {1000 * np.median(dur):.0f} ms, share of fixation time "
+              f"in fixations > 1 s {long_share:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
