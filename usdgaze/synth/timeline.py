@@ -89,7 +89,8 @@ class Timeline:
 HOP_S = 0.03
 #: a sequence's last fixation is at least this long, or the one before it runs on instead
 MIN_LAST_FIXATION_S = 0.06
-#: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart
+#: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart,
+#: and a frame-based I-VT at 60 fps misses hops under about 0.9 deg (decision 029)
 MIN_HOP_DEG = 1.0
 HOP_REDRAWS = 4
 #: the straight hop between two fixations of an aversion keeps its midpoint this far out
@@ -413,7 +414,53 @@ def sample_timeline(
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
         state_path.append(current)
+    if any(s.fixations for s in sequences):
+        window = duration_s if blink_window_s is None else min(blink_window_s, duration_s)
+        blinks = blinks_at_gaze_shifts(blinks, sequences, window)
     return Timeline(duration_s, sequences, blinks, state_path)
+
+
+#: a blink moves to the nearest gaze shift within this much of where its interval chain put
+#: it, so that the shift happens behind the lid: spontaneous blinks in conversation come
+#: with gaze shifts more often than chance (Evinger et al. 1994; Doughty 2001)
+BLINK_SNAP_S = 0.2
+#: the gaze shift starts this share of the lids' movement after the blink's onset (just
+#: after the lid covers the pupil)
+BLINK_SHIFT_AT = 0.15
+
+
+def blinks_at_gaze_shifts(blinks: list[Blink], sequences: list[GazeSequence],
+                          window_s: float) -> list[Blink]:
+    """Each blink moved (by at most :data:`BLINK_SNAP_S`) so that a gaze shift between two
+    fixations starts just after its lid covers the pupil (a version-2 model: the fixation
+    level's hops). A blink that would start before the shot, leave the ``[0, window_s]``
+    it started in, or come within ``MIN_BLINK_GAP_S`` of its neighbours stays where it is.
+
+    Why (decision 029): the fitted fixation durations are the real lists', where a blink
+    already ended or began fixations; a blink in the middle of a synthetic fixation cut it in
+    two once more (listening's durations 5-10 % short, its KS over target)."""
+    from dataclasses import replace
+
+    shifts = np.asarray(sorted(t0 for s in sequences for t0, *_ in (s.fixations or ((s.t_start,),))
+                               if t0 > 0.0), dtype=float)
+    if not shifts.size:
+        return blinks
+    out: list[Blink] = []
+    for i, b in enumerate(blinks):
+        lid = b.lid_duration_s
+        at = b.t_onset + BLINK_SHIFT_AT * lid
+        k = int(np.searchsorted(shifts, at))
+        near = [shifts[j] for j in (k - 1, k) if 0 <= j < shifts.size]
+        h = min(near, key=lambda v: abs(v - at))
+        onset = h - BLINK_SHIFT_AT * lid
+        before = out[-1].t_onset + out[-1].lid_duration_s if out else -math.inf
+        after = blinks[i + 1].t_onset if i + 1 < len(blinks) else math.inf
+        inside = (b.t_onset <= window_s) == (onset <= window_s)
+        if (b.t_onset >= 0.0 and onset >= 0.0 and abs(h - at) <= BLINK_SNAP_S and inside
+                and onset >= before + MIN_BLINK_GAP_S and onset + lid + MIN_BLINK_GAP_S <= after):
+            b = replace(b, t_onset=float(onset))
+        out.append(b)
+    return out
 
 
 def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
