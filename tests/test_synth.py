@@ -331,3 +331,23 @@ def test_a_glissade_is_off_by_default_and_when_on_overshoots_and_settles_without
     assert v.max() <= 700.0
     # its speed changes no faster than 40,000 deg/s^2 (a big saccade's peak acceleration)
     assert np.abs(np.diff(v[after[1:]])).max() < 40_000 * 0.0005
+
+
+def test_the_blink_eye_movement_varies_per_blink_and_with_the_gaze():
+    # issue 15 item 4: not the same nasal-down dip on every blink
+    from usdgaze.synth.blink import MOVEMENT_FACTOR
+
+    model = load_builtin("talking")
+    motion = synthesize(model, 120.0, Streams(8, "sh", "c"))
+    flat = synthesize(model, 120.0, Streams(8, "sh", "c"), SynthOptions(blink_down_deg=0.0))
+    t = np.arange(0.0, 120.0, 0.002)
+    c, f = motion.evaluate(t), flat.evaluate(t)
+    closed = c.blink_eyes[0] > 0.9
+    dip = (f.pitch_deg[0] - c.pitch_deg[0])[closed] / c.blink_eyes[0][closed]
+    per_blink = motion.blink_movement(t)[closed]
+    assert len(set(per_blink.round(6))) > 10
+    assert MOVEMENT_FACTOR[0] <= per_blink.min() and per_blink.max() <= MOVEMENT_FACTOR[1]
+    # the same blink factor removed, the dip grows with the eye's elevation
+    gaze = dip / (SynthOptions().blink_down_deg * per_blink)
+    assert np.corrcoef(gaze, f.pitch_deg[0][closed])[0, 1] > 0.9
+    assert dip.max() > 1.5 * dip.min()

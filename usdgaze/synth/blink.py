@@ -32,6 +32,14 @@ INCOMPLETE_PEAK = (0.6, 0.9)
 #: closes up to this share less or more (S lid-kinematics studies)
 SIDE_OFFSET_MAX_S = 0.004
 SIDE_PEAK_DIFFERENCE_MAX = 0.04
+#: blink-associated eye movement (Collewijn, van der Steen & Steinman 1985; Bour et al.
+#: 2000): the eyes turn down and nasally while the lids close, by a size that varies from
+#: blink to blink (this factor range on the option's size) and with the gaze: larger when
+#: the eye looks up, smaller when it looks down (the down turn scales by 1 + pitch / this,
+#: inside MOVEMENT_GAZE_SCALE)
+MOVEMENT_FACTOR = (0.6, 1.4)
+MOVEMENT_PITCH_DEG = 20.0
+MOVEMENT_GAZE_SCALE = (0.4, 2.0)
 
 
 def blink_waveform(u: np.ndarray, peak: np.ndarray | float = 1.0) -> np.ndarray:
@@ -67,6 +75,18 @@ def draw_sides(stream) -> tuple[float, float]:
     u, v = stream.uniforms(2)
     return (float(SIDE_OFFSET_MAX_S * (2.0 * u - 1.0)),
             float(1.0 - SIDE_PEAK_DIFFERENCE_MAX * v))
+
+
+def draw_movement(stream) -> float:
+    """One blink's eye-movement factor (inside :data:`MOVEMENT_FACTOR`), from one uniform."""
+    lo, hi = MOVEMENT_FACTOR
+    return float(lo + (hi - lo) * stream.uniform())
+
+
+def movement_gaze_scale(pitch_deg: np.ndarray) -> np.ndarray:
+    """How the down turn of a blink scales with the eye's pitch (degrees, + up)."""
+    lo, hi = MOVEMENT_GAZE_SCALE
+    return np.clip(1.0 + np.asarray(pitch_deg, dtype=float) / MOVEMENT_PITCH_DEG, lo, hi)
 
 
 def draw_peak(stream) -> float:

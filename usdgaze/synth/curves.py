@@ -30,7 +30,7 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform
+from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform, movement_gaze_scale
 from usdgaze.synth.timeline import (
     MIN_MUTUAL_RADIUS_DEG,
     Timeline,
@@ -239,6 +239,7 @@ class Motion:
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
         self._blink_right = np.array([b.right for b in timeline.blinks], dtype=float).reshape(-1, 2)
+        self._blink_moves = np.array([b.movement for b in timeline.blinks], dtype=float)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 
@@ -502,6 +503,14 @@ class Motion:
             right = right * self.options.blink_scale
         return np.stack([left, right])
 
+    def blink_movement(self, t: np.ndarray) -> np.ndarray:
+        """The eye-movement factor of the blink running at each time (1 between blinks)."""
+        t = np.asarray(t, dtype=float)
+        if not self._blink_onsets.size:
+            return np.ones(t.size)
+        idx = np.searchsorted(self._blink_onsets, t, side="right") - 1
+        return np.where(idx >= 0, self._blink_moves[np.clip(idx, 0, None)], 1.0)
+
     def blink(self, t: np.ndarray) -> np.ndarray:
         """The left lid's closure (the reference lid: state, tracker loss), shape (N,)."""
         t = np.asarray(t, dtype=float)
@@ -525,6 +534,7 @@ class Motion:
         self._blink_durations = np.array([b.lid_duration_s for b in blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in blinks], dtype=float)
         self._blink_right = np.array([b.right for b in blinks], dtype=float).reshape(-1, 2)
+        self._blink_moves = np.array([b.movement for b in blinks], dtype=float)
 
     def evaluate(self, t: np.ndarray, reference=None) -> EyeCurves:
         """Both eyes' final head-space angles, the lids and the state at times ``t`` (s).
@@ -544,9 +554,11 @@ class Motion:
         else:
             yaw, pitch = reference.eye_angles(offset)
         # Nasal-down turn while the lid closes: the nose is toward -yaw for the left eye
-        # (which sits at +X, the character's left) and toward +yaw for the right eye.
-        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * lids_closure
-        pitch = pitch - o.blink_down_deg * lids_closure
+        # (which sits at +X, the character's left) and toward +yaw for the right eye. Its
+        # size varies per blink and, the down turn, with where the eye looks (blink.py).
+        move = lids_closure * self.blink_movement(t)
+        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * move
+        pitch = pitch - o.blink_down_deg * move * movement_gaze_scale(pitch)
         yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
         pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
         upper = lids.upper_lid(pitch, lids_closure, o) if o.lids == "follow" else None

@@ -31,6 +31,7 @@ from usdgaze.synth.blink import (  # noqa: F401  (re-exported: the blink's const
     MIN_BLINK_GAP_S,
     OCCLUDED_FRACTION,
     draw_peak,
+    draw_movement,
     draw_sides,
     lid_duration_s,
 )
@@ -70,6 +71,8 @@ class Blink:
     peak: float = 1.0  # below 1: an incomplete blink (:mod:`usdgaze.synth.blink`)
     #: the right lid: onset offset (s) and peak factor against the left
     right: tuple[float, float] = (0.0, 1.0)
+    #: this blink's eye movement (the nasal-down turn) against the option's size
+    movement: float = 1.0
 
     @property
     def lid_duration_s(self) -> float:
@@ -470,6 +473,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     phase = streams["blink.phase"]
     peaks = streams["blink.peak"]
     sides = streams["blink.sides"]
+    movements = streams["blink.movement"]
     blinks: list[Blink] = []
     k_int, interval = intervals.next(schedule.at(0.0))
     # A shot starts mid-conversation: the first onset falls at a uniform point of the first
@@ -485,7 +489,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
         else:
             peak = draw_peak(peaks)
         blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}, peak,
-                      draw_sides(sides))
+                      draw_sides(sides), draw_movement(movements))
         blinks.append(blink)
         k_int, interval = intervals.next(now)
         t = t + max(interval, blink.lid_duration_s + MIN_BLINK_GAP_S)
