@@ -124,6 +124,24 @@ def test_evaluate_realism_refuses_bad_values_in_one_line(run_usdgaze, args, code
     assert r.code == code and words in r.err and "Traceback" not in r.err
 
 
+def test_the_microsaccade_detector_counts_small_quick_moves_inside_fixations_only():
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 20.0, 0.001)
+    x = np.cumsum(rng.normal(0, 0.002, t.size))  # drift, a few deg/s
+    y = np.cumsum(rng.normal(0, 0.002, t.size))
+    onsets = np.arange(0.5, 19.5, 0.7)  # 28 steps of 0.2 deg over 15 ms (under 30 deg/s)
+    for k, t0 in enumerate(onsets):
+        u = np.clip((t - t0) / 0.015, 0.0, 1.0)
+        (x if k % 2 else y)[:] += 0.2 * u * u * (3 - 2 * u)
+    lost = np.zeros(t.size, bool)
+    r = rl.microsaccade_rate(t, x, y, lost)
+    assert r["microsaccades"] == onsets.size
+    assert r["microsaccades_per_s"] == pytest.approx(onsets.size / r["fixation_s"])
+    # near a blink they are the lids' doing, and are left out
+    lost[(t > 10.0) & (t < 10.2)] = True
+    assert rl.microsaccade_rate(t, x, y, lost)["microsaccades"] < onsets.size
+
+
 @pytest.fixture(scope="module")
 def measured_shots():
     """10-minute shots at 60 fps of talking and listening (seed 1), written, read back and
@@ -170,6 +188,8 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
     assert k["profile_correlation_median"] <= 0.985 and k["peak_velocity_max"] < 700
     v, _ = k["main_sequence_v_c"]
     assert 450 <= v <= 650
+    # microsaccades at the option's rate per second of fixation time, measured (decision 030)
+    assert 0.85 * 1.5 <= k["microsaccades_per_s"] <= 1.1 * 1.5
     if name == "talking":
         assert 20 <= m["blinks_per_min"] <= 32
         assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]

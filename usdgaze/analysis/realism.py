@@ -315,6 +315,60 @@ def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: 
     return out
 
 
+#: microsaccades (Engbert & Kliegl 2003): velocity beyond LAMBDA median-based SDs per axis
+#: for at least MIN_MS, smaller than MAX_DEG, inside a fixation
+MICROSACCADE_LAMBDA = 6.0
+MICROSACCADE_MIN_S = 0.006
+MICROSACCADE_MAX_DEG = 1.0
+MICROSACCADE_BLINK_S = 0.15
+
+
+def microsaccade_rate(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
+                      lost: np.ndarray) -> dict:
+    """Microsaccades per second of fixation time in densely sampled (about 1 kHz)
+    cyclopean gaze, the usual definition of the rate (Engbert & Kliegl 2003; Martinez-Conde
+    et al. 2004): fixations by the I-VT above; inside them, runs where the velocity (five-
+    sample differences) lies outside the ellipse of ``MICROSACCADE_LAMBDA`` median-based
+    SDs per axis for at least ``MICROSACCADE_MIN_S``, under ``MICROSACCADE_MAX_DEG``, and
+    not touching the fixation's ends (there the saccade before or after it slows down),
+    away from blinks; fixation time counts the same samples."""
+    t = np.asarray(t, dtype=float)
+    x, y = np.asarray(yaw, dtype=float), np.asarray(pitch, dtype=float)
+    fix = detect_fixations(t, x, y, lost)
+    inside = np.zeros(t.size, dtype=bool)
+    for a, b in zip(np.searchsorted(t, fix.start_s), np.searchsorted(t, fix.end_s)):
+        inside[a:b] = True
+    dt = float(np.median(np.diff(t)))
+    v = np.zeros((2, t.size))
+    for k, c in enumerate((x, y)):
+        v[k, 2:-2] = (c[4:] + c[3:-1] - c[1:-3] - c[:-4]) / (6.0 * dt)
+    # the lids' closing and reopening move the eye too (not a microsaccade): the samples
+    # within MICROSACCADE_BLINK_S of a loss are left out, as usual around blinks
+    lost = np.asarray(lost, dtype=bool)
+    if lost.any():
+        k = int(round(MICROSACCADE_BLINK_S / dt))
+        near = np.convolve(lost.astype(np.int8), np.ones(2 * k + 1, dtype=np.int8), "same") > 0
+        inside &= ~near
+    inside[:2] = inside[-2:] = False
+    if not inside.any():
+        return {"microsaccades": 0, "fixation_s": 0.0, "microsaccades_per_s": math.nan}
+    vi = v[:, inside]
+    eta = MICROSACCADE_LAMBDA * np.sqrt(np.maximum(
+        np.median(vi**2, axis=1) - np.median(vi, axis=1) ** 2, 1e-12))
+    fast = ((v[0] / eta[0]) ** 2 + (v[1] / eta[1]) ** 2 > 1.0) & inside
+    edges = np.diff(np.concatenate([[0], fast.astype(np.int8), [0]]))
+    count = 0
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        # a run touching a fixation's edge is the slow end of the saccade next to it
+        if t[b - 1] - t[a] + dt < MICROSACCADE_MIN_S or not (inside[a - 1] and inside[b]):
+            continue
+        if float(angle_deg(x[a], y[a], x[b - 1], y[b - 1])) < MICROSACCADE_MAX_DEG:
+            count += 1
+    seconds = float(np.sum(inside) * dt)
+    return {"microsaccades": count, "fixation_s": seconds,
+            "microsaccades_per_s": count / seconds if seconds else math.nan}
+
+
 def _fit_main_sequence(amps: np.ndarray, peaks: np.ndarray) -> tuple[float, float]:
     """Least-squares V, C of peak = V (1 - exp(-A / C)), C on a grid (plain, no optimiser)."""
     best = (math.inf, math.nan, math.nan)
@@ -379,6 +433,9 @@ def compare_shot(samples: dict, real: dict, dense: dict | None = None) -> dict:
         dl = dense["blink"].max(axis=0) >= 0.05
         m["kinematics"] = saccade_kinematics(dense["t"], dense["yaw"].mean(axis=0),
                                              dense["pitch"].mean(axis=0), dl)
+        m["kinematics"].update(microsaccade_rate(
+            dense["t"], dense["yaw"].mean(axis=0), dense["pitch"].mean(axis=0),
+            dense["blink"].max(axis=0) >= 0.5))
     return m
 
 
@@ -415,7 +472,8 @@ def table_lines(results: dict) -> list[str]:
     kin = (("profile_correlation_median", "velocity profile: median correlation with the mean", "{:.3f}"),
            ("peak_velocity_max", "largest saccade peak velocity (deg/s)", "{:.0f}"),
            ("duration_slope_ms_per_deg", "duration slope (ms/deg)", "{:.2f}"),
-           ("duration_intercept_ms", "duration intercept (ms)", "{:.1f}"))
+           ("duration_intercept_ms", "duration intercept (ms)", "{:.1f}"),
+           ("microsaccades_per_s", "microsaccades per second of fixation time", "{:.2f}"))
     if all("kinematics" in s for n in names for s in results[n]["seeds"]):
         for key, title, fmt in kin:
             cells = []

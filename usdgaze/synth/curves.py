@@ -49,6 +49,14 @@ BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
 MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
+#: microsaccades have their own main sequence, faster for their size than 25 ms + 2.4 ms/deg
+#: (Zuber, Stark & Cook 1965; Martinez-Conde et al. 2004: 6-30 ms): 12 ms + 10 ms/deg
+MICROSACCADE_INTERCEPT_S = 0.012
+MICROSACCADE_SLOPE_S_PER_DEG = 0.010
+#: and are at least this large (about 7 arcmin; the literature reports them from 3-5 arcmin, but a velocity detector misses the smallest); a smaller draw
+#: is drawn again (up to MICROSACCADE_REDRAWS times)
+MICROSACCADE_MIN_DEG = 0.12
+MICROSACCADE_REDRAWS = 4
 #: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
 #: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
 DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
@@ -191,10 +199,17 @@ def _peak_ratios() -> np.ndarray:
     return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
 
 
-def shaped_move(position, target, available_s: float, u) -> tuple:
+def shaped_move(position, target, available_s: float, u, micro: bool = False) -> tuple:
     """A saccade from ``position`` toward ``target`` with its own shape from three uniforms
     ``u``: (target, duration s, skew, bow). The target is pulled in when the move would
-    not fit in ``available_s``; the peak velocity stays below the limit, bow included."""
+    not fit in ``available_s``; the peak velocity stays below the limit, bow included.
+    ``micro``: a microsaccade, on the microsaccades' own main sequence."""
+    if micro:
+        dx, dy = target[0] - position[0], target[1] - position[1]
+        factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
+        lo, hi = SACCADE_SKEW_RANGE
+        duration = (MICROSACCADE_INTERCEPT_S + MICROSACCADE_SLOPE_S_PER_DEG * math.hypot(dx, dy))
+        return target, duration * factor, lo * (hi / lo) ** float(u[0]), 0.0
     lo, hi = SACCADE_SKEW_RANGE
     skew = lo * (hi / lo) ** float(u[0])
     factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
@@ -307,17 +322,19 @@ class Motion:
                     move_end = start + d
                 if w == 0:
                     landed.append(move_end)
+                # microsaccades at the option's rate per second of fixation time (the
+                # window after the move), placed in its free part (decision 030)
                 if not seq.fixations:  # one resting point: the 0.1.0 margins, per sequence
                     position, _ = self._microsaccades(
                         position, rest, move_end + 0.15, end - 0.1, None, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes)
+                        shapes, end - move_end)
                 else:  # fixations inside: one Poisson clock over all their free time
                     position, micro_wait = self._microsaccades(
                         position, rest, move_end + MICROSACCADE_REFRACTORY_S,
                         end - MICROSACCADE_END_MARGIN_S, micro_wait, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes)
+                        shapes, end - move_end)
         first = self._resting_point(self.timeline.sequences[0], threshold_deg,
                                     *self._first_direction())
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
@@ -328,40 +345,65 @@ class Motion:
         seq = self.timeline.sequences[0]
         return (seq.fixations[0][1],) if seq.fixations else ()
 
-    def _microsaccades(self, position, rest, start: float, end: float, wait, micro_times,
+    def _microsaccades(self, position, rest, start: float, end: float, clock, micro_times,
                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                       shapes):
-        """Microsaccades around ``rest`` starting inside ``[start, end]``, a Poisson process
-        at the option's rate over the free time; ``wait`` is what is left of the wait
-        from an earlier stretch (None: draw afresh). Returns (position, wait left)."""
+                       shapes, fixation_s: float):
+        """Microsaccades around ``rest`` in the free part ``[start, end]`` of a fixation of
+        ``fixation_s`` seconds, at the option's rate per second of fixation time (decision
+        030): a Poisson process on the fixations' time (``clock``: the wait left, in
+        seconds of fixation time, and how many events wait for free time; None: draw
+        afresh), each event placed at the same share of the free part; one that finds no
+        free time (a short fixation, or the refractory period of the one before) waits
+        for the next free time. Returns (position, clock)."""
         o = self.options
-        if o.microsaccade_rate_hz > 0:
-            t = start
-            while True:
-                if wait is None:
-                    wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
-                if t + wait > end:
-                    wait -= max(0.0, end - t)
-                    break
-                t += wait
-                wait = None
-                # A new point inside a disc around the resting point (sqrt: uniform area).
-                radius = (o.microsaccade_radius_deg * o.micro_scale
-                          * math.sqrt(micro_points.uniform()))
-                angle = 2.0 * math.pi * micro_points.uniform()
-                point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
-                point, duration, skew, bow = shaped_move(position, point, math.inf,
-                                                         shape.uniforms(3))
-                shapes.append((skew, bow))
-                onsets.append(t)
-                durations.append(duration)
-                sources.append(position)
-                targets.append(point)
-                # refractory period: the next microsaccade starts after this one ends
-                t += duration + MICROSACCADE_REFRACTORY_S
-                is_gaze.append(False)
-                position = point
-        return position, wait
+        if o.microsaccade_rate_hz <= 0:
+            return position, clock
+        wait, pending = (None, 0) if clock is None else clock
+        if wait is None:
+            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+        shares = []
+        used = 0.0
+        while used + wait < fixation_s:
+            used += wait
+            shares.append(used / fixation_s)
+            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+        wait -= max(0.0, fixation_s - used)
+        free = end - start
+        times = [start] * pending + [start + u * free for u in shares]
+        pending = 0
+        t_free = start
+        for t in times:
+            t = max(t, t_free)
+            if free <= 0 or t > end:
+                pending += 1
+                continue
+            point = self._micro_point(position, rest, micro_points)
+            point, duration, skew, bow = shaped_move(position, point, math.inf,
+                                                     shape.uniforms(3), micro=True)
+            shapes.append((skew, bow))
+            onsets.append(t)
+            durations.append(duration)
+            sources.append(position)
+            targets.append(point)
+            # refractory period: the next microsaccade starts after this one ends
+            t_free = t + duration + MICROSACCADE_REFRACTORY_S
+            is_gaze.append(False)
+            position = point
+        return position, (wait, pending)
+
+    def _micro_point(self, position, rest, micro_points) -> tuple[float, float]:
+        """A new point inside a disc around the resting point (sqrt: uniform area), at
+        least MICROSACCADE_MIN_DEG from where the eye is (redrawn a few times)."""
+        o = self.options
+        for _ in range(MICROSACCADE_REDRAWS):
+            radius = (o.microsaccade_radius_deg * o.micro_scale
+                      * math.sqrt(micro_points.uniform()))
+            angle = 2.0 * math.pi * micro_points.uniform()
+            point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
+            if math.hypot(point[0] - position[0], point[1] - position[1]) >= \
+                    MICROSACCADE_MIN_DEG * o.micro_scale:
+                break
+        return point
 
     def _finish_moves(self, first, onsets, durations, sources, targets, is_gaze, landed,
                       threshold_deg: float) -> None:
