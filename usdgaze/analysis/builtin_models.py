@@ -51,7 +51,9 @@ DATA_CREDITS = [
     "Griffith, Lohr, Abdulin & Komogortsev 2021, GazeBase, Scientific Data 8 (CC BY 4.0)",
 ]
 
-LEGACY_DETECTOR = "ek2003"
+#: the sample-level detector of the blink recordings: the default since usdgaze 0.3.0
+#: (decision 029; the blink chains are what "ek2003" gave, only the provenance differs)
+DETECTOR = "pso"
 TALKING_BLINKS_PER_MIN = BLINKS_PER_MIN_CONVERSATION  # (V) Bentivoglio 1997
 LISTENING_BLINKS_PER_MIN = 0.5 * (BLINKS_PER_MIN_REST + BLINKS_PER_MIN_CONVERSATION)  # assumption
 
@@ -131,9 +133,7 @@ def _elements_with(model, state, **chains):
 def build_all(data: Path) -> list[MarkovModel]:
     data = Path(data)
     conv = data / CONVERSATION
-    # The built-ins were fitted with the original detector; they keep it until they are
-    # refitted on purpose (decision 021), so the shipped files stay what this script builds.
-    free = AnalysisOptions(reference="node", detector=LEGACY_DETECTOR)
+    free = AnalysisOptions(reference="node", detector=DETECTOR)
     blink_source = []
     for rel in BLINK_RECORDINGS:
         blink_source += read_recordings(data / rel)
@@ -147,7 +147,7 @@ def build_all(data: Path) -> list[MarkovModel]:
         chains, factor = _blink_chains(rate, blink_model)
         level_labels = tuple(labels.split(" and "))
         model = fit_recordings(recordings, name, emotion,
-                               AnalysisOptions(reference="median", detector=LEGACY_DETECTOR),
+                               AnalysisOptions(reference="median", detector=DETECTOR),
                                description=description, blinks_from=_with(
                                    blink_model, elements=_elements_with(blink_model, "blink",
                                                                         **chains)))
