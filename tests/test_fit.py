@@ -329,3 +329,58 @@ def test_a_model_fitted_on_the_irf_recordings_blinks_at_their_rate():
     naive = fit_recordings(recs, "irf", "free-viewing", opts, censor_blink_intervals=False)
     assert len(synthesize(naive, 7200.0, Streams(1, "rate", "irf")).timeline.blinks) / 120 \
         > 2 * real_per_min  # what the uncensored intervals made of it (issue 16)
+
+
+def test_fitting_sample_recordings_writes_the_fixation_level_too(tmp_path):
+    # issue 15 item 1: fixation-level chains (model format 2) from sample recordings, through
+    # the plain I-VT the real lists were made with; what they give back is what made them
+    from usdgaze.analysis.evaluate import motion_recording
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.io.model_file import read_model, write_model
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.model.literature import mean_value
+
+    talking = load_builtin("talking")
+    rec = motion_recording(talking, 0.25, seed=3, rate_hz=250.0)
+    model = fit_recordings([rec], "mine", "talking", AnalysisOptions(reference="fixed"))
+    assert model.fixation_level is not None and "fixation_level_why" not in model.provenance
+    path = tmp_path / "mine.json"
+    write_model(model, path)
+    data = json.loads(path.read_text())
+    assert data["version"] == 2
+    jsonschema.Draft202012Validator(json.loads((schemas_dir() / "model.schema.json")
+                                               .read_text())).validate(data)
+    again = read_model(path).fixation_level
+    for group in ("mutual", "aversion"):
+        fitted = mean_value(again.chain(group, "duration_s"))
+        shipped = mean_value(talking.fixation_level.chain(group, "duration_s"))
+        assert abs(fitted / shipped - 1) < 0.25, group
+
+
+def test_a_node_reference_fits_no_fixation_level_and_says_why():
+    from usdgaze.analysis.evaluate import motion_recording
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.model.builtin import load_builtin
+
+    rec = motion_recording(load_builtin("talking"), 0.1, seed=3, rate_hz=250.0)
+    model = fit_recordings([rec], "free", "free", AnalysisOptions(reference="node"))
+    assert model.fixation_level is None
+    assert "no partner" in model.provenance["fixation_level_why"]
+
+
+@needs_data
+def test_fitting_the_conversation_lists_gives_the_built_in_fixation_level():
+    from usdgaze.analysis.builtin_models import CONVERSATION, CONVERSATION_GEOMETRY
+    from usdgaze.analysis.fitting import fit_recordings
+    from usdgaze.io.trackers import read_recordings
+    from usdgaze.model.builtin import load_builtin
+
+    recs = read_recordings(SHARED_DATA / CONVERSATION, "fixations", CONVERSATION_GEOMETRY,
+                           label="LISTEN")
+    level = fit_recordings(recs, "l", "listening").fixation_level
+    shipped = load_builtin("listening").fixation_level
+    for group, name in (("mutual", "duration_s"), ("aversion", "arc_deg")):
+        a, b = level.chain(group, name), shipped.chain(group, name)
+        assert np.abs(a.initial - b.initial).max() < 0.03

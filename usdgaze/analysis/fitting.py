@@ -191,7 +191,73 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
                               blink_chains=None if blinks_from is None
                               else blinks_from.elements["blink"],
                               blink_interval_censored=cuts)
-    return model
+    level, why = fixation_level_from(analyses, opts)
+    if level is None:
+        from dataclasses import replace
+
+        return replace(model, provenance={**model.provenance, "fixation_level_why": why})
+    from dataclasses import replace
+
+    return replace(model, fixation_level=level)
+
+
+#: fewer fixations than this in either group (near the reference / away from it) fit no
+#: fixation-level chains: the model is written as version 1 and says why
+MIN_LEVEL_FIXATIONS = 20
+
+
+def _level_stretches(analyses: Sequence[Analysis]) -> list[tuple]:
+    """(duration s, yaw, pitch offsets from the reference) of every fixation, a stretch per
+    recording: sample recordings through the plain I-VT detector that made the real lists
+    (``usdgaze.analysis.realism``); fixation lists (format ``fixations``) row by row."""
+    import numpy as np
+
+    from usdgaze.analysis.pipeline import to_yaw_pitch
+    from usdgaze.analysis.realism import detect_fixations, real_fixations
+
+    out = []
+    lists: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
+    for a in analyses:
+        rec, ref = a.recording, a.reference_yaw_pitch
+        if ref is None:
+            continue
+        if rec.format == "fixations":
+            lists.setdefault((rec.source, rec.label or ""), {})[rec.participant] = ref
+            continue
+        yaw, pitch = to_yaw_pitch(rec.x, rec.y)
+        yaw, pitch = np.where(rec.valid, yaw, 0.0), np.where(rec.valid, pitch, 0.0)
+        f = detect_fixations(rec.t, yaw, pitch, ~np.asarray(rec.valid, dtype=bool))
+        out.append((f.duration_s, f.x_deg - ref[0], f.y_deg - ref[1]))
+    for (source, label), refs in sorted(lists.items()):
+        for f in real_fixations(source, label):
+            if f.group in refs:
+                ry, rp = refs[f.group]
+                # list centres are the subject's view (x + right): yaw = -x
+                out.append((f.duration_s, -f.x_deg - ry, f.y_deg - rp))
+    return out
+
+
+def fixation_level_from(analyses: Sequence[Analysis], opts: AnalysisOptions):
+    """Fixation-level chains (model format 2, decision 017) fitted on the recordings'
+    fixations, positions from the reference the sequence chains use; (None, why) when
+    there is none to fit (a ``node`` reference: no partner to place fixations around)."""
+    from usdgaze.errors import InputError, ModelError
+    from usdgaze.model.fixation_level import fit_fixation_level
+
+    if opts.reference == "node":
+        return None, "a node reference has no partner to place fixations around"
+    stretches = _level_stretches(analyses)
+    near = sum(int((abs(x + 1j * y) < opts.threshold_deg).sum()) for _, x, y in stretches)
+    total = sum(int(d.size) for d, _, _ in stretches)
+    if min(near, total - near) < MIN_LEVEL_FIXATIONS:
+        return None, (f"{near} fixations near the reference and {total - near} away from it; "
+                      f"the fixation level needs {MIN_LEVEL_FIXATIONS} of each")
+    try:
+        return fit_fixation_level(stretches, opts.threshold_deg,
+                                  "fixations of the fitted recordings (I-VT 30 deg/s; fixation "
+                                  "lists row by row)"), ""
+    except (InputError, ModelError) as exc:
+        return None, f"the fixation level could not be fitted: {exc}"
 
 
 def read_classes(path: str) -> dict[tuple[str, str], ClassSpec]:

@@ -104,7 +104,7 @@ CHORD_CLEARANCE = 1.01
 MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
-MIN_MUTUAL_RADIUS_DEG = 0.55
+MIN_MUTUAL_RADIUS_DEG = 0.5
 
 
 class _ElementWalker:
@@ -417,53 +417,72 @@ def sample_timeline(
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
         state_path.append(current)
-    if any(s.fixations for s in sequences):
-        window = duration_s if blink_window_s is None else min(blink_window_s, duration_s)
-        blinks = blinks_at_gaze_shifts(blinks, sequences, window)
+    if any(len(s.fixations) > 1 for s in sequences):
+        sequences = gaze_shifts_at_blinks(sequences, blinks)
     return Timeline(duration_s, sequences, blinks, state_path)
 
 
-#: a blink moves to the nearest gaze shift within this much of where its interval chain put
-#: it, so that the shift happens behind the lid: spontaneous blinks in conversation come
-#: with gaze shifts more often than chance (Evinger et al. 1994; Doughty 2001)
+#: a hop between two fixations of a sequence moves (by at most this) to just after a
+#: blink's lid covers the pupil, so the shift happens behind the lid: spontaneous blinks in
+#: conversation come with gaze shifts more often than chance (Evinger et al. 1994)
 BLINK_SNAP_S = 0.2
 #: the gaze shift starts this share of the lids' movement after the blink's onset (just
-#: after the lid covers the pupil)
+#: after the lid covers the pupil, at 0.125 of a full blink)
 BLINK_SHIFT_AT = 0.15
 
 
-def blinks_at_gaze_shifts(blinks: list[Blink], sequences: list[GazeSequence],
-                          window_s: float) -> list[Blink]:
-    """Each blink moved (by at most :data:`BLINK_SNAP_S`) so that a gaze shift between two
-    fixations starts just after its lid covers the pupil (a version-2 model: the fixation
-    level's hops). A blink that would start before the shot, leave the ``[0, window_s]``
-    it started in, or come within ``MIN_BLINK_GAP_S`` of its neighbours stays where it is.
+#: a fixation next to a moved hop keeps at least this (the real lists' shortest is 111 ms)
+BLINK_SHIFT_MIN_FIXATION_S = 0.12
+
+
+def _hop_into(seq: GazeSequence, fixations: list, j: int) -> float:
+    """The time the hop into fixation ``j`` of ``seq`` takes (the first: :data:`HOP_S`,
+    at least; the saccade into the sequence is not known here, so the longest hop)."""
+    if j == 0:
+        return 0.07  # a 20 deg saccade's main-sequence time, the most a first window gives
+    radius = max(seq.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if seq.state == FIXATION \
+        else seq.magnitude_deg
+
+    def point(f):
+        return (f[1], f[2] if len(f) > 2 else radius)
+
+    return _FixationWalk.hop_s(_FixationWalk.chord(point(fixations[j - 1]), point(fixations[j])))
+
+
+def gaze_shifts_at_blinks(sequences: list[GazeSequence],
+                          blinks: list[Blink]) -> list[GazeSequence]:
+    """Sequences whose inner hops nearest to a blink (within :data:`BLINK_SNAP_S`) start
+    just after its lid covers the pupil; the fixations either side keep at least
+    :data:`MIN_LAST_FIXATION_S`. Blinks, sequence edges and every chain's draws stay as
+    they are: only where a sequence's time is split between two of its fixations moves.
 
     Why (decision 029): the fitted fixation durations are the real lists', where a blink
     already ended or began fixations; a blink in the middle of a synthetic fixation cut it in
     two once more (listening's durations 5-10 % short, its KS over target)."""
     from dataclasses import replace
 
-    shifts = np.asarray(sorted(t0 for s in sequences for t0, *_ in (s.fixations or ((s.t_start,),))
-                               if t0 > 0.0), dtype=float)
-    if not shifts.size:
-        return blinks
-    out: list[Blink] = []
-    for i, b in enumerate(blinks):
-        lid = b.lid_duration_s
-        at = b.t_onset + BLINK_SHIFT_AT * lid
-        k = int(np.searchsorted(shifts, at))
-        near = [shifts[j] for j in (k - 1, k) if 0 <= j < shifts.size]
-        h = min(near, key=lambda v: abs(v - at))
-        onset = h - BLINK_SHIFT_AT * lid
-        before = out[-1].t_onset + out[-1].lid_duration_s if out else -math.inf
-        after = blinks[i + 1].t_onset if i + 1 < len(blinks) else math.inf
-        inside = (b.t_onset <= window_s) == (onset <= window_s)
-        if (b.t_onset >= 0.0 and onset >= 0.0 and abs(h - at) <= BLINK_SNAP_S and inside
-                and onset >= before + MIN_BLINK_GAP_S and onset + lid + MIN_BLINK_GAP_S <= after):
-            b = replace(b, t_onset=float(onset))
-        out.append(b)
-    return out
+    starts = np.asarray([s.t_start for s in sequences], dtype=float)
+    fixes = {}
+    for b in blinks:
+        at = b.t_onset + BLINK_SHIFT_AT * b.lid_duration_s
+        k = int(np.searchsorted(starts, at, side="right")) - 1
+        if k < 0:
+            continue
+        seq = sequences[k]
+        f = list(fixes.get(k, seq.fixations))
+        if len(f) < 2:
+            continue
+        times = np.asarray([x[0] for x in f[1:]])
+        j = int(np.argmin(np.abs(times - at))) + 1
+        # each of the two windows keeps its hop and a fixation as long as the lists' shortest
+        lo = f[j - 1][0] + _hop_into(seq, f, j - 1) + BLINK_SHIFT_MIN_FIXATION_S
+        hi = ((f[j + 1][0] - _hop_into(seq, f, j + 1)) if j + 1 < len(f) else seq.t_end) \
+            - _hop_into(seq, f, j) - BLINK_SHIFT_MIN_FIXATION_S
+        if abs(f[j][0] - at) <= BLINK_SNAP_S and lo <= at <= hi:
+            f[j] = (float(at),) + tuple(f[j][1:])
+            fixes[k] = tuple(f)
+    return [replace(s, fixations=fixes[k]) if k in fixes else s
+            for k, s in enumerate(sequences)]
 
 
 def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
