@@ -101,4 +101,7 @@ def test_free_viewing_models_are_measured_against_their_recordings(run_usdgaze, 
     median = data["references"]["median"]
     # blinks at the recordings' rate (censored intervals); the time near the reference too
     assert median["meets"]["blinks_per_min"] and median["meets"]["share_within_2deg"]
-    assert data["references"]["node"]["meets"]["blinks_per_min"]
+    # issue 16: a model fitted on free viewing generates free viewing, with either reference
+    # (node: the gaze moves from where it landed, decision 029; median: the fixation level)
+    for reference in ("node", "median"):
+        assert all(data["references"][reference]["meets"].values()), reference

@@ -351,3 +351,27 @@ def test_the_blink_eye_movement_varies_per_blink_and_with_the_gaze():
     gaze = dip / (SynthOptions().blink_down_deg * per_blink)
     assert np.corrcoef(gaze, f.pitch_deg[0][closed])[0, 1] > 0.9
     assert dip.max() > 1.5 * dip.min()
+
+
+def test_a_model_fitted_with_a_node_reference_wanders_from_where_it_landed():
+    # issue 16: free viewing is not a return to the reference after every saccade
+    from dataclasses import replace
+
+    from usdgaze.synth.curves import FREE_VIEWING_RANGE_DEG, is_free_viewing
+
+    talking = replace(load_builtin("talking"), fixation_level=None)
+    free = replace(talking, provenance={**talking.provenance, "analysis": {"reference": "node"}})
+    assert is_free_viewing(free) and not is_free_viewing(talking)
+    assert not is_free_viewing(load_builtin("talking"))  # a fixation level: a partner
+    t = np.arange(0.0, 300.0, 0.01)
+    motion = synthesize(free, 300.0, Streams(2, "sh", "c"))
+    off = motion.offset(t)
+    near = np.hypot(*off) < 2.0
+    assert near.mean() < 0.2  # the partner model spends 0.3-0.6 of its time there
+    assert np.all(np.abs(off[0]) < FREE_VIEWING_RANGE_DEG[0] + 1.0)
+    assert np.all(np.abs(off[1]) < FREE_VIEWING_RANGE_DEG[1] + 1.0)
+    # each saccade is the sequence's step from where the gaze was (mirrored at the range's
+    # edge, or pulled in to fit its time, now and then), not a move back to the reference
+    steps = [s.magnitude_deg for s in motion.timeline.sequences[1:] if s.state == SACCADE]
+    amps = [a for _, _, a in motion.saccades()]
+    assert len(amps) == len(steps) and np.mean(np.isclose(amps, steps, rtol=1e-6)) > 0.5

@@ -245,9 +245,12 @@ class Motion:
     """A sampled timeline with its moves, ready to evaluate at any times."""
 
     def __init__(self, timeline: Timeline, streams: Streams, options: SynthOptions,
-                 threshold_deg: float) -> None:
+                 threshold_deg: float, relative: bool = False) -> None:
         self.timeline = timeline
         self.options = options
+        #: a free-viewing model (fitted with ``--reference node``): each saccade moves the gaze
+        #: from where it landed last, fixations hold there (decision 029)
+        self.relative = relative
         self._build_moves(streams, threshold_deg)
         self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
@@ -299,7 +302,13 @@ class Motion:
         landed = []  # per sequence: when the saccade into it ends
         position = None
         micro_wait = None  # what is left of the wait for the next microsaccade
-        for seq in self.timeline.sequences:
+        seqs = self.timeline.sequences
+        for q, seq in enumerate(seqs):
+            if self.relative and position is not None:
+                position = self._free_viewing_move(q, position, micro_times, micro_points,
+                                                   onsets, durations, sources, targets,
+                                                   is_gaze, shape, shapes, landed)
+                continue
             # one resting point per sequence (version-1 models), or its fixations
             windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
                        if not seq.fixations else
@@ -340,6 +349,45 @@ class Motion:
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
                            threshold_deg)
         self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
+
+    def _free_viewing_move(self, q: int, position, micro_times, micro_points, onsets,
+                           durations, sources, targets, is_gaze, shape, shapes, landed):
+        """Sequence ``q`` of a relative (free-viewing) timeline: a saccade sequence moves the
+        gaze by its magnitude in its direction from where it is, kept inside
+        :data:`FREE_VIEWING_RANGE_DEG` (a step that would leave it is mirrored back); a
+        fixation sequence holds where the gaze is. Microsaccades as in a fixation."""
+        seqs = self.timeline.sequences
+        seq = seqs[q]
+        nxt = next((s.t_start for s in seqs[q + 1:] if s.state == SACCADE),
+                   max(seqs[-1].t_end, self.timeline.duration_s))
+        move_end = seq.t_start
+        if seq.state == SACCADE:
+            a = math.radians(seq.direction_deg)
+            m = seq.magnitude_deg * self.options.saccade_scale
+            target = [position[0] + m * math.cos(a), position[1] + m * math.sin(a)]
+            for k, bound in enumerate(FREE_VIEWING_RANGE_DEG):
+                if abs(target[k]) > bound:  # mirrored at the edge of the viewed range
+                    target[k] = math.copysign(2.0 * bound - abs(target[k]), target[k])
+                    target[k] = max(-bound, min(bound, target[k]))
+            target, d, skew, bow = shaped_move(position, tuple(target), nxt - seq.t_start,
+                                               shape.uniforms(3))
+            shapes.append((skew, bow))
+            onsets.append(seq.t_start)
+            durations.append(d)
+            sources.append(position)
+            targets.append(target)
+            is_gaze.append(True)
+            position, move_end = target, seq.t_start + d
+        landed.append(move_end)
+        if seq.state == FIXATION or q + 1 == len(seqs) or seqs[q + 1].state != FIXATION:
+            end = seq.t_end if seq.state == FIXATION else nxt
+            # not before the last move (a saccade may run on into this sequence) has ended
+            move_end = max(move_end, onsets[-1] + durations[-1] if onsets else move_end)
+            position, _ = self._microsaccades(
+                position, position, move_end + MICROSACCADE_REFRACTORY_S,
+                end - MICROSACCADE_END_MARGIN_S, None, micro_times, micro_points, onsets,
+                durations, sources, targets, is_gaze, shape, shapes, end - move_end)
+        return position
 
     def _first_direction(self) -> tuple:
         seq = self.timeline.sequences[0]
@@ -422,6 +470,8 @@ class Motion:
         # (the threshold scales with the gaze shifts when they are stylised)
         self._fixation_radius = 0.99 * threshold_deg * o.saccade_scale
         self._aversion_radius = 1.01 * threshold_deg * o.saccade_scale
+        if self.relative:  # free viewing: no partner to hold near or away from
+            self._fixation_radius, self._aversion_radius = math.inf, 0.0
 
     def _build_drift(self, streams: Streams) -> None:
         """Drift on a grid over the timeline: per axis, a sum of OU processes (exact AR(1)
@@ -644,13 +694,29 @@ def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
     return yaw, pitch
 
 
+#: the range a free-viewing gaze wanders in (yaw, pitch: half widths, deg): a scene on a
+#: screen or in front of the viewer (an assumption inside the oculomotor range)
+FREE_VIEWING_RANGE_DEG = (20.0, 14.0)
+
+
+def is_free_viewing(model) -> bool:
+    """A model fitted with ``--reference node`` (each sequence measured from the one before,
+    not from a partner) and without fixation-level tables: it generates a gaze that moves
+    from where it landed (decision 029)."""
+    first = model.at(0.0) if hasattr(model, "at") else model
+    models = getattr(model, "models", [first])
+    return all(m.fixation_level is None
+               and (m.provenance or {}).get("analysis", {}).get("reference") == "node"
+               for m in models)
+
+
 def synthesize(model, duration_s: float, streams: Streams,
                options: SynthOptions = SynthOptions(), shot_s: float | None = None) -> Motion:
     """Sample a timeline from ``model`` (or a model schedule) and prepare its motion;
     ``shot_s`` is the part that will be shown (where ``min_blinks`` counts)."""
     timeline = sample_timeline(model, duration_s, streams, options.initial_state,
                                options.min_blinks, shot_s)
-    motion = Motion(timeline, streams, options, model.threshold_deg)
+    motion = Motion(timeline, streams, options, model.threshold_deg, is_free_viewing(model))
     if options.gaze_blink_deg > 0:
         from usdgaze.synth.lids import add_gaze_evoked_blinks
 
