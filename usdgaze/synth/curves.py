@@ -53,8 +53,9 @@ MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
 #: (Zuber, Stark & Cook 1965; Martinez-Conde et al. 2004: 6-30 ms): 12 ms + 10 ms/deg
 MICROSACCADE_INTERCEPT_S = 0.012
 MICROSACCADE_SLOPE_S_PER_DEG = 0.010
-#: and are at least this large (about 7 arcmin; the literature reports them from 3-5 arcmin, but a velocity detector misses the smallest); a smaller draw
-#: is drawn again (up to MICROSACCADE_REDRAWS times)
+#: and are at least this large (about 7 arcmin; the literature reports them from 3-5
+#: arcmin, but a velocity detector misses the smallest); a smaller draw is drawn again (up
+#: to MICROSACCADE_REDRAWS times)
 MICROSACCADE_MIN_DEG = 0.12
 MICROSACCADE_REDRAWS = 4
 #: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
@@ -301,7 +302,7 @@ class Motion:
         shapes: list[tuple[float, float]] = []  # (skew, bow) per move
         landed = []  # per sequence: when the saccade into it ends
         position = None
-        micro_wait = None  # what is left of the wait for the next microsaccade
+        micro_wait = None  # the microsaccade clock: (wait left, events waiting for free time)
         seqs = self.timeline.sequences
         for q, seq in enumerate(seqs):
             if self.relative and position is not None:
@@ -312,7 +313,8 @@ class Motion:
             # one resting point per sequence (version-1 models), or its fixations
             windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
                        if not seq.fixations else
-                       [(t0, self._resting_point(seq, threshold_deg, a, *r)) for t0, a, *r in seq.fixations])
+                       [(t0, self._resting_point(seq, threshold_deg, a, *r))
+                        for t0, a, *r in seq.fixations])
             for w, (start, rest) in enumerate(windows):
                 end = windows[w + 1][0] if w + 1 < len(windows) else seq.t_end
                 if position is None:

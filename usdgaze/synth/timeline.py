@@ -242,7 +242,8 @@ class _FixationWalk:
     def chord(a: tuple[float, float], b: tuple[float, float]) -> float:
         """The straight distance between two (angle deg, radius deg) points."""
         (a1, r1), (a2, r2) = a, b
-        return math.sqrt(max(r1 * r1 + r2 * r2 - 2.0 * r1 * r2 * math.cos(math.radians(a2 - a1)), 0.0))
+        cos = math.cos(math.radians(a2 - a1))
+        return math.sqrt(max(r1 * r1 + r2 * r2 - 2.0 * r1 * r2 * cos, 0.0))
 
     def _turned(self, step: float) -> float:
         if self.mutual:
@@ -391,6 +392,20 @@ def sample_timeline(
         state_path.append(current)
     else:
         current = first
+    sequences = _walk_sequences(schedule, duration_s, current, walkers, level_walkers,
+                                streams, gaze_rows, state_path)
+    if any(len(s.fixations) > 1 for s in sequences):
+        sequences = gaze_shifts_at_blinks(sequences, blinks)
+    return Timeline(duration_s, sequences, blinks, state_path)
+
+
+def _walk_sequences(schedule, duration_s: float, current: int, walkers: dict,
+                    level_walkers: dict, streams: Streams, gaze_rows,
+                    state_path: list[int]) -> list[GazeSequence]:
+    """The gaze sequences from ``current`` on until they cover ``duration_s`` (each from the
+    model in force at its start, its fixations inside from the fixation level); appends the
+    states walked to ``state_path``."""
+    states_stream = streams["states"]
     sequences: list[GazeSequence] = []
     rest_direction = streams["fixation.direction"]
     t = 0.0
@@ -417,9 +432,7 @@ def sample_timeline(
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
         state_path.append(current)
-    if any(len(s.fixations) > 1 for s in sequences):
-        sequences = gaze_shifts_at_blinks(sequences, blinks)
-    return Timeline(duration_s, sequences, blinks, state_path)
+    return sequences
 
 
 #: a hop between two fixations of a sequence moves (by at most this) to just after a
