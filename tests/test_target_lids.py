@@ -480,13 +480,18 @@ def test_the_eye_turns_nasal_down_by_1_to_2_deg_while_the_blink_closes():
             break
     dyaw, dpitch = a.yaw_deg - b.yaw_deg, a.pitch_deg - b.pitch_deg
     # nasal: the left eye (at +X) turns toward -yaw, the right toward +yaw; down: -pitch
-    # each eye with its own lid (the right a few ms off the left, issue 15)
-    lids = a.blink_eyes
-    assert np.allclose(dyaw[0], -0.75 * lids[0]) and np.allclose(dyaw[1], 0.75 * lids[1])
-    assert np.allclose(dpitch, -1.5 * lids)
+    # each eye with its own lid (the right a few ms off the left, issue 15), by this
+    # blink's own size, the down turn larger when the eye looks up (decision 030)
+    from usdgaze.synth.blink import movement_gaze_scale
+
+    lids, size = a.blink_eyes, turn.blink_movement(t)
+    assert np.allclose(dyaw[0], -0.75 * size * lids[0])
+    assert np.allclose(dyaw[1], 0.75 * size * lids[1])
+    assert np.allclose(dpitch, -1.5 * size * movement_gaze_scale(b.pitch_deg) * lids)
     closed = a.blink.argmax()
     assert a.blink[closed] == pytest.approx(1.0, abs=1e-3)
-    assert 1.0 <= np.hypot(dyaw[0, closed], dpitch[0, closed]) <= 2.0
+    scale = movement_gaze_scale(b.pitch_deg[0, closed])
+    assert 1.0 <= np.hypot(dyaw[0, closed], dpitch[0, closed] / scale) / size[closed] <= 2.0
     # the turn grows while the lid closes (the first quarter of the blink) and goes back
     closing = t <= blink.t_onset + 0.25 * blink.lid_duration_s
     assert np.all(np.diff(dpitch[0][closing]) <= 1e-12)
