@@ -30,7 +30,7 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform
+from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform, movement_gaze_scale
 from usdgaze.synth.timeline import (
     MIN_MUTUAL_RADIUS_DEG,
     Timeline,
@@ -49,6 +49,15 @@ BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
 MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
+#: microsaccades have their own main sequence, faster for their size than 25 ms + 2.4 ms/deg
+#: (Zuber, Stark & Cook 1965; Martinez-Conde et al. 2004: 6-30 ms): 12 ms + 10 ms/deg
+MICROSACCADE_INTERCEPT_S = 0.012
+MICROSACCADE_SLOPE_S_PER_DEG = 0.010
+#: and are at least this large (about 7 arcmin; the literature reports them from 3-5
+#: arcmin, but a velocity detector misses the smallest); a smaller draw is drawn again (up
+#: to MICROSACCADE_REDRAWS times)
+MICROSACCADE_MIN_DEG = 0.12
+MICROSACCADE_REDRAWS = 4
 #: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
 #: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
 DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
@@ -170,10 +179,17 @@ def _peak_ratios() -> np.ndarray:
     return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
 
 
-def shaped_move(position, target, available_s: float, u) -> tuple:
+def shaped_move(position, target, available_s: float, u, micro: bool = False) -> tuple:
     """A saccade from ``position`` toward ``target`` with its own shape from three uniforms
     ``u``: (target, duration s, skew, bow). The target is pulled in when the move would
-    not fit in ``available_s``; the peak velocity stays below the limit, bow included."""
+    not fit in ``available_s``; the peak velocity stays below the limit, bow included.
+    ``micro``: a microsaccade, on the microsaccades' own main sequence."""
+    if micro:
+        dx, dy = target[0] - position[0], target[1] - position[1]
+        factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
+        lo, hi = SACCADE_SKEW_RANGE
+        duration = (MICROSACCADE_INTERCEPT_S + MICROSACCADE_SLOPE_S_PER_DEG * math.hypot(dx, dy))
+        return target, duration * factor, lo * (hi / lo) ** float(u[0]), 0.0
     lo, hi = SACCADE_SKEW_RANGE
     skew = lo * (hi / lo) ** float(u[0])
     factor = math.exp(SACCADE_DURATION_SCATTER * (2.0 * float(u[1]) - 1.0))
@@ -209,33 +225,40 @@ class Motion:
     """A sampled timeline with its moves, ready to evaluate at any times."""
 
     def __init__(self, timeline: Timeline, streams: Streams, options: SynthOptions,
-                 threshold_deg: float) -> None:
+                 threshold_deg: float, relative: bool = False) -> None:
         self.timeline = timeline
         self.options = options
+        #: a free-viewing model (fitted with ``--reference node``): each saccade moves the gaze
+        #: from where it landed last, fixations hold there (decision 029)
+        self.relative = relative
         self._build_moves(streams, threshold_deg)
         self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
         self._blink_right = np.array([b.right for b in timeline.blinks], dtype=float).reshape(-1, 2)
+        self._blink_moves = np.array([b.movement for b in timeline.blinks], dtype=float)
         self._seq_starts = np.array([s.t_start for s in timeline.sequences], dtype=float)
         self._seq_states = np.array([s.state for s in timeline.sequences], dtype=np.int8)
 
     # -- construction ---------------------------------------------------------------------
 
-    def _resting_point(self, seq, threshold_deg: float,
-                       direction_deg: float | None = None) -> tuple[float, float]:
-        x, y = self._model_resting_point(seq, threshold_deg, direction_deg)
+    def _resting_point(self, seq, threshold_deg: float, direction_deg: float | None = None,
+                       *radius_deg: float) -> tuple[float, float]:
+        x, y = self._model_resting_point(seq, threshold_deg, direction_deg, *radius_deg)
         s = self.options.saccade_scale
         return (x * s, y * s)
 
-    def _model_resting_point(self, seq, threshold_deg: float,
-                             direction_deg: float | None = None) -> tuple[float, float]:
+    def _model_resting_point(self, seq, threshold_deg: float, direction_deg: float | None = None,
+                             *radius_deg: float) -> tuple[float, float]:
         if direction_deg is None:
             direction_deg = seq.direction_deg
         if seq.state == SACCADE:
+            # an aversion's fixation rests at the sequence's distance, or its own (one
+            # hopping outward, :func:`usdgaze.synth.timeline.inner_fixations`)
+            r = radius_deg[0] if radius_deg else seq.magnitude_deg
             a = math.radians(direction_deg)
-            return (seq.magnitude_deg * math.cos(a), seq.magnitude_deg * math.sin(a))
+            return (r * math.cos(a), r * math.sin(a))
         # A fixation's sampled magnitude is its RMS distance from the reference: the resting
         # point sits where drift and microsaccades on top make up that RMS, and far enough
         # inside the threshold that the micro-movement never crosses it.
@@ -258,12 +281,19 @@ class Motion:
         shapes: list[tuple[float, float]] = []  # (skew, bow) per move
         landed = []  # per sequence: when the saccade into it ends
         position = None
-        micro_wait = None  # what is left of the wait for the next microsaccade
-        for seq in self.timeline.sequences:
+        micro_wait = None  # the microsaccade clock: (wait left, events waiting for free time)
+        seqs = self.timeline.sequences
+        for q, seq in enumerate(seqs):
+            if self.relative and position is not None:
+                position = self._free_viewing_move(q, position, micro_times, micro_points,
+                                                   onsets, durations, sources, targets,
+                                                   is_gaze, shape, shapes, landed)
+                continue
             # one resting point per sequence (version-1 models), or its fixations
             windows = ([(seq.t_start, self._resting_point(seq, threshold_deg))]
                        if not seq.fixations else
-                       [(t0, self._resting_point(seq, threshold_deg, a)) for t0, a in seq.fixations])
+                       [(t0, self._resting_point(seq, threshold_deg, a, *r))
+                        for t0, a, *r in seq.fixations])
             for w, (start, rest) in enumerate(windows):
                 end = windows[w + 1][0] if w + 1 < len(windows) else seq.t_end
                 if position is None:
@@ -282,61 +312,127 @@ class Motion:
                     move_end = start + d
                 if w == 0:
                     landed.append(move_end)
+                # microsaccades at the option's rate per second of fixation time (the
+                # window after the move), placed in its free part (decision 030)
                 if not seq.fixations:  # one resting point: the 0.1.0 margins, per sequence
                     position, _ = self._microsaccades(
                         position, rest, move_end + 0.15, end - 0.1, None, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes)
+                        shapes, end - move_end)
                 else:  # fixations inside: one Poisson clock over all their free time
                     position, micro_wait = self._microsaccades(
                         position, rest, move_end + MICROSACCADE_REFRACTORY_S,
                         end - MICROSACCADE_END_MARGIN_S, micro_wait, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes)
+                        shapes, end - move_end)
         first = self._resting_point(self.timeline.sequences[0], threshold_deg,
                                     *self._first_direction())
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
                            threshold_deg)
         self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
 
+    def _free_viewing_move(self, q: int, position, micro_times, micro_points, onsets,
+                           durations, sources, targets, is_gaze, shape, shapes, landed):
+        """Sequence ``q`` of a relative (free-viewing) timeline: a saccade sequence moves the
+        gaze by its magnitude in its direction from where it is, kept inside
+        :data:`FREE_VIEWING_RANGE_DEG` (a step that would leave it is mirrored back); a
+        fixation sequence holds where the gaze is. Microsaccades as in a fixation."""
+        seqs = self.timeline.sequences
+        seq = seqs[q]
+        nxt = next((s.t_start for s in seqs[q + 1:] if s.state == SACCADE),
+                   max(seqs[-1].t_end, self.timeline.duration_s))
+        move_end = seq.t_start
+        if seq.state == SACCADE:
+            a = math.radians(seq.direction_deg)
+            m = seq.magnitude_deg * self.options.saccade_scale
+            target = [position[0] + m * math.cos(a), position[1] + m * math.sin(a)]
+            for k, bound in enumerate(FREE_VIEWING_RANGE_DEG):
+                if abs(target[k]) > bound:  # mirrored at the edge of the viewed range
+                    target[k] = math.copysign(2.0 * bound - abs(target[k]), target[k])
+                    target[k] = max(-bound, min(bound, target[k]))
+            target, d, skew, bow = shaped_move(position, tuple(target), nxt - seq.t_start,
+                                               shape.uniforms(3))
+            shapes.append((skew, bow))
+            onsets.append(seq.t_start)
+            durations.append(d)
+            sources.append(position)
+            targets.append(target)
+            is_gaze.append(True)
+            position, move_end = target, seq.t_start + d
+        landed.append(move_end)
+        if seq.state == FIXATION or q + 1 == len(seqs) or seqs[q + 1].state != FIXATION:
+            end = seq.t_end if seq.state == FIXATION else nxt
+            # not before the last move (a saccade may run on into this sequence) has ended
+            move_end = max(move_end, onsets[-1] + durations[-1] if onsets else move_end)
+            position, _ = self._microsaccades(
+                position, position, move_end + MICROSACCADE_REFRACTORY_S,
+                end - MICROSACCADE_END_MARGIN_S, None, micro_times, micro_points, onsets,
+                durations, sources, targets, is_gaze, shape, shapes, end - move_end)
+        return position
+
     def _first_direction(self) -> tuple:
         seq = self.timeline.sequences[0]
         return (seq.fixations[0][1],) if seq.fixations else ()
 
-    def _microsaccades(self, position, rest, start: float, end: float, wait, micro_times,
+    def _microsaccades(self, position, rest, start: float, end: float, clock, micro_times,
                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                       shapes):
-        """Microsaccades around ``rest`` starting inside ``[start, end]``, a Poisson process
-        at the option's rate over the free time; ``wait`` is what is left of the wait
-        from an earlier stretch (None: draw afresh). Returns (position, wait left)."""
+                       shapes, fixation_s: float):
+        """Microsaccades around ``rest`` in the free part ``[start, end]`` of a fixation of
+        ``fixation_s`` seconds, at the option's rate per second of fixation time (decision
+        030): a Poisson process on the fixations' time (``clock``: the wait left, in
+        seconds of fixation time, and how many events wait for free time; None: draw
+        afresh), each event placed at the same share of the free part; one that finds no
+        free time (a short fixation, or the refractory period of the one before) waits
+        for the next free time. Returns (position, clock)."""
         o = self.options
-        if o.microsaccade_rate_hz > 0:
-            t = start
-            while True:
-                if wait is None:
-                    wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
-                if t + wait > end:
-                    wait -= max(0.0, end - t)
-                    break
-                t += wait
-                wait = None
-                # A new point inside a disc around the resting point (sqrt: uniform area).
-                radius = (o.microsaccade_radius_deg * o.micro_scale
-                          * math.sqrt(micro_points.uniform()))
-                angle = 2.0 * math.pi * micro_points.uniform()
-                point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
-                point, duration, skew, bow = shaped_move(position, point, math.inf,
-                                                         shape.uniforms(3))
-                shapes.append((skew, bow))
-                onsets.append(t)
-                durations.append(duration)
-                sources.append(position)
-                targets.append(point)
-                # refractory period: the next microsaccade starts after this one ends
-                t += duration + MICROSACCADE_REFRACTORY_S
-                is_gaze.append(False)
-                position = point
-        return position, wait
+        if o.microsaccade_rate_hz <= 0:
+            return position, clock
+        wait, pending = (None, 0) if clock is None else clock
+        if wait is None:
+            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+        shares = []
+        used = 0.0
+        while used + wait < fixation_s:
+            used += wait
+            shares.append(used / fixation_s)
+            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+        wait -= max(0.0, fixation_s - used)
+        free = end - start
+        times = [start] * pending + [start + u * free for u in shares]
+        pending = 0
+        t_free = start
+        for t in times:
+            t = max(t, t_free)
+            if free <= 0 or t > end:
+                pending += 1
+                continue
+            point = self._micro_point(position, rest, micro_points)
+            point, duration, skew, bow = shaped_move(position, point, math.inf,
+                                                     shape.uniforms(3), micro=True)
+            shapes.append((skew, bow))
+            onsets.append(t)
+            durations.append(duration)
+            sources.append(position)
+            targets.append(point)
+            # refractory period: the next microsaccade starts after this one ends
+            t_free = t + duration + MICROSACCADE_REFRACTORY_S
+            is_gaze.append(False)
+            position = point
+        return position, (wait, pending)
+
+    def _micro_point(self, position, rest, micro_points) -> tuple[float, float]:
+        """A new point inside a disc around the resting point (sqrt: uniform area), at
+        least MICROSACCADE_MIN_DEG from where the eye is (redrawn a few times)."""
+        o = self.options
+        for _ in range(MICROSACCADE_REDRAWS):
+            radius = (o.microsaccade_radius_deg * o.micro_scale
+                      * math.sqrt(micro_points.uniform()))
+            angle = 2.0 * math.pi * micro_points.uniform()
+            point = (rest[0] + radius * math.cos(angle), rest[1] + radius * math.sin(angle))
+            if math.hypot(point[0] - position[0], point[1] - position[1]) >= \
+                    MICROSACCADE_MIN_DEG * o.micro_scale:
+                break
+        return point
 
     def _finish_moves(self, first, onsets, durations, sources, targets, is_gaze, landed,
                       threshold_deg: float) -> None:
@@ -355,6 +451,8 @@ class Motion:
         # (the threshold scales with the gaze shifts when they are stylised)
         self._fixation_radius = 0.99 * threshold_deg * o.saccade_scale
         self._aversion_radius = 1.01 * threshold_deg * o.saccade_scale
+        if self.relative:  # free viewing: no partner to hold near or away from
+            self._fixation_radius, self._aversion_radius = math.inf, 0.0
 
     def _build_drift(self, streams: Streams) -> None:
         """Drift on a grid over the timeline: per axis, a sum of OU processes (exact AR(1)
@@ -478,6 +576,14 @@ class Motion:
             right = right * self.options.blink_scale
         return np.stack([left, right])
 
+    def blink_movement(self, t: np.ndarray) -> np.ndarray:
+        """The eye-movement factor of the blink running at each time (1 between blinks)."""
+        t = np.asarray(t, dtype=float)
+        if not self._blink_onsets.size:
+            return np.ones(t.size)
+        idx = np.searchsorted(self._blink_onsets, t, side="right") - 1
+        return np.where(idx >= 0, self._blink_moves[np.clip(idx, 0, None)], 1.0)
+
     def blink(self, t: np.ndarray) -> np.ndarray:
         """The left lid's closure (the reference lid: state, tracker loss), shape (N,)."""
         t = np.asarray(t, dtype=float)
@@ -501,6 +607,7 @@ class Motion:
         self._blink_durations = np.array([b.lid_duration_s for b in blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in blinks], dtype=float)
         self._blink_right = np.array([b.right for b in blinks], dtype=float).reshape(-1, 2)
+        self._blink_moves = np.array([b.movement for b in blinks], dtype=float)
 
     def evaluate(self, t: np.ndarray, reference=None) -> EyeCurves:
         """Both eyes' final head-space angles, the lids and the state at times ``t`` (s).
@@ -520,9 +627,11 @@ class Motion:
         else:
             yaw, pitch = reference.eye_angles(offset)
         # Nasal-down turn while the lid closes: the nose is toward -yaw for the left eye
-        # (which sits at +X, the character's left) and toward +yaw for the right eye.
-        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * lids_closure
-        pitch = pitch - o.blink_down_deg * lids_closure
+        # (which sits at +X, the character's left) and toward +yaw for the right eye. Its
+        # size varies per blink and, the down turn, with where the eye looks (blink.py).
+        move = lids_closure * self.blink_movement(t)
+        yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * move
+        pitch = pitch - o.blink_down_deg * move * movement_gaze_scale(pitch)
         yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
         pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
         upper = lids.upper_lid(pitch, lids_closure, o) if o.lids == "follow" else None
@@ -566,13 +675,29 @@ def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
     return yaw, pitch
 
 
+#: the range a free-viewing gaze wanders in (yaw, pitch: half widths, deg): a scene on a
+#: screen or in front of the viewer (an assumption inside the oculomotor range)
+FREE_VIEWING_RANGE_DEG = (20.0, 14.0)
+
+
+def is_free_viewing(model) -> bool:
+    """A model fitted with ``--reference node`` (each sequence measured from the one before,
+    not from a partner) and without fixation-level tables: it generates a gaze that moves
+    from where it landed (decision 029)."""
+    first = model.at(0.0) if hasattr(model, "at") else model
+    models = getattr(model, "models", [first])
+    return all(m.fixation_level is None
+               and (m.provenance or {}).get("analysis", {}).get("reference") == "node"
+               for m in models)
+
+
 def synthesize(model, duration_s: float, streams: Streams,
                options: SynthOptions = SynthOptions(), shot_s: float | None = None) -> Motion:
     """Sample a timeline from ``model`` (or a model schedule) and prepare its motion;
     ``shot_s`` is the part that will be shown (where ``min_blinks`` counts)."""
     timeline = sample_timeline(model, duration_s, streams, options.initial_state,
                                options.min_blinks, shot_s)
-    motion = Motion(timeline, streams, options, model.threshold_deg)
+    motion = Motion(timeline, streams, options, model.threshold_deg, is_free_viewing(model))
     if options.gaze_blink_deg > 0:
         from usdgaze.synth.lids import add_gaze_evoked_blinks
 

@@ -31,6 +31,7 @@ from usdgaze.synth.blink import (  # noqa: F401  (re-exported: the blink's const
     MIN_BLINK_GAP_S,
     OCCLUDED_FRACTION,
     draw_peak,
+    draw_movement,
     draw_sides,
     lid_duration_s,
 )
@@ -49,8 +50,9 @@ class GazeSequence:
     direction_deg: float
     classes: dict[str, int] = field(default_factory=dict)
     #: fixations inside the sequence (a version-2 model): (start s, direction deg) of each,
-    #: the first at ``t_start``; empty: one resting point (a version-1 model)
-    fixations: tuple[tuple[float, float], ...] = ()
+    #: the first at ``t_start``; empty: one resting point (a version-1 model); a third
+    #: element is that fixation's own distance from the partner (an aversion hopping out)
+    fixations: tuple[tuple[float, ...], ...] = ()
 
     @property
     def offset_deg(self) -> tuple[float, float]:
@@ -69,6 +71,8 @@ class Blink:
     peak: float = 1.0  # below 1: an incomplete blink (:mod:`usdgaze.synth.blink`)
     #: the right lid: onset offset (s) and peak factor against the left
     right: tuple[float, float] = (0.0, 1.0)
+    #: this blink's eye movement (the nasal-down turn) against the option's size
+    movement: float = 1.0
 
     @property
     def lid_duration_s(self) -> float:
@@ -88,8 +92,9 @@ class Timeline:
 HOP_S = 0.03
 #: a sequence's last fixation is at least this long, or the one before it runs on instead
 MIN_LAST_FIXATION_S = 0.06
-#: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart
-MIN_HOP_DEG = 0.8
+#: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart,
+#: and a frame-based I-VT at 60 fps misses hops under about 0.9 deg (decision 029)
+MIN_HOP_DEG = 1.0
 HOP_REDRAWS = 4
 #: the straight hop between two fixations of an aversion keeps its midpoint this far out
 #: (times the threshold): the hold radius an aversion keeps once landed (curves)
@@ -99,7 +104,7 @@ CHORD_CLEARANCE = 1.01
 MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
-MIN_MUTUAL_RADIUS_DEG = 0.45
+MIN_MUTUAL_RADIUS_DEG = 0.5
 
 
 class _ElementWalker:
@@ -155,7 +160,7 @@ def _reflected(angle: float, bound: float) -> float:
 def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: float,
                     direction_deg: float, model: MarkovModel, walkers: dict,
                     previous: tuple[float, float] | None = None,
-                    ) -> tuple[tuple[float, float], ...]:
+                    ) -> tuple[tuple[float, ...], ...]:
     """The fixations of one sequence: (start, direction) each, durations and directions from
     the model's fixation-level chains; every fixation keeps the sequence's distance from
     the partner (its magnitude), so the paper's sequence statistics hold.
@@ -165,68 +170,120 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
     circle around the partner by the arc chain, and the walk is centred (duration-weighted)
     on the sequence's own direction, so the sequence keeps the direction its chain chose.
     A hop a fixation filter would not resolve (below :data:`MIN_HOP_DEG`) is drawn again
-    (up to :data:`HOP_REDRAWS` times), then turned to the smallest resolvable hop; only an
-    aversion too close to the threshold for any resolvable hop runs on. Each hop takes its
-    main-sequence duration from the window of the fixation it lands in (``previous``: where
-    the gaze was before the sequence, offset from the partner; the saccade into it)."""
-    mutual = state == FIXATION
-    group = "mutual" if mutual else "aversion"
-    durations = walkers[(group, "duration_s")]
-    values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
-    durations.current = values.current = None
-    threshold = model.threshold_deg
-    if mutual:
-        radius = max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
-        angle = values.next(model)[1]
-    else:
-        radius = magnitude_deg
-        angle = 0.0
-        # the straight hop between two points of the circle keeps clear of the threshold
-        max_turn = 2.0 * math.degrees(math.acos(min(1.0, CHORD_CLEARANCE * threshold / radius)))
-    # the smallest turn along the circle that makes a resolvable hop
-    min_turn = 2.0 * math.degrees(math.asin(min(1.0, MIN_HOP_DEG / (2.0 * radius))))
-    from usdgaze.synth.curves import saccade_duration_s
-
-    def hop_s(amplitude_deg: float) -> float:
-        # the time a hop takes from its fixation's window: its main-sequence duration
-        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
-
-    # Draw fixations (own durations) and the hops into them until they fill the sequence,
-    # then fit them to it: the drawn ones scaled to fill it exactly, with or without the
-    # last (whichever needs the smaller change), so no fixation is cut short by the
-    # sequence's end (a cut one would be a residual time, shorter than any real one).
+    (up to :data:`HOP_REDRAWS` times), then turned to the smallest resolvable hop. An
+    aversion too close to the threshold for any resolvable hop along its circle hops
+    outward and back instead (:data:`MIN_HOP_DEG` further out, a third element: that
+    fixation's own distance), so no aversion is one frozen point. Each hop takes its
+    main-sequence duration from the window of the fixation it lands in (``previous``:
+    where the gaze was before the sequence, offset from the partner; the saccade into it)."""
+    walk = _FixationWalk(state == FIXATION, magnitude_deg, model, walkers)
     window = t_end - t_start
     hops = [HOP_S]  # the saccade into the sequence takes the first window's start
     if previous is not None:
-        a = math.radians(direction_deg if not mutual else angle)
-        hops[0] = hop_s(math.hypot(radius * math.cos(a) - previous[0],
-                                   radius * math.sin(a) - previous[1]))
-    owns, angles = [durations.next(model)[1]], [angle]
+        a = math.radians(direction_deg if not walk.mutual else walk.angle)
+        hops[0] = walk.hop_s(math.hypot(walk.radius * math.cos(a) - previous[0],
+                                        walk.radius * math.sin(a) - previous[1]))
+    owns, points = [walk.duration()], [(walk.angle, walk.radius)]
     limit = 1 + int(window / MIN_LAST_FIXATION_S)
     while sum(hops) + sum(owns) < window and len(owns) < limit:
+        point = walk.next_point()
+        if point is None:  # nothing resolvable: the fixation runs on
+            owns[-1] += HOP_S + walk.duration()
+            continue
+        hops.append(walk.hop_s(walk.chord(points[-1], point)))
+        owns.append(walk.duration())
+        points.append(point)
+    starts = _fitted_starts(t_start, window, hops, owns)
+    angles = [a for a, _ in points[:len(starts)]]
+    if not walk.mutual:
+        w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
+        centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
+        angles = [direction_deg + a - centre for a in angles]
+    return tuple((float(t0), float(a % 360.0)) + ((float(r),) if r != walk.radius else ())
+                 for t0, a, (_, r) in zip(starts, angles, points))
+
+
+class _FixationWalk:
+    """Where the fixations of one sequence rest: the fixation-level chains' draws, kept
+    resolvable (see :func:`inner_fixations`)."""
+
+    def __init__(self, mutual: bool, magnitude_deg: float, model: MarkovModel,
+                 walkers: dict) -> None:
+        self.mutual, self.model = mutual, model
+        group = "mutual" if mutual else "aversion"
+        self._durations = walkers[(group, "duration_s")]
+        self._values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
+        self._durations.current = self._values.current = None
+        threshold = model.threshold_deg
+        if mutual:
+            self.radius = max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
+            self.angle = self._values.next(model)[1]
+            self.max_turn = 360.0
+        else:
+            self.radius, self.angle = magnitude_deg, 0.0
+            # the straight hop between two points of the circle keeps clear of the threshold
+            self.max_turn = 2.0 * math.degrees(math.acos(min(
+                1.0, CHORD_CLEARANCE * threshold / self.radius)))
+        # the smallest turn along the circle that makes a resolvable hop
+        self.min_turn = 2.0 * math.degrees(math.asin(min(1.0, MIN_HOP_DEG / (2.0 * self.radius))))
+        self._out = False  # an aversion hopping outward and back: now further out
+
+    def duration(self) -> float:
+        return self._durations.next(self.model)[1]
+
+    @staticmethod
+    def hop_s(amplitude_deg: float) -> float:
+        """The time a hop takes from its fixation's window: its main-sequence duration."""
+        from usdgaze.synth.curves import saccade_duration_s
+
+        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
+
+    @staticmethod
+    def chord(a: tuple[float, float], b: tuple[float, float]) -> float:
+        """The straight distance between two (angle deg, radius deg) points."""
+        (a1, r1), (a2, r2) = a, b
+        cos = math.cos(math.radians(a2 - a1))
+        return math.sqrt(max(r1 * r1 + r2 * r2 - 2.0 * r1 * r2 * cos, 0.0))
+
+    def _turned(self, step: float) -> float:
+        if self.mutual:
+            return step
+        turn = max(-self.max_turn, min(self.max_turn, math.degrees(step / self.radius)))
+        return _reflected(self.angle + turn, MAX_WANDER_DEG)
+
+    def next_point(self) -> tuple[float, float] | None:
+        """The next fixation's (angle, radius), or None when no resolvable hop exists."""
+        here = (self.angle, self.radius + (MIN_HOP_DEG if self._out else 0.0))
+        if not self.mutual and self.min_turn > self.max_turn:
+            # too close to the threshold to hop along the circle: outward and back
+            new = self._turned(self._values.next(self.model)[1])
+            self._out = not self._out
+            self.angle = new
+            return (new, self.radius + (MIN_HOP_DEG if self._out else 0.0))
         for _ in range(HOP_REDRAWS):
-            step = values.next(model)[1]
-            new = step if mutual else _reflected(angle + max(-max_turn, min(max_turn, math.degrees(
-                step / radius))), MAX_WANDER_DEG)
-            if 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2)) >= MIN_HOP_DEG:
+            new = self._turned(self._values.next(self.model)[1])
+            if self.chord(here, (new, self.radius)) >= MIN_HOP_DEG:
                 break
         else:
             # no draw resolvable: the last one pushed out to the smallest resolvable turn
             # (the same side), where the circle allows it; else the fixation runs on
-            turn = (new - angle + 180.0) % 360.0 - 180.0
-            turn = math.copysign(min_turn, turn if turn else 1.0)
-            new = angle + turn
-            if not mutual and abs(new) > MAX_WANDER_DEG:
-                new = angle - turn
-            if ((not mutual and min_turn > max_turn)
-                    or 2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))
-                    < MIN_HOP_DEG - 1e-9):
-                owns[-1] += HOP_S + durations.next(model)[1]
-                continue
-        hops.append(hop_s(2.0 * radius * abs(math.sin(math.radians(new - angle) / 2))))
-        owns.append(durations.next(model)[1])
-        angles.append(new)
-        angle = new
+            turn = (new - self.angle + 180.0) % 360.0 - 180.0
+            turn = math.copysign(self.min_turn, turn if turn else 1.0)
+            new = self.angle + turn
+            if not self.mutual and abs(new) > MAX_WANDER_DEG:
+                new = self.angle - turn
+            if self.chord(here, (new, self.radius)) < MIN_HOP_DEG - 1e-9:
+                return None
+        self.angle = new
+        return (new, self.radius)
+
+
+def _fitted_starts(t_start: float, window: float, hops: list[float],
+                   owns: list[float]) -> list[float]:
+    """Fixation starts with the drawn durations fitted to the sequence: scaled to fill it
+    exactly, with or without the last drawn (whichever needs the smaller change), so no
+    fixation is cut short by the sequence's end (a cut one would be a residual time,
+    shorter than any real one)."""
 
     def scale(n: int) -> float:
         free = window - sum(hops[:n])
@@ -244,12 +301,7 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
     for j in range(n - 1):
         t += hops[j] + k * owns[j]
         starts.append(t)
-    angles = angles[:n]
-    if not mutual:
-        w = np.asarray(starts[1:] + [t_end]) - np.asarray(starts)
-        centre = float(np.dot(w, angles) / w.sum()) if w.sum() > 0 else 0.0
-        angles = [direction_deg + a - centre for a in angles]
-    return tuple((float(a), float(b % 360.0)) for a, b in zip(starts, angles))
+    return starts
 
 
 def _last_point(seq: GazeSequence) -> tuple[float, float]:
@@ -257,6 +309,7 @@ def _last_point(seq: GazeSequence) -> tuple[float, float]:
     if not seq.fixations:
         return seq.offset_deg
     radius = max(seq.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if seq.state == FIXATION else seq.magnitude_deg
+    radius = seq.fixations[-1][2] if len(seq.fixations[-1]) > 2 else radius
     a = math.radians(seq.fixations[-1][1])
     return (radius * math.cos(a), radius * math.sin(a))
 
@@ -339,6 +392,20 @@ def sample_timeline(
         state_path.append(current)
     else:
         current = first
+    sequences = _walk_sequences(schedule, duration_s, current, walkers, level_walkers,
+                                streams, gaze_rows, state_path)
+    if any(len(s.fixations) > 1 for s in sequences):
+        sequences = gaze_shifts_at_blinks(sequences, blinks)
+    return Timeline(duration_s, sequences, blinks, state_path)
+
+
+def _walk_sequences(schedule, duration_s: float, current: int, walkers: dict,
+                    level_walkers: dict, streams: Streams, gaze_rows,
+                    state_path: list[int]) -> list[GazeSequence]:
+    """The gaze sequences from ``current`` on until they cover ``duration_s`` (each from the
+    model in force at its start, its fixations inside from the fixation level); appends the
+    states walked to ``state_path``."""
+    states_stream = streams["states"]
     sequences: list[GazeSequence] = []
     rest_direction = streams["fixation.direction"]
     t = 0.0
@@ -365,7 +432,70 @@ def sample_timeline(
         t += dur
         current = GAZE_STATES[states_stream.choice(gaze_rows(now)[current])]
         state_path.append(current)
-    return Timeline(duration_s, sequences, blinks, state_path)
+    return sequences
+
+
+#: a hop between two fixations of a sequence moves (by at most this) to just after a
+#: blink's lid covers the pupil, so the shift happens behind the lid: spontaneous blinks in
+#: conversation come with gaze shifts more often than chance (Evinger et al. 1994)
+BLINK_SNAP_S = 0.2
+#: the gaze shift starts this share of the lids' movement after the blink's onset (just
+#: after the lid covers the pupil, at 0.125 of a full blink)
+BLINK_SHIFT_AT = 0.15
+
+
+#: a fixation next to a moved hop keeps at least this (the real lists' shortest is 111 ms)
+BLINK_SHIFT_MIN_FIXATION_S = 0.12
+
+
+def _hop_into(seq: GazeSequence, fixations: list, j: int) -> float:
+    """The time the hop into fixation ``j`` of ``seq`` takes (the first: :data:`HOP_S`,
+    at least; the saccade into the sequence is not known here, so the longest hop)."""
+    if j == 0:
+        return 0.07  # a 20 deg saccade's main-sequence time, the most a first window gives
+    radius = max(seq.magnitude_deg, MIN_MUTUAL_RADIUS_DEG) if seq.state == FIXATION \
+        else seq.magnitude_deg
+
+    def point(f):
+        return (f[1], f[2] if len(f) > 2 else radius)
+
+    return _FixationWalk.hop_s(_FixationWalk.chord(point(fixations[j - 1]), point(fixations[j])))
+
+
+def gaze_shifts_at_blinks(sequences: list[GazeSequence],
+                          blinks: list[Blink]) -> list[GazeSequence]:
+    """Sequences whose inner hops nearest to a blink (within :data:`BLINK_SNAP_S`) start
+    just after its lid covers the pupil; the fixations either side keep at least
+    :data:`MIN_LAST_FIXATION_S`. Blinks, sequence edges and every chain's draws stay as
+    they are: only where a sequence's time is split between two of its fixations moves.
+
+    Why (decision 029): the fitted fixation durations are the real lists', where a blink
+    already ended or began fixations; a blink in the middle of a synthetic fixation cut it in
+    two once more (listening's durations 5-10 % short, its KS over target)."""
+    from dataclasses import replace
+
+    starts = np.asarray([s.t_start for s in sequences], dtype=float)
+    fixes = {}
+    for b in blinks:
+        at = b.t_onset + BLINK_SHIFT_AT * b.lid_duration_s
+        k = int(np.searchsorted(starts, at, side="right")) - 1
+        if k < 0:
+            continue
+        seq = sequences[k]
+        f = list(fixes.get(k, seq.fixations))
+        if len(f) < 2:
+            continue
+        times = np.asarray([x[0] for x in f[1:]])
+        j = int(np.argmin(np.abs(times - at))) + 1
+        # each of the two windows keeps its hop and a fixation as long as the lists' shortest
+        lo = f[j - 1][0] + _hop_into(seq, f, j - 1) + BLINK_SHIFT_MIN_FIXATION_S
+        hi = ((f[j + 1][0] - _hop_into(seq, f, j + 1)) if j + 1 < len(f) else seq.t_end) \
+            - _hop_into(seq, f, j) - BLINK_SHIFT_MIN_FIXATION_S
+        if abs(f[j][0] - at) <= BLINK_SNAP_S and lo <= at <= hi:
+            f[j] = (float(at),) + tuple(f[j][1:])
+            fixes[k] = tuple(f)
+    return [replace(s, fixations=fixes[k]) if k in fixes else s
+            for k, s in enumerate(sequences)]
 
 
 def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
@@ -375,6 +505,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
     phase = streams["blink.phase"]
     peaks = streams["blink.peak"]
     sides = streams["blink.sides"]
+    movements = streams["blink.movement"]
     blinks: list[Blink] = []
     k_int, interval = intervals.next(schedule.at(0.0))
     # A shot starts mid-conversation: the first onset falls at a uniform point of the first
@@ -390,7 +521,7 @@ def _sample_blinks(walkers, schedule, duration_s: float, streams: Streams,
         else:
             peak = draw_peak(peaks)
         blink = Blink(t, dur, {"duration_s": k_dur, "interval_s": k_int}, peak,
-                      draw_sides(sides))
+                      draw_sides(sides), draw_movement(movements))
         blinks.append(blink)
         k_int, interval = intervals.next(now)
         t = t + max(interval, blink.lid_duration_s + MIN_BLINK_GAP_S)
