@@ -124,3 +124,7 @@ def _long_functions() -> list[str]:
                 if lines > MAX_FUNCTION_LINES:
                     found.append(f"{rel}:{node.lineno} {node.name} ({lines} lines)")
     return found
+
+
+def test_no_function_is_longer_than_80_lines():
+    assert not _long_functions(), f"split these: {_long_functions()}"

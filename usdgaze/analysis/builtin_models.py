@@ -116,6 +116,8 @@ def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float)
                               f"({' and '.join(labels)}), every fixation")
 
 
+DERIVED_NOTE = "derived from happy: no emotion-labelled recordings are available"
+
 def _blink_chains(blinks_per_min: float, blink_model: MarkovModel):
     """Blink chains of the free-viewing fit, intervals scaled to ``blinks_per_min``."""
     interval = blink_model.element("blink", "interval_s")
@@ -188,6 +190,13 @@ def build_all(data: Path) -> list[MarkovModel]:
         ["gaze chains fitted on SPEAK and LISTEN pooled",
          "blink rate the mean of talking and listening"])
 
+    sad, angry = _derived_sad(happy), _derived_angry(happy)
+    assert len(DIRECTION_EDGES) == len(SAD_DIRECTION_WEIGHTS) + 1
+    return [neutral, happy, angry, sad, talking, listening]
+
+
+def _derived_sad(happy: MarkovModel) -> MarkovModel:
+    """Sad: happy with more downward, longer and larger aversions (no labelled data)."""
     sad_elements = _elements_with(happy, "saccade",
                                   direction_deg=_reweighted(happy.element("saccade", "direction_deg"),
                                                             SAD_DIRECTION_WEIGHTS),
@@ -197,16 +206,19 @@ def build_all(data: Path) -> list[MarkovModel]:
                                                         SAD_AVERSION_MAGNITUDE, floor=2.0))
     sad_elements["fixation"]["duration_s"] = _scaled(happy.element("fixation", "duration_s"),
                                                      SAD_FIXATION_DURATION)
-    derived_note = "derived from happy: no emotion-labelled recordings are available"
-    sad = _with(happy, name="sad", emotion="sad", elements=sad_elements,
-                description="Sad: happy adjusted to more downward, longer and larger aversions.",
-                provenance={**happy.provenance, "source": DERIVED_SOURCE, "notes": [
-                    derived_note,
-                    "saccade directions reweighted toward down (Iwao et al.: sad saccades go "
-                    "downward more often; Adams & Kleck: averted gaze reads as sadness)",
-                    f"aversion durations x{SAD_AVERSION_DURATION}, fixation durations "
-                    f"x{SAD_FIXATION_DURATION}, aversion magnitudes x{SAD_AVERSION_MAGNITUDE}: "
-                    "assumptions"]})
+    return _with(happy, name="sad", emotion="sad", elements=sad_elements,
+                 description="Sad: happy adjusted to more downward, longer and larger aversions.",
+                 provenance={**happy.provenance, "source": DERIVED_SOURCE, "notes": [
+                     DERIVED_NOTE,
+                     "saccade directions reweighted toward down (Iwao et al.: sad saccades go "
+                     "downward more often; Adams & Kleck: averted gaze reads as sadness)",
+                     f"aversion durations x{SAD_AVERSION_DURATION}, fixation durations "
+                     f"x{SAD_FIXATION_DURATION}, aversion magnitudes x{SAD_AVERSION_MAGNITUDE}: "
+                     "assumptions"]})
+
+
+def _derived_angry(happy: MarkovModel) -> MarkovModel:
+    """Angry: happy with more direct gaze, shorter and smaller aversions (no labelled data)."""
     angry_elements = _elements_with(happy, "saccade",
                                     duration_s=_scaled(happy.element("saccade", "duration_s"),
                                                        ANGRY_AVERSION_DURATION),
@@ -216,17 +228,15 @@ def build_all(data: Path) -> list[MarkovModel]:
                                                        ANGRY_FIXATION_DURATION)
     angry_elements["fixation"]["magnitude_deg"] = _scaled(
         happy.element("fixation", "magnitude_deg"), ANGRY_FIXATION_MAGNITUDE)
-    angry = _with(happy, name="angry", emotion="angry", elements=angry_elements,
-                  description="Angry: happy adjusted to more direct gaze, shorter and smaller "
-                              "aversions.",
-                  provenance={**happy.provenance, "source": DERIVED_SOURCE, "notes": [
-                      derived_note, "direct gaze reads as anger (Adams & Kleck)",
-                      f"aversion durations x{ANGRY_AVERSION_DURATION}, fixation durations "
-                      f"x{ANGRY_FIXATION_DURATION}, aversion magnitudes "
-                      f"x{ANGRY_AVERSION_MAGNITUDE}, fixation magnitudes "
-                      f"x{ANGRY_FIXATION_MAGNITUDE}: assumptions"]})
-    assert len(DIRECTION_EDGES) == len(SAD_DIRECTION_WEIGHTS) + 1
-    return [neutral, happy, angry, sad, talking, listening]
+    return _with(happy, name="angry", emotion="angry", elements=angry_elements,
+                 description="Angry: happy adjusted to more direct gaze, shorter and smaller "
+                             "aversions.",
+                 provenance={**happy.provenance, "source": DERIVED_SOURCE, "notes": [
+                     DERIVED_NOTE, "direct gaze reads as anger (Adams & Kleck)",
+                     f"aversion durations x{ANGRY_AVERSION_DURATION}, fixation durations "
+                     f"x{ANGRY_FIXATION_DURATION}, aversion magnitudes "
+                     f"x{ANGRY_AVERSION_MAGNITUDE}, fixation magnitudes "
+                     f"x{ANGRY_FIXATION_MAGNITUDE}: assumptions"]})
 
 
 def main(argv=None) -> int:
