@@ -358,6 +358,35 @@ def test_fitting_sample_recordings_writes_the_fixation_level_too(tmp_path):
         assert abs(fitted / shipped - 1) < 0.25, group
 
 
+def test_the_fixation_level_reads_a_fast_recording_as_a_tracker_of_the_lists_rate_would():
+    # A plain sample-to-sample I-VT at 1000 Hz sees tracker noise as movement; the real lists'
+    # tracker sampled at 90 Hz. A 1000 Hz recording is read at 125 Hz: the same fixation
+    # level as the 125 Hz recording made from it (and a fit of an hour stays in its budget).
+    from dataclasses import replace
+
+    import numpy as np
+
+    from usdgaze.analysis.evaluate import motion_recording
+    from usdgaze.analysis.fitting import LEVEL_MAX_RATE_HZ, fit_recordings
+    from usdgaze.analysis.pipeline import AnalysisOptions
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.model.markov import model_to_dict
+
+    fast = motion_recording(load_builtin("talking"), 0.25, seed=5, rate_hz=1000.0)
+    assert fast.t.size % 8 == 0 and LEVEL_MAX_RATE_HZ < 125.0 <= 2 * LEVEL_MAX_RATE_HZ
+    # the slow tracker loses a sample when the eye was lost at any moment of its interval
+    seen = fast.valid.reshape(-1, 8).all(axis=1)
+    slow = replace(fast, t=fast.t[::8], x=fast.x[::8], y=fast.y[::8], valid=seen,
+                   sample_rate_hz=125.0, events=None, pupil=None)
+    levels = []
+    for rec in (fast, slow):
+        model = fit_recordings([rec], "m", "talking", AnalysisOptions(reference="fixed"))
+        assert model.fixation_level is not None
+        levels.append(model_to_dict(model)["fixation_level"])
+    assert levels[0] == levels[1]
+    assert np.median(np.diff(fast.t)) < 0.0011  # it was read at 1000 Hz, not resampled
+
+
 def test_a_node_reference_fits_no_fixation_level_and_says_why():
     from usdgaze.analysis.evaluate import motion_recording
     from usdgaze.analysis.fitting import fit_recordings

@@ -206,6 +206,12 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
 MIN_LEVEL_FIXATIONS = 20
 
 
+#: sample recordings are read for the fixation level at no more than this rate: the real
+#: lists' Tobii sampled at 90 Hz, and a plain sample-to-sample I-VT at 1000 Hz sees the
+#: tracker's noise as movement (and costs a fit of an hour 1.2 s more)
+LEVEL_MAX_RATE_HZ = 120.0
+
+
 def _level_stretches(analyses: Sequence[Analysis]) -> list[tuple]:
     """(duration s, yaw, pitch offsets from the reference) of every fixation, a stretch per
     recording: sample recordings through the plain I-VT detector that made the real lists
@@ -224,9 +230,17 @@ def _level_stretches(analyses: Sequence[Analysis]) -> list[tuple]:
         if rec.format == "fixations":
             lists.setdefault((rec.source, rec.label or ""), {})[rec.participant] = ref
             continue
-        yaw, pitch = to_yaw_pitch(rec.x, rec.y)
-        yaw, pitch = np.where(rec.valid, yaw, 0.0), np.where(rec.valid, pitch, 0.0)
-        f = detect_fixations(rec.t, yaw, pitch, ~np.asarray(rec.valid, dtype=bool))
+        t, x, y = np.asarray(rec.t, dtype=float), np.asarray(rec.x), np.asarray(rec.y)
+        lost = ~np.asarray(rec.valid, dtype=bool)
+        k = max(1, int(rec.rate_hz // LEVEL_MAX_RATE_HZ)) if rec.rate_hz > 0 else 1
+        if k > 1:  # as a tracker of the lists' rate samples: every k-th sample
+            n = t.size // k * k
+            lost = np.concatenate([lost[:n].reshape(-1, k).any(axis=1),
+                                   [lost[n:].any()] if t.size > n else []]).astype(bool)
+            t, x, y = t[::k], x[::k], y[::k]
+        yaw, pitch = to_yaw_pitch(x, y)
+        yaw, pitch = np.where(lost, 0.0, yaw), np.where(lost, 0.0, pitch)
+        f = detect_fixations(t, yaw, pitch, lost)
         out.append((f.duration_s, f.x_deg - ref[0], f.y_deg - ref[1]))
     for (source, label), refs in sorted(lists.items()):
         for f in real_fixations(source, label):

@@ -54,14 +54,57 @@ class Fixations:
         return self.end_s - self.start_s
 
 
+#: samples of an angle computation at once: an hour at 1000 Hz in pieces, not in 3-vector
+#: arrays of the whole recording (a fit's peak memory); each angle is computed alike
+ANGLE_CHUNK = 1 << 18
+
+
 def angle_deg(x0, y0, x1, y1) -> np.ndarray:
     """Angle between gaze directions given as (yaw, pitch) in degrees."""
-    x0, y0, x1, y1 = np.broadcast_arrays(*(np.radians(np.asarray(v, dtype=float))
-                                           for v in (x0, y0, x1, y1)))
+    x0, y0, x1, y1 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x0, y0, x1, y1)))
+    if x0.ndim != 1 or x0.size <= ANGLE_CHUNK:
+        return _angle_deg(x0, y0, x1, y1)
+    out = np.empty(x0.shape)
+    for k in range(0, x0.size, ANGLE_CHUNK):
+        part = slice(k, k + ANGLE_CHUNK)
+        out[part] = _angle_deg(x0[part], y0[part], x1[part], y1[part])
+    return out
+
+
+def _angle_deg(x0, y0, x1, y1) -> np.ndarray:
+    x0, y0, x1, y1 = (np.radians(v) for v in (x0, y0, x1, y1))
     a = np.stack([np.sin(x0) * np.cos(y0), np.sin(y0), np.cos(x0) * np.cos(y0)])
     b = np.stack([np.sin(x1) * np.cos(y1), np.sin(y1), np.cos(x1) * np.cos(y1)])
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b, axis=0), axis=0),
                                  np.sum(a * b, axis=0)))
+
+
+def step_angles_deg(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """:func:`angle_deg` between each sample and the next (``n - 1`` angles), the same
+    numbers with each direction's sines and cosines computed once, a piece at a time."""
+    n = yaw.size
+    out = np.empty(max(n - 1, 0))
+    for k in range(0, n - 1, ANGLE_CHUNK):
+        x, y = np.radians(yaw[k : k + ANGLE_CHUNK + 1]), np.radians(pitch[k : k + ANGLE_CHUNK + 1])
+        cy = np.cos(y)
+        v = (np.sin(x) * cy, np.sin(y), np.cos(x) * cy)
+        a, b = [c[:-1] for c in v], [c[1:] for c in v]
+        c0 = a[1] * b[2] - a[2] * b[1]
+        c1 = a[2] * b[0] - a[0] * b[2]
+        c2 = a[0] * b[1] - a[1] * b[0]
+        out[k : k + ANGLE_CHUNK] = np.degrees(np.arctan2(
+            np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a[0] * b[0] + a[1] * b[1] + a[2] * b[2]))
+    return out
+
+
+def _angle_of(x0: float, y0: float, x1: float, y1: float) -> float:
+    """:func:`angle_deg` of one pair, without numpy's per-call cost (the merge loop's)."""
+    x0, y0, x1, y1 = map(math.radians, (x0, y0, x1, y1))
+    a = (math.sin(x0) * math.cos(y0), math.sin(y0), math.cos(x0) * math.cos(y0))
+    b = (math.sin(x1) * math.cos(y1), math.sin(y1), math.cos(x1) * math.cos(y1))
+    cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    return math.degrees(math.atan2(math.sqrt(sum(c * c for c in cross)),
+                                   a[0] * b[0] + a[1] * b[1] + a[2] * b[2]))
 
 
 def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
@@ -75,7 +118,7 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
     yaw, pitch = np.asarray(yaw, dtype=float), np.asarray(pitch, dtype=float)
     lost = np.asarray(lost, dtype=bool)
     dt = np.diff(t)
-    speed = angle_deg(yaw[:-1], pitch[:-1], yaw[1:], pitch[1:]) / np.where(dt > 0, dt, np.inf)
+    speed = step_angles_deg(yaw, pitch) / np.where(dt > 0, dt, np.inf)
     slow = (speed < IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:] & (dt > 0)
     edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
     run_start = np.flatnonzero(edges == 1)
@@ -85,10 +128,11 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
     cx = np.concatenate([[0.0], np.cumsum(w * 0.5 * (yaw[:-1] + yaw[1:]))])
     cy = np.concatenate([[0.0], np.cumsum(w * 0.5 * (pitch[:-1] + pitch[1:]))])
     cw = np.concatenate([[0.0], np.cumsum(w)])
-    fixes = []
-    for a, b in zip(run_start, run_end):
-        weight = cw[b] - cw[a]
-        fixes.append([t[a], t[b], cx[b] - cx[a], cy[b] - cy[a], weight])
+    # the runs as Python floats (the merge below is sequential; numpy scalars would cost
+    # a micro-second per access on a 1000 Hz recording's hundreds of thousands of runs)
+    fixes = zip(t[run_start].tolist(), t[run_end].tolist(),
+                (cx[run_end] - cx[run_start]).tolist(), (cy[run_end] - cy[run_start]).tolist(),
+                (cw[run_end] - cw[run_start]).tolist())
     merged: list[list[float]] = []
     for f in fixes:
         if merged:
@@ -96,7 +140,7 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
             px, py = p[2] / p[4], p[3] / p[4]
             fx, fy = f[2] / f[4], f[3] / f[4]
             if (f[0] - p[1] < MERGE_GAP_S
-                    and float(angle_deg(px, py, fx, fy)) < MERGE_ANGLE_DEG):
+                    and _angle_of(px, py, fx, fy) < MERGE_ANGLE_DEG):
                 p[1] = f[1]
                 p[2] += f[2]
                 p[3] += f[3]

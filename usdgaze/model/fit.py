@@ -144,9 +144,11 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
     marginal = np.zeros(n)
     first = np.zeros(n)
     counts = np.zeros((n, n))
+    all_classes = chain.classes_of(values).tolist()  # ``values`` is every run's, in order
+    at = 0
     for run in runs:
-        classes = [(k, w * class_weight[k]) for k, w in
-                   ((chain.class_of(v), w) for v, w in run)]
+        ks, at = all_classes[at : at + len(run)], at + len(run)
+        classes = [(k, w * class_weight[k]) for k, (_, w) in zip(ks, run)]
         if not classes:
             continue
         first[classes[0][0]] += classes[0][1]

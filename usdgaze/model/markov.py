@@ -115,6 +115,15 @@ class ElementChain:
         k = int(np.searchsorted(self.edges, value, side="right")) - 1
         return min(max(k, 0), self.n_classes - 1)
 
+    def classes_of(self, values) -> np.ndarray:
+        """:meth:`class_of` of every value at once."""
+        values = np.asarray(values, dtype=float)
+        if self.scale == "circular":
+            lo = float(self.edges[0])
+            values = lo + np.remainder(values - lo, 360.0)
+        k = np.searchsorted(self.edges, values, side="right") - 1
+        return np.clip(k, 0, self.n_classes - 1)
+
 
 @dataclass(frozen=True, eq=False)
 class MarkovModel:
