@@ -17,8 +17,10 @@ def time_samples(spec) -> tuple[np.ndarray, list]:
     samples = spec.GetInfo("timeSamples") if spec is not None and spec.HasInfo(
         "timeSamples") else {}
     times = np.fromiter(samples.keys(), np.float64, count=len(samples))
-    order = np.argsort(times, kind="stable")
     values = list(samples.values())
+    if times.size < 2 or bool(np.all(times[1:] > times[:-1])):
+        return times, values  # USD's sample map is ordered: the usual case, no reordering
+    order = np.argsort(times, kind="stable")
     return times[order], [values[k] for k in order]
 
 
