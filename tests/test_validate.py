@@ -183,6 +183,20 @@ def test_layers_from_every_builtin_model_and_several_seeds_validate_clean(emotio
     assert [f for f in apply_rules(read_gaze(path))] == []
 
 
+def test_a_token_channel_left_without_samples_is_reported_not_a_crash(tmp_path):
+    # found by the property test at 1000 examples: an edited state channel with no samples
+    # read back as an empty array, which the allowed-values check took for a list
+    path = a_good_layer(tmp_path / "g.usda")
+
+    def clear(layer):
+        spec = layer.GetAttributeAtPath(f"{EYE_L}.usdgaze:state")
+        spec.ClearInfo("timeSamples")
+
+    edit(path, clear)
+    findings = apply_rules(read_gaze(path))  # no exception
+    assert all(f.describe() for f in findings)
+
+
 def test_a_composed_shot_stage_finds_the_provenance_on_the_gaze_sublayer(tmp_path):
     gaze = a_good_layer(tmp_path / "gaze.usda")
     shot = Sdf.Layer.CreateNew(str(tmp_path / "shot.usda"))

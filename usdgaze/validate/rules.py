@@ -154,7 +154,8 @@ def check_attribute_types(data, rule, ctx):
                 continue
             allowed = want.get("allowed")
             if allowed:
-                values = [attr.default] if attr.variability == "uniform" else list(attr.values or [])
+                values = ([attr.default] if attr.variability == "uniform" else
+                          [] if attr.values is None else list(attr.values))  # maybe an array
                 bad = [v for v in values if v is not None and str(v) not in allowed]
                 if bad:
                     out.append(Finding(rule["severity"], rule["id"], "value not allowed",
