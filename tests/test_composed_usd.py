@@ -128,6 +128,36 @@ def test_a_batch_template_may_write_usd(run_usdgaze, tmp_path):
     assert [s["status"] for s in strict_json(r.out)["shots"]] == ["skipped"]
 
 
+def test_a_manifest_may_ask_for_text_usd_and_a_change_of_encoding_regenerates(run_usdgaze,
+                                                                              tmp_path):
+    def manifest(fmt, output="{shot}/{shot}_{character}.usd"):
+        path = tmp_path / "shots.json"
+        path.write_text(json.dumps({"version": 1, "output_root": "out", "output": output,
+                                    "defaults": {"fps": 24, "emotion": "happy",
+                                                 "frames": "1001-1012", "usd_format": fmt},
+                                    "shots": [{"name": "sh010", "seed": 1}]}))
+        return path
+
+    out = tmp_path / "out" / "sh010" / "sh010_Character.usd"
+    r = run_usdgaze("batch", manifest("usda"), "--json", "--quiet")
+    assert r.code == 0, r.err
+    assert out.read_bytes()[:5] == b"#usda"
+    assert run_usdgaze("audit", out).code == 0
+    text = out.read_bytes()
+    r = run_usdgaze("batch", manifest("usda"), "--json", "--quiet")
+    assert [s["status"] for s in strict_json(r.out)["shots"]] == ["skipped"]
+    r = run_usdgaze("batch", manifest("usdc"), "--json", "--quiet")  # same shot, other bytes
+    assert [s["status"] for s in strict_json(r.out)["shots"]] == ["generated"]
+    assert out.read_bytes()[:8] == b"PXR-USDC" and out.read_bytes() != text
+    # as on the command line: the key applies to .usd outputs only, said before any shot runs
+    bad = manifest("usda", "{shot}/{shot}_{character}.usdc")
+    r = run_usdgaze("validate", bad)
+    assert r.code == 3 and "usd_format: applies to .usd outputs only" in r.out, r.out
+    r = run_usdgaze("batch", bad)
+    assert r.code == 2 and "shots[0] (sh010)" in r.err and "usd_format" in r.err, r.err
+    assert "--usd-format" not in r.err
+
+
 # -- 6: the README's UsdValidation recipe in a plain Python ------------------------------------
 
 

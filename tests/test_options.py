@@ -16,8 +16,10 @@ from usdgaze.request import ShotRequest
 from usdgaze.resources import schemas_dir
 from usdgaze.synth.curves import SynthOptions
 
-#: the manifest settings that are not options: the shot's basics and where its files are
-BASICS = {"fps", "frames", "emotion", "model", "initial_state", "seed", "target_stage"}
+#: the manifest settings that are not options: the shot's basics, where its files are and
+#: how its output is encoded
+BASICS = {"fps", "frames", "emotion", "model", "initial_state", "seed", "target_stage",
+          "usd_format"}
 SCHEMA_TYPES = {float: "number", int: "integer", str: "string"}
 
 

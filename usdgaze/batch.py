@@ -51,6 +51,7 @@ class ShotJob:
     controls: tuple[tuple[str, Any], ...] = ()
     target: str | None = None  # look-at target prim
     target_stage: str | None = None  # absolute path of the stage holding it
+    usd_format: str | None = None  # "usda" for a text .usd output; None: crate (or by suffix)
 
     def request(self) -> "ShotRequest":
         """The shot request this job makes, as the command line would make it."""
@@ -77,6 +78,7 @@ class ShotJob:
             args += [BY_NAME[name].flag, f"{value}"]
         args += ["--target", self.target] if self.target else []
         args += ["--target-stage", self.target_stage] if self.target_stage else []
+        args += ["--usd-format", self.usd_format] if self.usd_format else []
         return args
 
     @property
@@ -256,7 +258,8 @@ def _add_shot(manifest: Manifest, data: dict, shot: dict, where: str, base: Path
         target = char.get("target")
         job = ShotJob(name, cname, int(seed), emotion, model_path, frames, fps.text,
                       merged.get("initial_state"), str(out), asset, rig, eyes, controls,
-                      target, stage if target else None)  # the stage is for targets only
+                      target, stage if target else None,  # the stage is for targets only
+                      merged.get("usd_format"))
         _check_job(job, where)
         manifest.jobs.append(job)
         manifest.output_labels.append(f"{where}: output")
@@ -349,7 +352,10 @@ def _check_job(job: ShotJob, where: str) -> None:
     from usdgaze.generate import prepare_rig
     from usdgaze.request import build_spec
 
+    from usdgaze.usd.writer import check_usd_format
+
     try:
+        check_usd_format(job.output, job.usd_format)  # for .usd outputs only
         build_spec(job.request())
         target = prepare_rig(job.asset, job.rig, job.eyes)
         if job.target is not None:
@@ -397,14 +403,25 @@ def up_to_date(job: ShotJob) -> bool:
         prov = data.provenance or {}
         if input_values(prov) != _expected_inputs(job):
             return False
+        if job.usd_format is not None and _file_format(job.output) != job.usd_format:
+            return False  # the same shot, asked for in the other of USD's two encodings
         return samples_sha256(hashed_channels(data)) == recorded(prov, "samples_sha256")
     except UsdgazeError:
         return False
 
 
+def _file_format(path: str) -> str:
+    """``usdc`` for a crate file, else ``usda`` (USD's two encodings of a layer file)."""
+    with open(path, "rb") as fh:
+        return "usdc" if fh.read(8) == b"PXR-USDC" else "usda"
+
+
 def job_digest(job: ShotJob) -> str:
     """A digest of everything the manifest says about one output (to match summary entries)."""
-    text = json.dumps(dataclasses.asdict(job), sort_keys=True, separators=(",", ":"))
+    fields = dataclasses.asdict(job)
+    if fields["usd_format"] is None:  # as before the key existed: earlier summaries match
+        del fields["usd_format"]
+    text = json.dumps(fields, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -431,7 +448,8 @@ def run_job(job: ShotJob) -> dict[str, Any]:
 
             # a shot that fails leaves no empty folder of its own behind
             with new_folder(Path(job.output).parent, "the shot's folder"):
-                generate_to_file(build_spec(job.request()), job.output, **job.rig_args)
+                generate_to_file(build_spec(job.request()), job.output,
+                                 usd_format=job.usd_format, **job.rig_args)
             status = "generated"
         try:
             digest = hashlib.sha256(Path(job.output).read_bytes()).hexdigest()

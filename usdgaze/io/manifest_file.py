@@ -28,7 +28,7 @@ CONTROL_FLOATS = numeric_names(float)
 CONTROL_INTS = numeric_names(int)
 CSV_FIELDS = ("name", "seed", "emotion", "frames", "fps", "model", "initial_state",
               "character", "output", *(o.name for o in OPTIONS if o.type is not float),
-              "target_stage", *CONTROL_FLOATS)
+              "target_stage", *CONTROL_FLOATS, "usd_format")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # fullmatch
 _DECIMAL_INT = re.compile(r"^[-+]?(0|[1-9][0-9_]*)$")
 # Fields that hold numbers: there, 010 or 0x10 would silently become another number. Where

@@ -42,6 +42,19 @@ def usd_version() -> str:
     return ".".join(str(v) for v in Usd.GetVersion())
 
 
+def check_usd_format(path: str | os.PathLike, usd_format: str | None) -> None:
+    """``usd_format`` (``usdc``, ``usda`` or None) is one USD writes, and only for ``.usd``."""
+    if usd_format is None:
+        return
+    path = Path(path)
+    if usd_format not in USD_FORMATS:
+        raise UsageError(f"'{usd_format}' is not one of "
+                         f"{', '.join(USD_FORMATS)}", field="usd_format")
+    if path.suffix.lower() != ".usd":
+        raise UsageError(f"applies to .usd outputs only; '{path}' is "
+                         f"{path.suffix.lower()[1:]} by its extension", field="usd_format")
+
+
 def check_output_path(path: str | os.PathLike, usd_format: str | None = None) -> Path:
     """The output must be ``.usd``, ``.usda`` or ``.usdc``; its folder must exist.
     ``usd_format`` (``usdc`` or ``usda``) says what a ``.usd`` file holds."""
@@ -54,13 +67,7 @@ def check_output_path(path: str | os.PathLike, usd_format: str | None = None) ->
             f"-o: '{path}' has an unknown extension; give a .usd or .usdc (binary) or .usda "
             "(text) file"
         )
-    if usd_format is not None:
-        if usd_format not in USD_FORMATS:
-            raise UsageError(f"'{usd_format}' is not one of "
-                             f"{', '.join(USD_FORMATS)}", field="usd_format")
-        if path.suffix.lower() != ".usd":
-            raise UsageError(f"applies to .usd outputs only; '{path}' is "
-                             f"{path.suffix.lower()[1:]} by its extension", field="usd_format")
+    check_usd_format(path, usd_format)
     if path.suffix not in EXTENSIONS:
         raise UsageError(f"-o: '{path}': write the extension in lower case ({path.suffix.lower()})")
     from usdgaze.io.atomic import output_folder
