@@ -195,3 +195,32 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
         assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]
     else:
         assert m["share_time_in_long_fixations"] <= max(3 * real["share_time_in_long_fixations"], 0.06)
+
+
+def test_the_outsider_check_reads_a_layer_with_pxr_alone(tmp_path):
+    """docs/figures/outsider_check.py is the yardstick for usdgaze's own detector: it must run
+    on a written layer, know nothing of usdgaze, and report fixations and saccades as the
+    layer plays them."""
+    import ast
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from usdgaze.cli import main
+
+    script = Path(__file__).resolve().parents[1] / "docs" / "figures" / "outsider_check.py"
+    imported = {n.split(".")[0] for node in ast.walk(ast.parse(script.read_text()))
+                for n in ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                          [node.module or ""] if isinstance(node, ast.ImportFrom) else [])}
+    assert imported <= {"__future__", "sys", "numpy", "pxr"}, imported
+    layer = tmp_path / "t.usdc"
+    assert main(["generate", "--emotion", "talking", "--seed", "3", "--frames", "1-7200",
+                 "--fps", "60", "-o", str(layer), "--quiet"]) == 0
+    out = subprocess.run([sys.executable, str(script), str(layer), "--saccades"],
+                         capture_output=True, text=True, check=True).stdout
+    rate = float(re.search(r"(\d+) per minute of tracked time", out).group(1))
+    v = float(re.search(r"main sequence V (\d+) deg/s", out).group(1))
+    peak = float(re.search(r"largest peak (\d+) deg/s", out).group(1))
+    assert 150 <= rate <= 350, out  # real SPEAK: 233 a minute
+    assert 300 <= v <= 800 and peak < 700, out

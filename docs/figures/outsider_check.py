@@ -1,6 +1,6 @@
 """An outsider's check of written gaze layers: pxr and numpy only, no usdgaze import.
 
-    python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames]
+    python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames] [--saccades]
 
 For each layer: the cyclopean gaze (mean of both eyes' usdgaze:yaw / usdgaze:pitch) at every
 time sample (or, with --frames, at whole frames only, as a viewer or a frame-based tool
@@ -8,7 +8,9 @@ sees it), a sample lost while either eye's usdgaze:blink >= 0.5, I-VT at 30 deg/
 fixations merged across gaps < 75 ms whose centres lie < 0.5 deg apart, kept from 60 ms;
 then fixations per minute of tracked time, the median fixation and the share of fixation
 time in fixations longer than 1 s (the way the conversation fixation lists were made; issue
-15's table). It knows nothing of how the layer was made, on purpose: it is the yardstick
+15's table). With --saccades, the saccades as the layer plays them (I-VT 30 deg/s, the speed
+of straight lines between samples, as a DCC interpolates): their rate, the main sequence
+fitted to them and the peak speed of 4 deg saccades. It knows nothing of how the layer was made, on purpose: it is the yardstick
 usdgaze's own detector (usdgaze/analysis/realism.py) is checked against.
 """
 
@@ -88,19 +90,57 @@ def fixations(t, yaw, pitch, lost):
     return dur, tracked
 
 
+def saccades(t, yaw, pitch, lost):
+    """I-VT saccades as the layer plays them (straight lines between its samples, as a DCC
+    interpolates): amplitude (deg), peak speed of those lines (deg/s), duration (s)."""
+    d = _direction(yaw, pitch)
+    dt = np.diff(t)
+    speed = _angle(d[:, :-1], d[:, 1:]) / np.where(dt > 0, dt, np.inf)
+    fast = (speed > IVT) & ~lost[:-1] & ~lost[1:]
+    edges = np.diff(np.concatenate([[0], fast.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    amp = _angle(d[:, starts], d[:, ends])
+    peak = np.array([speed[a:b].max() for a, b in zip(starts, ends)])
+    return amp, peak, t[ends] - t[starts]
+
+
+def main_sequence(amp, peak, dur):
+    """V and C of peak = V (1 - exp(-A / C)) on saccades >= 2 deg (grid least squares), the
+    duration line over 2-20 deg (ms/deg, ms), and the median peak of 3.5-4.5 deg saccades."""
+    big = amp >= 2.0
+    v_grid, c_grid = np.arange(300.0, 900.0, 5.0), np.arange(2.0, 20.0, 0.25)
+    err = [[np.sum((peak[big] - v * (1 - np.exp(-amp[big] / c))) ** 2) for c in c_grid]
+           for v in v_grid]
+    i, j = np.unravel_index(np.argmin(err), (v_grid.size, c_grid.size))
+    line = (amp >= 2.0) & (amp <= 20.0)
+    slope, intercept = np.polyfit(amp[line], 1000.0 * dur[line], 1)
+    at4 = peak[(amp > 3.5) & (amp < 4.5)]
+    return v_grid[i], c_grid[j], slope, intercept, float(np.median(at4)) if at4.size else np.nan
+
+
 def main(argv):
     frames_only = "--frames" in argv
-    paths = [a for a in argv if a != "--frames"]
+    with_saccades = "--saccades" in argv
+    paths = [a for a in argv if a not in ("--frames", "--saccades")]
     if not paths:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     Sdf.Layer  # noqa: B018 (pxr is the only USD reader used)
     for path in paths:
-        dur, tracked = fixations(*read(path, frames_only))
+        samples = read(path, frames_only)
+        dur, tracked = fixations(*samples)
         long_share = float(dur[dur > 1.0].sum() / dur.sum()) if dur.size else float("nan")
         print(f"{path}: {dur.size} fixations, {60.0 * dur.size / tracked:.0f} per minute of "
               f"tracked time, median {1000 * np.median(dur):.0f} ms, share of fixation time "
               f"in fixations > 1 s {long_share:.3f}")
+        if with_saccades:
+            amp, peak, sdur = saccades(*samples)
+            v, c, slope, intercept, at4 = main_sequence(amp, peak, sdur)
+            minutes = tracked / 60.0
+            print(f"{path}: {amp.size} saccades ({np.sum(amp >= 2) / minutes:.0f} per minute "
+                  f">= 2 deg), main sequence V {v:.0f} deg/s C {c:.2f} deg, duration "
+                  f"{slope:.2f} ms/deg + {intercept:.1f} ms, peak of 4 deg saccades {at4:.0f} "
+                  f"deg/s, largest peak {peak.max():.0f} deg/s")
     return 0
 
 
