@@ -38,6 +38,9 @@ from usdgaze.synth.timeline import (
 )
 
 # Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
+#: a gaze shift of at least this size is also sampled inside, at these fractions of its time
+INNER_SAMPLES_MIN_DEG = 2.0
+INNER_SAMPLE_FRACTIONS = (0.2, 0.45)
 MAIN_SEQUENCE_INTERCEPT_S = 0.025
 MAIN_SEQUENCE_SLOPE_S_PER_DEG = 0.0024
 PEAK_VELOCITY_LIMIT = 650.0  # deg/s, margin below the ~700 deg/s ceiling (S Itti et al. 2003)
@@ -506,6 +509,12 @@ class Motion:
         # would otherwise be smoothed over the frame)
         on = self._move_onsets
         parts = [on, on + self._move_durations]
+        # inside a gaze shift, samples on its rise, peak and fall: a DCC plays straight lines
+        # between samples, and the two or three a saccade would otherwise hold play a 4 deg
+        # saccade near its mean speed (162-173 deg/s as played against the curve's ~200)
+        amp = np.hypot(*(self._move_targets - self._move_sources).T) if on.size else on
+        shift = amp >= INNER_SAMPLES_MIN_DEG
+        parts += [on[shift] + f * self._move_durations[shift] for f in INNER_SAMPLE_FRACTIONS]
         for onsets in (self._blink_onsets, self._blink_onsets + self._blink_right[:, 0]):
             parts += [onsets, onsets + BLINK_CLOSING_FRACTION * self._blink_durations,
                       onsets + self._blink_durations]
