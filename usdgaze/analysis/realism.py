@@ -54,25 +54,15 @@ class Fixations:
         return self.end_s - self.start_s
 
 
-#: samples of an angle computation at once: an hour at 1000 Hz in pieces, not in 3-vector
-#: arrays of the whole recording (a fit's peak memory); each angle is computed alike
+#: samples of a step-angle computation at once: an hour at 1000 Hz in pieces, not in
+#: 3-vector arrays of the whole recording (a fit's peak memory)
 ANGLE_CHUNK = 1 << 18
 
 
 def angle_deg(x0, y0, x1, y1) -> np.ndarray:
     """Angle between gaze directions given as (yaw, pitch) in degrees."""
-    x0, y0, x1, y1 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x0, y0, x1, y1)))
-    if x0.ndim != 1 or x0.size <= ANGLE_CHUNK:
-        return _angle_deg(x0, y0, x1, y1)
-    out = np.empty(x0.shape)
-    for k in range(0, x0.size, ANGLE_CHUNK):
-        part = slice(k, k + ANGLE_CHUNK)
-        out[part] = _angle_deg(x0[part], y0[part], x1[part], y1[part])
-    return out
-
-
-def _angle_deg(x0, y0, x1, y1) -> np.ndarray:
-    x0, y0, x1, y1 = (np.radians(v) for v in (x0, y0, x1, y1))
+    x0, y0, x1, y1 = np.broadcast_arrays(*(np.radians(np.asarray(v, dtype=float))
+                                           for v in (x0, y0, x1, y1)))
     a = np.stack([np.sin(x0) * np.cos(y0), np.sin(y0), np.cos(x0) * np.cos(y0)])
     b = np.stack([np.sin(x1) * np.cos(y1), np.sin(y1), np.cos(x1) * np.cos(y1)])
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b, axis=0), axis=0),
@@ -327,7 +317,7 @@ def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: 
     duration, peak velocity, and how alike their normalised velocity profiles are."""
     t = np.asarray(t, dtype=float)
     dt = np.diff(t)
-    speed = angle_deg(yaw[:-1], pitch[:-1], yaw[1:], pitch[1:]) / np.where(dt > 0, dt, np.inf)
+    speed = step_angles_deg(yaw, pitch) / np.where(dt > 0, dt, np.inf)
     fast = (speed >= IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:]
     edges = np.diff(np.concatenate([[0], fast.astype(np.int8), [0]]))
     amps, durs, peaks, profiles = [], [], [], []
