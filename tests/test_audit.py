@@ -174,19 +174,21 @@ def test_a_layer_made_by_another_usdgaze_version_is_unverifiable_and_says_which(
     assert r.code == 3 and "unverifiable - made by usdgaze 0.1.0" in r.out
 
 
-def test_a_real_layer_written_by_usdgaze_0_2_0_is_unverifiable_and_says_which(run_usdgaze,
-                                                                               tmp_path):
-    # 0.3.0 changed the bytes layers get (decisions 029, 030): audit says so, with exit 3
+@pytest.mark.parametrize("old", ["0.2.0", "0.3.0"])
+def test_a_real_layer_written_by_an_earlier_usdgaze_is_unverifiable_and_says_which(
+        run_usdgaze, tmp_path, old):
+    # 0.3.0 changed the bytes layers get (decisions 029, 030), 0.4.0 too (decision 031):
+    # audit says so, with exit 3
     import shutil
     from pathlib import Path
 
     from usdgaze import __version__
 
     layer = tmp_path / "old.usda"
-    shutil.copy(Path(__file__).parent / "data" / "layer_usdgaze_0.2.0.usda", layer)
+    shutil.copy(Path(__file__).parent / "data" / f"layer_usdgaze_{old}.usda", layer)
     result = audit_layer(layer)
-    assert result.verdict == "unverifiable" and result.recorded_version == "0.2.0"
-    assert result.reason == (f"made by usdgaze 0.2.0 (this is {__version__}); install 0.2.0 "
+    assert result.verdict == "unverifiable" and result.recorded_version == old
+    assert result.reason == (f"made by usdgaze {old} (this is {__version__}); install {old} "
                              "to reproduce it")
     r = run_usdgaze("audit", layer)
-    assert r.code == 3 and "unverifiable - made by usdgaze 0.2.0" in r.out
+    assert r.code == 3 and f"unverifiable - made by usdgaze {old}" in r.out

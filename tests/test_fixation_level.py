@@ -110,7 +110,7 @@ def test_no_fitted_duration_class_draws_below_the_shortest_fixation_seen():
 @pytest.mark.parametrize("name", ["talking", "listening"])
 def test_hops_inside_a_sequence_are_resolvable_and_leave_their_fixations_their_time(name):
     from usdgaze.synth.curves import saccade_duration_s
-    from usdgaze.synth.timeline import MIN_HOP_DEG, MIN_MUTUAL_RADIUS_DEG
+    from usdgaze.synth.timeline import MIN_HOP_DEG, MIN_HOP_S, MIN_MUTUAL_RADIUS_DEG
 
     model = load_builtin(name)
     motion = synthesize(model, 300.0, Streams(5, "sh", "C"))
@@ -131,7 +131,7 @@ def test_hops_inside_a_sequence_are_resolvable_and_leave_their_fixations_their_t
                 assert s.state == SACCADE and f[j][2] > r
             # each window holds the hop into it, and what is left is a fixation's time
             end = f[j + 1][0] if j + 1 < len(f) else s.t_end
-            own.append(end - f[j][0] - max(0.03, float(saccade_duration_s(chord))))
+            own.append(end - f[j][0] - max(MIN_HOP_S, float(saccade_duration_s(chord))))
             hops += 1
     own = np.asarray(own)
     assert hops > 200 and own.min() > 0

@@ -197,6 +197,36 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
         assert m["share_time_in_long_fixations"] <= max(3 * real["share_time_in_long_fixations"], 0.06)
 
 
+needs_recordings = pytest.mark.skipif(
+    not all((SHARED_DATA / rel).is_file() for rel in rl.KINEMATICS_RECORDINGS),
+    reason="the real 1 kHz recordings (../shared/data/irf_lookAtPoint_EL, gazebase_vd1) are "
+           "not there")
+
+
+@needs_recordings
+def test_the_real_recordings_main_sequence_on_the_realism_measure():
+    # decision 031: EyeLink / GazeBase saccades measured as the synthetic curves are
+    k = rl.real_kinematics(SHARED_DATA)
+    assert k["saccades"] > 500
+    v, c = k["main_sequence_v_c"]
+    assert 500 <= v <= 620 and 3.0 <= c <= 7.0
+    assert 2.2 <= k["duration_slope_ms_per_deg"] <= 2.9
+    assert 13.0 <= k["duration_intercept_ms"] <= 19.0  # not the literature's 22: I-VT cuts tails
+
+
+@needs_data
+@needs_recordings
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_generated_saccades_are_as_fast_as_the_real_recordings_size_for_size(name, measured_shots):
+    # 0.3.0's saccades were 25-35 % slower than the recordings at 3-10 deg (decision 031)
+    m, _ = measured_shots[name]
+    real = rl.real_kinematics(SHARED_DATA)["main_sequence_bins"]
+    for ours, theirs in zip(m["kinematics"]["main_sequence_bins"], real):
+        if ours["saccades"] < 20 or ours["bin_deg"][1] > 16:
+            continue  # a 10-minute listening shot holds few large saccades
+        assert abs(ours["peak_velocity"] / theirs["peak_velocity"] - 1) <= 0.15, (ours, theirs)
+
+
 def test_the_outsider_check_reads_a_layer_with_pxr_alone(tmp_path):
     """docs/figures/outsider_check.py is the yardstick for usdgaze's own detector: it must run
     on a written layer, know nothing of usdgaze, and report fixations and saccades as the

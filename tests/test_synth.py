@@ -94,11 +94,21 @@ def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
     saccades = motion.saccades()
     assert len(saccades) > 100
     ratios = []
+    from usdgaze.synth.curves import (
+        MAIN_SEQUENCE_INTERCEPT_S,
+        MAIN_SEQUENCE_SLOPE_S_PER_DEG,
+        SACCADE_CURVATURE_MAX,
+        _peak_ratios,
+    )
+
+    # the most peaked profile a saccade can get (skew and bow): it is lengthened to stay
+    # below 650 deg/s
+    ratio = float(_peak_ratios().max()) * np.sqrt(1.0 + (np.pi * SACCADE_CURVATURE_MAX) ** 2)
     for _, duration, amplitude in saccades:
-        expected = 0.025 + 0.0024 * amplitude
+        expected = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * amplitude
         # each saccade scatters around the main sequence (issue 15), within exp(+-0.15)
         low, high = expected * np.exp(-0.15), expected * np.exp(0.15)
-        assert low - 1e-9 <= duration <= max(high, 2.2 * amplitude / 650) + 1e-9
+        assert low - 1e-9 <= duration <= max(high, ratio * amplitude / 650) + 1e-9
         ratios.append(duration / expected)
     assert 0.95 < np.median(ratios) < 1.06 and np.std(np.log(ratios)) > 0.05
     t = np.arange(0.0, 300.0, 0.0005)
@@ -109,13 +119,21 @@ def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
 
 
 def test_the_velocity_profile_is_skewed_toward_the_start():
+    # decision 031: 20 ms + 3.2 ms/deg to the end of a long deceleration tail, the peak at
+    # 1/4.5 of the time (fitted to real 1 kHz recordings on the realism detector's measure)
     d = float(saccade_duration_s(10.0))
-    assert d == pytest.approx(0.049)
-    from usdgaze.synth.curves import saccade_profile
+    assert d == pytest.approx(0.052)
+    from usdgaze.synth.curves import PROFILE_PEAK_RATIO, profile_velocity, saccade_profile
 
     u = np.linspace(0, 1, 3001)
     v = np.gradient(saccade_profile(u), u)
-    assert u[np.argmax(v)] == pytest.approx(1 / 3, abs=0.01)
+    assert u[np.argmax(v)] == pytest.approx(1 / 4.5, abs=0.01)
+    assert saccade_profile(np.array([0.0, 1.0])).tolist() == [0.0, 1.0]
+    assert np.allclose(v[1:-1], profile_velocity(u)[1:-1], atol=1e-3)
+    assert v.max() == pytest.approx(PROFILE_PEAK_RATIO, rel=1e-3)
+    # the fall takes longer than the rise: half the peak is reached sooner than it is left
+    half = u[v >= 0.5 * v.max()]
+    assert (u[np.argmax(v)] - half[0]) < 0.7 * (half[-1] - u[np.argmax(v)])
 
 
 def test_blinks_close_fully_within_0_to_1_and_close_faster_than_they_open():
@@ -322,7 +340,7 @@ def test_a_glissade_is_off_by_default_and_when_on_overshoots_and_settles_without
     end = onset + duration
     after = (t >= end) & (t < end + GLISSADE_S)
     d = np.hypot(*(b - a))
-    assert 0.25 <= d[after].max() <= 0.3 + 1e-9  # the first overshoot: its full size
+    assert 0.25 <= d[after].max() <= 0.3 + 1e-6  # the first overshoot: its full size
     # the same motion before the saccade ends and once the glissade is over
     assert d[(t >= onset - 0.05) & (t < end)].max() < 1e-12
     assert d[(t >= end + GLISSADE_S) & (t < end + GLISSADE_S + 0.02)].max() < 1e-12

@@ -311,11 +311,51 @@ def blink_measures(t: np.ndarray, left: np.ndarray, right: np.ndarray) -> dict:
     }
 
 
+#: kinematics: losses widened by this either side (a lid or a lost pupil moves the signal)
+KINEMATICS_LOSS_MARGIN_S = 0.05
+#: kinematics: positions smoothed by a moving average of this many samples (at 1 kHz a
+#: tracker's noise would otherwise read as speed; the same on synthetic curves)
+KINEMATICS_SMOOTH_SAMPLES = 3
+
+
+def _widened(t: np.ndarray, lost: np.ndarray, margin_s: float) -> np.ndarray:
+    """``lost`` grown by ``margin_s`` either side (any sample spacing)."""
+    lost = np.asarray(lost, dtype=bool)
+    if not lost.any() or margin_s <= 0:
+        return lost
+    edges = np.diff(np.concatenate([[0], lost.astype(np.int8), [0]]))
+    starts, ends = t[np.flatnonzero(edges == 1)], t[np.flatnonzero(edges == -1) - 1]
+    out = np.zeros(t.size, dtype=np.int64)
+    np.add.at(out, np.searchsorted(t, starts - margin_s, side="left"), 1)
+    stop = np.searchsorted(t, ends + margin_s, side="right")
+    np.add.at(out, stop[stop < t.size], -1)
+    return np.cumsum(out) > 0
+
+
+def _smoothed(v: np.ndarray, n: int) -> np.ndarray:
+    if n <= 1 or v.size < n:
+        return np.asarray(v, dtype=float)
+    out = np.asarray(v, dtype=float).copy()
+    h = n // 2
+    out[h : v.size - h] = np.convolve(v, np.ones(n) / n, mode="valid")
+    return out
+
+
 def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: np.ndarray,
-                       min_amplitude_deg: float = 1.0, points: int = 21) -> dict:
+                       min_amplitude_deg: float = 1.0, points: int = 21,
+                       max_amplitude_deg: float = math.inf, max_peak: float = math.inf) -> dict:
     """Saccades of densely sampled cyclopean gaze (runs above the I-VT threshold): amplitude,
-    duration, peak velocity, and how alike their normalised velocity profiles are."""
+    duration, peak velocity, and how alike their normalised velocity profiles are.
+
+    One measure for synthetic curves and real recordings alike: positions smoothed over
+    :data:`KINEMATICS_SMOOTH_SAMPLES` samples, losses widened by
+    :data:`KINEMATICS_LOSS_MARGIN_S`. ``max_amplitude_deg`` / ``max_peak`` leave out
+    saccades beyond them (a real recording's artefacts; off for synthetic curves, whose
+    largest peak is reported whole)."""
     t = np.asarray(t, dtype=float)
+    lost = _widened(t, lost, KINEMATICS_LOSS_MARGIN_S)
+    yaw = _smoothed(np.asarray(yaw, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
+    pitch = _smoothed(np.asarray(pitch, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
     dt = np.diff(t)
     speed = step_angles_deg(yaw, pitch) / np.where(dt > 0, dt, np.inf)
     fast = (speed >= IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:]
@@ -323,29 +363,86 @@ def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: 
     amps, durs, peaks, profiles = [], [], [], []
     for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
         amp = float(angle_deg(yaw[a], pitch[a], yaw[b], pitch[b]))
-        if amp < min_amplitude_deg or b - a < 4:
+        if amp < min_amplitude_deg or b - a < 4 or amp > max_amplitude_deg:
             continue
         v = speed[a:b]
+        if v.max() > max_peak:
+            continue
         tm = 0.5 * (t[a:b] + t[a + 1:b + 1])
         u = (tm - t[a]) / (t[b] - t[a])
         profiles.append(np.interp(np.linspace(0, 1, points), u, v / v.max()))
         amps.append(amp)
         durs.append(float(t[b] - t[a]))
         peaks.append(float(v.max()))
-    amps, durs, peaks = np.asarray(amps), np.asarray(durs), np.asarray(peaks)
+    return _kinematics_summary(np.asarray(amps), np.asarray(durs), np.asarray(peaks),
+                               np.asarray(profiles).reshape(-1, points))
+
+
+def _kinematics_summary(amps: np.ndarray, durs: np.ndarray, peaks: np.ndarray,
+                        profiles: np.ndarray) -> dict:
+    """The figures of saccades given as amplitude (deg), duration (s), peak velocity and
+    normalised velocity profile (one row each)."""
     out = {"saccades": int(amps.size), "amplitude_deg": amps, "duration_s": durs,
-           "peak_velocity": peaks}
+           "peak_velocity": peaks, "profiles": profiles}
     if amps.size >= 3:
-        prof = np.asarray(profiles)
-        mean = prof.mean(axis=0)
-        corr = np.array([np.corrcoef(p, mean)[0, 1] for p in prof])
+        mean = profiles.mean(axis=0)
+        corr = np.array([np.corrcoef(p, mean)[0, 1] for p in profiles])
         out["profile_correlation_median"] = float(np.median(corr))
         out["profile_correlation_p10"] = float(np.percentile(corr, 10))
+        out["profile_peak_at"] = float(np.median(np.argmax(profiles, axis=1)
+                                                 / (profiles.shape[1] - 1)))
         slope, intercept = np.polyfit(amps, durs, 1)
         out["duration_slope_ms_per_deg"] = 1000.0 * float(slope)
         out["duration_intercept_ms"] = 1000.0 * float(intercept)
         out["peak_velocity_max"] = float(peaks.max())
         out["main_sequence_v_c"] = _fit_main_sequence(amps, peaks)
+        out["main_sequence_bins"] = main_sequence_bins(out)
+    return out
+
+
+#: amplitude bins (deg) of the main-sequence table: median peak velocity and duration each
+MAIN_SEQUENCE_BINS = ((1.0, 3.0), (3.0, 6.0), (6.0, 10.0), (10.0, 16.0), (16.0, 25.0))
+#: the real 1 kHz recordings the kinematics are compared with (``../shared/data``)
+KINEMATICS_RECORDINGS = tuple(f"irf_lookAtPoint_EL/lookAtPoint_EL_S{k}.npy" for k in range(1, 7)) \
+    + ("gazebase_vd1/S_1001_S1_VD1.csv",)
+#: a real saccade beyond these is an artefact (a lost pupil's jump), not a saccade
+REAL_MAX_AMPLITUDE_DEG = 25.0
+REAL_MAX_PEAK_DEG_PER_S = 1000.0
+
+
+def main_sequence_bins(kin: dict) -> list[dict]:
+    """Median amplitude, peak velocity and duration per :data:`MAIN_SEQUENCE_BINS` bin."""
+    a, d, p = kin["amplitude_deg"], kin["duration_s"], kin["peak_velocity"]
+    rows = []
+    for lo, hi in MAIN_SEQUENCE_BINS:
+        m = (a >= lo) & (a < hi)
+        rows.append({"bin_deg": [lo, hi], "saccades": int(m.sum()),
+                     "amplitude_deg": float(np.median(a[m])) if m.any() else math.nan,
+                     "peak_velocity": float(np.median(p[m])) if m.any() else math.nan,
+                     "duration_ms": 1000.0 * float(np.median(d[m])) if m.any() else math.nan})
+    return rows
+
+
+def real_kinematics(data_dir) -> dict | None:
+    """The saccade kinematics of the real 1 kHz recordings (EyeLink, IRF; GazeBase), pooled,
+    on :func:`saccade_kinematics`'s measure; None when they are not there."""
+    from usdgaze.io.trackers import read_recordings
+
+    paths = [Path(data_dir) / rel for rel in KINEMATICS_RECORDINGS]
+    if not all(p.is_file() for p in paths):
+        return None
+    parts = []
+    for path in paths:
+        for rec in read_recordings(path):
+            parts.append(saccade_kinematics(
+                np.asarray(rec.t, float), np.asarray(rec.x, float), np.asarray(rec.y, float),
+                ~np.asarray(rec.valid, bool), max_amplitude_deg=REAL_MAX_AMPLITUDE_DEG,
+                max_peak=REAL_MAX_PEAK_DEG_PER_S))
+    pooled = {k: np.concatenate([p[k] for p in parts])
+              for k in ("amplitude_deg", "duration_s", "peak_velocity", "profiles")}
+    out = _kinematics_summary(pooled["amplitude_deg"], pooled["duration_s"],
+                              pooled["peak_velocity"], pooled["profiles"])
+    out["recordings"] = [p.name for p in paths]
     return out
 
 
@@ -503,23 +600,52 @@ def table_lines(results: dict) -> list[str]:
             cells.append(_range(r["seeds"], key, fmt))
             cells.append(real_fmt.format(r["real"][real_key]) if real_key else real_fmt)
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
-    kin = (("profile_correlation_median", "velocity profile: median correlation with the mean", "{:.3f}"),
-           ("peak_velocity_max", "largest saccade peak velocity (deg/s)", "{:.0f}"),
-           ("duration_slope_ms_per_deg", "duration slope (ms/deg)", "{:.2f}"),
-           ("duration_intercept_ms", "duration intercept (ms)", "{:.1f}"),
-           ("microsaccades_per_s", "microsaccades per second of fixation time", "{:.2f}"))
     if all("kinematics" in s for n in names for s in results[n]["seeds"]):
-        for key, title, fmt in kin:
-            cells = []
-            for n in names:
-                vals = [s["kinematics"].get(key, math.nan) for s in results[n]["seeds"]]
-                cells += [_span(vals, fmt), "-"]
-            lines.append(f"| {title} | " + " | ".join(cells) + " |")
+        lines += _kinematics_lines(results, names)
+    return lines
+
+
+KINEMATICS_ROWS = (
+    ("profile_correlation_median", "velocity profile: median correlation with the mean", "{:.3f}"),
+    ("peak_velocity_max", "largest saccade peak velocity (deg/s)", "{:.0f}"),
+    ("duration_slope_ms_per_deg", "duration slope (ms/deg)", "{:.2f}"),
+    ("duration_intercept_ms", "duration intercept (ms)", "{:.1f}"),
+    ("microsaccades_per_s", "microsaccades per second of fixation time", "{:.2f}"),
+)
+
+
+def _kinematics_lines(results: dict, names: list) -> list[str]:
+    """The saccade rows: each model's seeds against the real 1 kHz recordings (the same
+    measure, :func:`saccade_kinematics`), where ``results[name]["real_kinematics"]``."""
+    def real_cell(n, get, fmt):
+        rk = results[n].get("real_kinematics")
+        value = get(rk) if rk else None
+        return "-" if value is None or value != value else fmt.format(value)
+
+    lines = []
+    for key, title, fmt in KINEMATICS_ROWS:
         cells = []
         for n in names:
-            vc = [s["kinematics"].get("main_sequence_v_c", (math.nan, math.nan)) for s in results[n]["seeds"]]
-            cells += [_span([v for v, _ in vc], "{:.0f}") + " (1-e^(-A/" + _span([c for _, c in vc], "{:.1f}") + "))", "-"]
-        lines.append("| main sequence: peak = V (1 - e^(-A/C)) | " + " | ".join(cells) + " |")
+            vals = [s["kinematics"].get(key, math.nan) for s in results[n]["seeds"]]
+            cells += [_span(vals, fmt), real_cell(n, lambda k: k.get(key), fmt)]
+        lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    cells = []
+    for n in names:
+        vc = [s["kinematics"].get("main_sequence_v_c", (math.nan, math.nan)) for s in results[n]["seeds"]]
+        cells += [_span([v for v, _ in vc], "{:.0f}") + " (1-e^(-A/" + _span([c for _, c in vc], "{:.1f}") + "))",
+                  real_cell(n, lambda k: k["main_sequence_v_c"][0], "{:.0f}") + " (1-e^(-A/"
+                  + real_cell(n, lambda k: k["main_sequence_v_c"][1], "{:.1f}") + "))"]
+    lines.append("| main sequence: peak = V (1 - e^(-A/C)) | " + " | ".join(cells) + " |")
+    for i, (lo, hi) in enumerate(MAIN_SEQUENCE_BINS):
+        for key, what, fmt in (("peak_velocity", "median peak velocity (deg/s)", "{:.0f}"),
+                               ("duration_ms", "median duration (ms)", "{:.0f}")):
+            cells = []
+            for n in names:
+                vals = [s["kinematics"]["main_sequence_bins"][i][key]
+                        for s in results[n]["seeds"] if "main_sequence_bins" in s["kinematics"]]
+                cells += [_span(vals, fmt),
+                          real_cell(n, lambda k: k["main_sequence_bins"][i][key], fmt)]
+            lines.append(f"| saccades of {lo:g}-{hi:g} deg: {what} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -563,12 +689,18 @@ def plot(results: dict, out_path) -> None:
         row[1].hist(synth_s, bins=sb, density=True, histtype="step", lw=2, label=n)
         row[1].set_xlabel("fixation-to-fixation shift (deg)")
         row[1].legend()
-        for s in r["seeds"]:
+        for j, s in enumerate(r["seeds"]):
             k = s.get("kinematics")
             if k is not None:
-                row[2].scatter(k["amplitude_deg"], k["peak_velocity"], s=3, alpha=0.4)
+                row[2].scatter(k["amplitude_deg"], k["peak_velocity"], s=3, alpha=0.3,
+                               color="tab:orange", label=n if j == 0 else None)
+        rk = r.get("real_kinematics")
+        if rk:
+            row[2].scatter(rk["amplitude_deg"], rk["peak_velocity"], s=5, alpha=0.6,
+                           color="tab:blue", label="real 1 kHz recordings")
         a = np.linspace(0.1, 30, 100)
-        row[2].plot(a, 575 * (1 - np.exp(-a / 7.8)), "k--", lw=1, label="575 (1 - e^(-A/7.8))")
+        row[2].plot(a, 575 * (1 - np.exp(-a / 7.8)), "k--", lw=1,
+                    label="literature 575 (1 - e^(-A/7.8))")
         row[2].set_xlabel("saccade amplitude (deg)")
         row[2].set_ylabel("peak velocity (deg/s)")
         row[2].set_title(f"{n}: main sequence")

@@ -215,6 +215,14 @@ def run_realism(args, data: Path) -> dict:
             real_cache[label] = rl.real_reference(lists, label)
         return real_cache[label]
 
+    kinematics_cache: list = []
+
+    def real_kinematics():
+        # the real 1 kHz recordings' saccades, on the same measure (None when absent)
+        if not kinematics_cache:
+            kinematics_cache.append(rl.real_kinematics(data))
+        return kinematics_cache[0]
+
     results: dict[str, dict] = {}
     if args.layers:
         r = real(args.label)
@@ -251,7 +259,8 @@ def run_realism(args, data: Path) -> dict:
                 m["seed"] = seed
                 m["samples_per_channel"] = int(samples["t"].size)
                 per_seed.append(m)
-            results[name] = {"label": label, "real": real(label), "seeds": per_seed}
+            results[name] = {"label": label, "real": real(label), "seeds": per_seed,
+                             "real_kinematics": real_kinematics()}
     print("realism at the fixation level (synthetic range over seeds; real lists on the "
           "same measures):")
     for line in rl.table_lines(results):

@@ -1,8 +1,8 @@
 """Turn a timeline into continuous per-eye curves (docs/method.md sec. 3).
 
 * Moves between resting points (each sequence's, or each fixation's inside it) are
-  saccades on the main sequence (25 ms + 2.4 ms/deg) with a skewed velocity profile (peak
-  near 1/3 of the duration), each with its own scatter of duration, skew and a slight bow
+  saccades on the main sequence (20 ms + 3.2 ms/deg to the end of a long deceleration
+  tail) with a skewed velocity profile (peak near 1/4.5 of the duration), each with its own scatter of duration, skew and a slight bow
   (decision 018), and peak velocity kept below 700 deg/s.
 * Fixational micro-movement: a 1/f-like random drift (a sum of bounded random walks,
   Ornstein-Uhlenbeck processes with log-spaced time constants, generated on a 100 Hz grid
@@ -37,16 +37,24 @@ from usdgaze.synth.timeline import (
     sample_timeline,
 )
 
-# Main sequence: D = 25 ms + 2.4 ms/deg (S Eyes Alive via SmartBody; Duchowski).
+# Main sequence and velocity profile, fitted to real 1 kHz recordings on the realism
+# detector's own measure (decision 031; ``usdgaze evaluate realism`` shows both): velocity
+# u (1 - u)^b on normalised time, a quick rise and a long deceleration tail (peak at
+# 1 / (b + 1) of the duration), over D = 20 ms + 3.2 ms/deg to the tail's end. An I-VT at
+# 30 deg/s cuts the slow tail, so it measures about 2.5 ms/deg + 15 ms, as on the
+# recordings; the literature's 2.2-2.7 ms/deg + 20-25 ms uses thresholds relative to the
+# peak. 0.3.0's 12 u (1 - u)^2 over 25 ms + 2.4 ms/deg played 3-10 deg saccades 25-35 %
+# slower than the recordings.
+PROFILE_DECELERATION = 3.5
+MAIN_SEQUENCE_INTERCEPT_S = 0.020
+MAIN_SEQUENCE_SLOPE_S_PER_DEG = 0.0032
 #: a gaze shift of at least this size is also sampled inside, at these fractions of its time
 INNER_SAMPLES_MIN_DEG = 2.0
-INNER_SAMPLE_FRACTIONS = (0.2, 0.45)
-MAIN_SEQUENCE_INTERCEPT_S = 0.025
-MAIN_SEQUENCE_SLOPE_S_PER_DEG = 0.0024
+INNER_SAMPLE_FRACTIONS = (0.1, 0.35)
 PEAK_VELOCITY_LIMIT = 650.0  # deg/s, margin below the ~700 deg/s ceiling (S Itti et al. 2003)
-# Position profile s(u) = 6u^2 - 8u^3 + 3u^4: velocity 12 u (1 - u)^2 peaks at u = 1/3 with
-# 16/9 of the mean velocity (acceleration about a third of the saccade).
-PROFILE_PEAK_RATIO = 16.0 / 9.0
+#: peak over mean velocity of the profile: (b + 2) (b / (b + 1))^b
+PROFILE_PEAK_RATIO = (PROFILE_DECELERATION + 2.0) * (
+    PROFILE_DECELERATION / (PROFILE_DECELERATION + 1.0)) ** PROFILE_DECELERATION
 # closing about 1/3 of the opening time (V Trutoiu et al. 2011)
 BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
@@ -154,9 +162,18 @@ def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
 
 
 def saccade_profile(u: np.ndarray) -> np.ndarray:
-    """Fraction of the move done at normalised time u in [0, 1]."""
+    """Fraction of the move done at normalised time u in [0, 1]: the integral of
+    (b + 1) (b + 2) u (1 - u)^b, b = :data:`PROFILE_DECELERATION`."""
+    b = PROFILE_DECELERATION
+    r = 1.0 - np.clip(u, 0.0, 1.0)
+    return 1.0 - (b + 2.0) * r ** (b + 1.0) + (b + 1.0) * r ** (b + 2.0)
+
+
+def profile_velocity(u: np.ndarray) -> np.ndarray:
+    """d :func:`saccade_profile` / du: the velocity over the mean velocity."""
+    b = PROFILE_DECELERATION
     u = np.clip(u, 0.0, 1.0)
-    return u * u * (6.0 - 8.0 * u + 3.0 * u * u)
+    return (b + 1.0) * (b + 2.0) * u * (1.0 - u) ** b
 
 
 # Per-saccade variation (issue 15): real saccades scatter around the main sequence, their
@@ -178,7 +195,7 @@ def _peak_ratios() -> np.ndarray:
     u = np.linspace(1e-7, 1.0, 4001)[None, :]
     g = _SKEWS[:, None]
     w = u**g
-    ratio = (12.0 * w * (1.0 - w) ** 2 * g * u ** (g - 1.0)).max(axis=1)
+    ratio = (profile_velocity(w) * g * u ** (g - 1.0)).max(axis=1)
     return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
 
 

@@ -90,6 +90,8 @@ class Timeline:
 #: time a hop between two fixations of one sequence takes out of the fixation it leads to
 #: (a small saccade: 25 ms + 2.4 ms/deg), so the drawn durations are the fixations' own
 HOP_S = 0.03
+#: the least time a hop takes from a window
+MIN_HOP_S = 0.01
 #: a sequence's last fixation is at least this long, or the one before it runs on instead
 MIN_LAST_FIXATION_S = 0.06
 #: the smallest hop between fixations: a fixation filter merges fixations < 0.5 deg apart,
@@ -233,10 +235,12 @@ class _FixationWalk:
 
     @staticmethod
     def hop_s(amplitude_deg: float) -> float:
-        """The time a hop takes from its fixation's window: its main-sequence duration."""
+        """The time a hop takes from its fixation's window: its main-sequence duration
+        (a detector on the layer's samples sees all of it as saccade: the samples at its
+        onset and end are joined by a line faster than the I-VT threshold)."""
         from usdgaze.synth.curves import saccade_duration_s
 
-        return max(HOP_S, float(saccade_duration_s(amplitude_deg)))
+        return max(MIN_HOP_S, float(saccade_duration_s(amplitude_deg)))
 
     @staticmethod
     def chord(a: tuple[float, float], b: tuple[float, float]) -> float:
