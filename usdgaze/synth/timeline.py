@@ -88,7 +88,7 @@ class Timeline:
 
 
 #: time a hop between two fixations of one sequence takes out of the fixation it leads to
-#: (a small saccade: 25 ms + 2.4 ms/deg), so the drawn durations are the fixations' own
+#: where its size is not known (a small saccade), so the drawn durations are the fixations' own
 HOP_S = 0.03
 #: the least time a hop takes from a window
 MIN_HOP_S = 0.01
