@@ -98,6 +98,22 @@ def test_the_real_lists_are_counted_on_their_sample_clock(label):
 
 
 @needs_data
+@pytest.mark.parametrize("label", ["SPEAK", "LISTEN"])
+def test_real_ten_minute_stretches_are_whole_participants_and_bracket_the_pooled_figures(label):
+    every = rl.real_fixations(LISTS, label)
+    parts = rl.real_stretches(every, 10.0)
+    assert len(parts) >= 4
+    assert all(sum(f.span_s for f in c) >= 600.0 for c in parts)
+    assert sorted(id(f) for c in parts for f in c) == sorted(id(f) for f in every)
+    groups = [{f.group for f in c} for c in parts]
+    assert all(not (a & b) for i, a in enumerate(groups) for b in groups[i + 1:])
+    r = rl.real_reference(LISTS, label)
+    for key in ("share_time_near_partner", "same_sector_next_aversion", "fixations_per_min"):
+        lo, hi = r["stretch_ranges"][key]
+        assert lo <= r[key] <= hi and hi - lo > 0.0
+
+
+@needs_data
 def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usdgaze, tmp_path):
     pytest.importorskip("matplotlib")
     out = tmp_path / "r.json"

@@ -535,14 +535,44 @@ TABLE_ROWS = (
 )
 
 
-def real_reference(fixations_csv, label: str) -> dict:
-    """The real lists' measures for ``label`` and the two-halves fixation-duration KS."""
+def real_stretches(every: list[Fixations], minutes: float) -> list[list[Fixations]]:
+    """The real lists cut into stretches of at least ``minutes`` of tracked time: whole
+    participants in id order, one after another (the last, if shorter, joins the one
+    before). What real people's figures do over a shot's length: one person in a list
+    holds 1-11 minutes, so a stretch is several people."""
+    by_group: dict[str, list[Fixations]] = {}
+    for f in every:
+        by_group.setdefault(f.group, []).append(f)
+    out: list[list[Fixations]] = []
+    current: list[Fixations] = []
+    for g in sorted(by_group, key=lambda v: (len(v), v)):
+        current += by_group[g]
+        if sum(f.span_s for f in current) >= 60.0 * minutes:
+            out.append(current)
+            current = []
+    if current:
+        if out:
+            out[-1] += current
+        else:
+            out.append(current)
+    return out
+
+
+def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> dict:
+    """The real lists' measures for ``label``, the two-halves fixation-duration KS, and
+    ``stretch_ranges``: each table figure's (min, max) over :func:`real_stretches` of
+    ``stretch_minutes`` (how far real 10-minute samples spread)."""
     every = real_fixations(fixations_csv, label)
     first = real_fixations(fixations_csv, label, (0, 9))
     second = real_fixations(fixations_csv, label, (10, 18))
     m = fixation_measures(every)
     m["ks_halves_fixation_duration"] = ks_distance(
         fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
+    parts = [fixation_measures(c) for c in real_stretches(every, stretch_minutes)]
+    m["stretch_minutes"] = stretch_minutes
+    m["stretch_ranges"] = {key: (min(x[key] for x in parts), max(x[key] for x in parts))
+                           for key, _, _ in TABLE_ROWS}
+    m["stretches"] = len(parts)
     return m
 
 
@@ -580,7 +610,9 @@ def table_lines(results: dict) -> list[str]:
         for n in names:
             r = results[n]
             cells.append(_range(r["seeds"], key, fmt))
-            cells.append(fmt.format(r["real"][key]))
+            spread = r["real"].get("stretch_ranges", {}).get(key)
+            cells.append(fmt.format(r["real"][key]) + (
+                f" ({fmt.format(spread[0])}-{fmt.format(spread[1])})" if spread else ""))
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     extra = (
         ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",

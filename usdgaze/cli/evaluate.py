@@ -212,7 +212,7 @@ def run_realism(args, data: Path) -> dict:
 
     def real(label):
         if label not in real_cache:
-            real_cache[label] = rl.real_reference(lists, label)
+            real_cache[label] = rl.real_reference(lists, label, args.minutes)
         return real_cache[label]
 
     kinematics_cache: list = []
@@ -262,7 +262,8 @@ def run_realism(args, data: Path) -> dict:
             results[name] = {"label": label, "real": real(label), "seeds": per_seed,
                              "real_kinematics": real_kinematics()}
     print("realism at the fixation level (synthetic range over seeds; real lists on the "
-          "same measures):")
+          "same measures, in brackets their range over stretches of "
+          f"{args.minutes:g} minutes of whole participants):")
     for line in rl.table_lines(results):
         print(line)
     if args.plots:

@@ -64,6 +64,10 @@ MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
 #: (Zuber, Stark & Cook 1965; Martinez-Conde et al. 2004: 6-30 ms): 12 ms + 10 ms/deg
 MICROSACCADE_INTERCEPT_S = 0.012
 MICROSACCADE_SLOPE_S_PER_DEG = 0.010
+#: and are nearly symmetric, as small saccades are (the real recordings' 1-3 deg saccades
+#: peak at 0.43 of their time, 16-25 deg ones at 0.31; Van Opstal & Van Gisbergen 1987): a
+#: long tail would keep a small one under a velocity detector's threshold (decision 031)
+MICROSACCADE_DECELERATION = 2.0
 #: and are at least this large (about 7 arcmin; the literature reports them from 3-5
 #: arcmin, but a velocity detector misses the smallest); a smaller draw is drawn again (up
 #: to MICROSACCADE_REDRAWS times)
@@ -161,10 +165,10 @@ def saccade_duration_s(amplitude_deg: np.ndarray | float) -> np.ndarray:
     return np.maximum(main, PROFILE_PEAK_RATIO * a / PEAK_VELOCITY_LIMIT)
 
 
-def saccade_profile(u: np.ndarray) -> np.ndarray:
+def saccade_profile(u: np.ndarray, b=PROFILE_DECELERATION) -> np.ndarray:
     """Fraction of the move done at normalised time u in [0, 1]: the integral of
-    (b + 1) (b + 2) u (1 - u)^b, b = :data:`PROFILE_DECELERATION`."""
-    b = PROFILE_DECELERATION
+    (b + 1) (b + 2) u (1 - u)^b (``b``: a number or one per ``u``; a gaze shift's
+    :data:`PROFILE_DECELERATION`, a microsaccade's :data:`MICROSACCADE_DECELERATION`)."""
     r = 1.0 - np.clip(u, 0.0, 1.0)
     return 1.0 - (b + 2.0) * r ** (b + 1.0) + (b + 1.0) * r ** (b + 2.0)
 
@@ -554,7 +558,8 @@ class Motion:
             dur = self._move_durations[i]
             u = np.where(dur > 0, (t[moving] - self._move_onsets[i]) / np.where(dur > 0, dur, 1), 1)
             skew, bow = self._move_shapes[i, 0], self._move_shapes[i, 1]
-            frac = saccade_profile(np.clip(u, 0.0, 1.0) ** skew)
+            b = np.where(self._move_is_gaze[i], PROFILE_DECELERATION, MICROSACCADE_DECELERATION)
+            frac = saccade_profile(np.clip(u, 0.0, 1.0) ** skew, b)
             src, dst = self._move_sources[i], self._move_targets[i]
             d = dst - src
             side = np.stack([-d[:, 1], d[:, 0]], axis=1)  # the path bows sideways
