@@ -103,10 +103,13 @@ def test_a_lids_follow_layer_turns_its_lids_by_its_upper_lid_channel(tmp_path):
                            upper_lid_deg=[lid.Get(t) for t in times])
     got = np.asarray([rot.Get(t) for t in times])
     assert np.allclose(got, UPPER_OPEN_DEG - upper, atol=1e-4)
-    # the channel, not the default follow, moves this lid: they differ while blinking
+    # since 0.4.0 the channel closes with the blink as the default lids do (decision 032):
+    # a rig driven by the channel and the default character show the same lid (0.3.0's
+    # channel shut at blink 0.5 and put them degrees apart while blinking)
+    blink = np.asarray([eye.GetAttribute(BLINK).Get(t) for t in times])
+    assert ((blink > 0.0) & (blink < 1.0)).any()
     assert np.abs(got - (UPPER_OPEN_DEG - lid_margins(
-        [eye.GetAttribute(PITCH).Get(t) for t in times],
-        [eye.GetAttribute(BLINK).Get(t) for t in times])[0])).max() > 1
+        [eye.GetAttribute(PITCH).Get(t) for t in times], blink)[0])).max() < 1e-3
 
 
 def test_validate_and_audit_catch_a_lid_turned_by_hand(stage, tmp_path, run_usdgaze):

@@ -339,8 +339,10 @@ def test_the_upper_lid_follows_pitch_and_closes_with_the_blink(tmp_path):
         open_ = blink == 0.0
         assert open_.sum() > 100 and np.ptp(pitch[open_]) > 2.0
         assert np.array_equal(lid[open_], pitch[open_])  # gain 1: the lid moves with the eye
-        assert np.allclose(lid[blink >= 0.5], -50.0) and (blink >= 0.5).any()
-        partly = (blink > 0) & (blink < 0.5)
+        # the lid closes with the blink itself (decision 032): halfway at 0.5, shut at 1
+        assert (blink >= 0.5).any()
+        assert np.allclose(lid, (1.0 - blink) * pitch - 50.0 * blink, atol=1e-3)
+        partly = (blink > 0) & (blink < 1)
         assert np.all(lid[partly] < np.maximum(pitch[partly], 0) + 1e-4)
     layer = Sdf.Layer.FindOrOpen(str(gaze))
     assert layer.customLayerData["usdgaze"]["options"]["lids"] == "follow"
@@ -375,7 +377,14 @@ def test_upper_lid_formula():
     o = SynthOptions(lids="follow", lid_pitch_gain=0.8, lid_closed_deg=40.0)
     pitch = np.array([[10.0, 10.0, 10.0, -20.0]] * 2)
     blink = np.array([0.0, 0.25, 0.5, 1.0])
-    assert np.allclose(upper_lid(pitch, blink, o)[0], [8.0, 0.5 * 8 - 0.5 * 40, -40, -40])
+    # the lid closes with the blink (decision 032); layers before 0.4.0: shut from 0.5
+    assert np.allclose(upper_lid(pitch, blink, o)[0],
+                       [8.0, 0.75 * 8 - 0.25 * 40, 0.5 * 8 - 0.5 * 40, -40])
+    from usdgaze.synth.lids import closes_linearly, lid_closure
+
+    assert np.allclose(lid_closure(blink, linear=False), [0.0, 0.5, 1.0, 1.0])
+    assert closes_linearly("0.4.0") and closes_linearly("1.0.0") and closes_linearly("")
+    assert not closes_linearly("0.3.0") and not closes_linearly("0.1.0")
 
 
 def test_usdskel_profile_maps_the_lid_follow_to_its_blend_shapes(tmp_path):
@@ -409,10 +418,65 @@ def test_usdskel_profile_maps_the_lid_follow_to_its_blend_shapes(tmp_path):
     assert np.allclose(up[open_], np.clip(pitch[open_] / 30, 0, 1), atol=1e-5)  # saturation 30
     assert np.allclose(down[open_], np.clip(-pitch[open_] / 30, 0, 1), atol=1e-5)
     assert down[open_].max() > 0.1
-    # the closure is the blink shape's, never the lid-down shape's
-    assert np.all(down[blink >= 0.5] < 1e-6)
+    # the closure is the blink shape's, never the lid-down shape's: the lid-down weight is
+    # the pitch-following part only, fading out as the lid closes (decision 032)
+    assert np.allclose(down, np.clip(-(1.0 - blink) * pitch / 30, 0, 1), atol=1e-5)
+    assert np.all(down[blink >= 0.999] < 1e-3)
     assert np.allclose(w[:, order.index("blink_L")], blink, atol=1e-6)
     assert audit_layer(out).verdict in ("identical",)
+
+
+def test_an_incomplete_blink_does_not_shut_the_upper_lid(tmp_path):
+    # 0.3.0 shut the lid from blink 0.5, so an incomplete blink (peak 0.6-0.9) looked
+    # complete on the lid channel (decision 032)
+    gaze = tmp_path / "g.usdc"
+    generate_to_file(spec(load_builtin("happy"), LIDS, frames=(1001, 4600), emotion="happy"),
+                     gaze)
+    stage = Usd.Stage.Open(str(gaze))
+    prim = stage.GetPrimAtPath(EYES[0])
+    times = prim.GetAttribute("usdgaze:upperLid").GetTimeSamples()
+    lid, blink = (np.array([prim.GetAttribute(f"usdgaze:{n}").Get(t) for t in times])
+                  for n in ("upperLid", "blink"))
+    edges = np.diff(np.concatenate([[0], (blink > 0).astype(np.int8), [0]]))
+    runs = list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+    incomplete = [(a, b) for a, b in runs if 0.5 <= blink[a:b].max() < 0.95]
+    complete = [(a, b) for a, b in runs if blink[a:b].max() >= 0.999]
+    assert incomplete and complete
+    for a, b in incomplete:
+        assert lid[a:b].min() > -50.0 * 0.95 + 1.0  # stops short, as its blink does
+    for a, b in complete:
+        assert lid[a:b].min() == pytest.approx(-50.0, abs=0.2)
+
+
+def test_validation_reads_an_upper_lid_by_the_rule_its_version_wrote_it_with(tmp_path):
+    import shutil
+
+    # a real layer of usdgaze 0.3.0 with --lids follow: its lid shut at blink 0.5
+    old = tmp_path / "old.usda"
+    shutil.copy(Path(__file__).parent / "data" / "layer_usdgaze_0.3.0_lids.usda", old)
+    assert apply_rules(read_gaze(old)) == []
+    old_stage = Usd.Stage.Open(str(old))
+    prim = old_stage.GetPrimAtPath("/Golden/Head/Eye_L")
+    times = prim.GetAttribute("usdgaze:blink").GetTimeSamples()
+    blink = np.array([prim.GetAttribute("usdgaze:blink").Get(t) for t in times])
+    lid = np.array([prim.GetAttribute("usdgaze:upperLid").Get(t) for t in times])
+    between = (blink > 0.5) & (blink < 1.0)
+    assert between.any() and np.allclose(lid[between], -50.0, atol=1e-3)
+    # the same shut-at-0.5 lid in a layer of this version is caught
+    new = tmp_path / "new.usda"
+    generate_to_file(spec(load_builtin("happy"), LIDS, frames=(1001, 1480), emotion="happy"),
+                     new)
+    stage = Usd.Stage.Open(str(new))
+    for eye in EYES:
+        prim = stage.GetPrimAtPath(eye)
+        lid_attr, pitch_attr, blink_attr = (prim.GetAttribute(f"usdgaze:{n}")
+                                            for n in ("upperLid", "pitch", "blink"))
+        for t in lid_attr.GetTimeSamples():
+            c = min(1.0, 2.0 * blink_attr.Get(t))
+            lid_attr.Set((1.0 - c) * pitch_attr.Get(t) - 50.0 * c, t)
+    stage.GetRootLayer().Save()
+    found = {f.message for f in apply_rules(read_gaze(new)) if f.attribute == "usdgaze:upperLid"}
+    assert "the lid is not where the blink and the pitch put it" in found
 
 
 def test_the_renderer_draws_the_upper_lid_channel():

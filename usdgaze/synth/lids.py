@@ -4,9 +4,13 @@
   rotation about the eye centre in degrees from its neutral open position (straight-ahead
   gaze, no blink), positive up. Open, it is ``lid_pitch_gain x pitch`` (lid saccades and
   pursuit match vertical eye movement about 1:1); during a blink it moves to
-  ``-lid_closed_deg`` with closure ``c = min(1, 2 x blink)`` (the lids meet, and the pupil is
-  covered, from blink 0.5 on: the timeline's contract):
-  ``upperLid = (1 - c) x gain x pitch - c x lid_closed_deg``.
+  ``-lid_closed_deg`` with the blink's own closure, ``c = blink`` (halfway at 0.5, where the
+  pupil is covered; the lids meet at 1, and an incomplete blink stops short as its blink
+  channel does; decision 032):
+  ``upperLid = (1 - c) x gain x pitch - c x lid_closed_deg``. Layers of usdgaze before
+  :data:`LINEAR_LIDS_SINCE` used ``c = min(1, 2 x blink)`` (shut from blink 0.5, so every
+  blink, incomplete ones too, shut the lid); validation and rigs read such a layer by the
+  rule it was written with (:func:`closes_linearly`).
 * Gaze-evoked blinks: a gaze shift larger than ``gaze_blink_deg`` (Evinger et al. 1994: lid
   activity with 97 % of gaze shifts above 33 deg) starts a blink at the saccade onset. Its
   duration is drawn from the model's blink-duration classes with the stream
@@ -29,9 +33,26 @@ from usdgaze.synth.timeline import Blink
 GAZE_EVOKED_STREAM = "blink.gaze_evoked"
 
 
-def lid_closure(blink: np.ndarray) -> np.ndarray:
-    """How far the upper lid has travelled toward closed, 0 ... 1 (closed from blink 0.5)."""
-    return np.minimum(1.0, 2.0 * np.clip(np.asarray(blink, dtype=float), 0.0, 1.0))
+#: the first usdgaze version whose upper lid closes with the blink itself (decision 032)
+LINEAR_LIDS_SINCE = (0, 4, 0)
+
+
+def closes_linearly(version) -> bool:
+    """Whether a layer recorded as made by usdgaze ``version`` closes its upper lid with the
+    blink (from :data:`LINEAR_LIDS_SINCE` on) or by ``min(1, 2 x blink)`` (before). An
+    unreadable version is read as this one's."""
+    try:
+        parts = tuple(int(p) for p in str(version).split(".")[:3])
+    except ValueError:
+        return True
+    return len(parts) < 3 or parts >= LINEAR_LIDS_SINCE
+
+
+def lid_closure(blink: np.ndarray, linear: bool = True) -> np.ndarray:
+    """How far the upper lid has travelled toward closed, 0 ... 1: the blink itself
+    (``linear``), or ``min(1, 2 x blink)`` as layers before 0.4.0 have it."""
+    b = np.clip(np.asarray(blink, dtype=float), 0.0, 1.0)
+    return b if linear else np.minimum(1.0, 2.0 * b)
 
 
 def upper_lid(pitch_deg: np.ndarray, blink: np.ndarray, options) -> np.ndarray:
@@ -42,10 +63,11 @@ def upper_lid(pitch_deg: np.ndarray, blink: np.ndarray, options) -> np.ndarray:
         - c * options.lid_closed_deg
 
 
-def lid_follow(upper_lid_deg, blink, lid_closed_deg: float) -> np.ndarray:
+def lid_follow(upper_lid_deg, blink, lid_closed_deg: float, linear: bool = True) -> np.ndarray:
     """The pitch-following part of a written upper lid (what a rig's lid-up / lid-down
-    shapes take; the closure is the blink channel's): ``upperLid + c x lid_closed_deg``."""
-    return np.asarray(upper_lid_deg, dtype=float) + lid_closure(blink) * lid_closed_deg
+    shapes take; the closure is the blink channel's): ``upperLid + c x lid_closed_deg``
+    (``linear``: the layer's convention, :func:`closes_linearly`)."""
+    return np.asarray(upper_lid_deg, dtype=float) + lid_closure(blink, linear) * lid_closed_deg
 
 
 def add_gaze_evoked_blinks(motion, model, streams) -> list[Blink]:

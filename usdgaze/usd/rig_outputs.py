@@ -279,9 +279,13 @@ def _linear_parts(ops, times: np.ndarray) -> np.ndarray:
 def check_weights(side, samples, profile, prov, weights_at, where, attribute) -> Mismatch | None:
     from usdgaze.usd.rig_modes.base import eye_weights
 
+    from usdgaze.provenance import recorded
+    from usdgaze.synth.lids import closes_linearly
+
     closed = recorded_option(prov, "lid_closed_deg")
     closed = float(closed) if isinstance(closed, (int, float)) else 50.0
-    want = eye_weights(profile, side, samples, closed)
+    want = eye_weights(profile, side, samples, closed,
+                       closes_linearly(recorded(prov, "version", str, "")))
     times = samples[YAW][0]
     for role, name in profile.channels(side).items():
         got = weights_at(name, times)

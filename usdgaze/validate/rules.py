@@ -528,6 +528,7 @@ def _option(opts: dict, key: str, default: float) -> float:
 def check_upper_lid(data, rule, ctx):
     """The upper lid follows pitch and closes with the blink (docs/decisions/011)."""
     from usdgaze.synth.curves import SynthOptions
+    from usdgaze.synth.lids import closes_linearly, lid_closure
 
     opts = ctx.get("options")
     opts = opts if isinstance(opts, dict) else {}  # not a dictionary: nothing to read from it
@@ -537,6 +538,8 @@ def check_upper_lid(data, rule, ctx):
     up = _option(opts, option_key("pitch_up_limit_deg"), defaults.pitch_up_limit_deg)
     tol = float(rule.get("tolerance_deg", 1e-3))
     sev, rid = rule["severity"], rule["id"]
+    # the layer's own convention: before 0.4.0 the lid shut at blink 0.5 (decision 032)
+    linear = closes_linearly(recorded(ctx.get("provenance"), "version", str, ""))
     out = []
     for e in data.eyes:
         lid = _floats(e, UPPER_LID)
@@ -561,9 +564,13 @@ def check_upper_lid(data, rule, ctx):
             t, k, n = _first_bad(lid.times, bad)
             out.append(Finding(sev, rid, "outside its range", e.path, UPPER_LID, t, float(v[k]),
                                f"{-closed:g} ... {gain * up:g}", n))
+        c = lid_closure(blink.values, linear)
         with np.errstate(invalid="ignore"):
             follow = (blink.values == 0.0) & (np.abs(v - gain * pitch.values) > tol)
-            shut = (blink.values >= 0.5) & (np.abs(v + closed) > tol)
+            shut = (c >= 1.0) & (np.abs(v + closed) > tol)
+            # closing or opening: where the blink and the pitch put it (decision 032)
+            between = (c > 0.0) & (c < 1.0) & (
+                np.abs(v - ((1.0 - c) * gain * pitch.values - c * closed)) > tol)
         if follow.any():
             t, k, n = _first_bad(lid.times, follow)
             out.append(Finding(sev, rid, "the open lid does not follow the pitch", e.path,
@@ -572,7 +579,13 @@ def check_upper_lid(data, rule, ctx):
         if shut.any():
             t, k, n = _first_bad(lid.times, shut)
             out.append(Finding(sev, rid, "the lid is not shut during the blink", e.path,
-                               UPPER_LID, t, float(v[k]), f"{-closed:g} (blink >= 0.5)", n))
+                               UPPER_LID, t, float(v[k]),
+                               f"{-closed:g} (blink {'1' if linear else '>= 0.5'})", n))
+        if between.any():
+            t, k, n = _first_bad(lid.times, between)
+            want = (1.0 - c[k]) * gain * pitch.values[k] - c[k] * closed
+            out.append(Finding(sev, rid, "the lid is not where the blink and the pitch put it",
+                               e.path, UPPER_LID, t, float(v[k]), f"{want:.4g}", n))
     return out
 
 

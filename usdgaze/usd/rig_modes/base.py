@@ -133,10 +133,11 @@ def check_channels(data: dict[str, Any], where: str, mode: str,
 
 
 def eye_weights(profile: RigProfile, side: str, samples: dict,
-                lid_closed_deg: float = 50.0) -> dict[str, np.ndarray]:
+                lid_closed_deg: float = 50.0, linear_lids: bool = True) -> dict[str, np.ndarray]:
     """Look (and lid) weights of one eye from its channels ``{name: (times, values)}``: the
     lid roles from the upper-lid channel's pitch-following part, when the layer has one
-    (decision 011). What the rig writes, and what validation expects the rig to hold."""
+    (decision 011; ``linear_lids``: how the layer's lid closes, decision 032). What the rig
+    writes, and what validation expects the rig to hold."""
     from usdgaze.synth.lids import lid_follow
 
     yaw = profile.sign("yaw") * np.asarray(samples[YAW][1], np.float64)
@@ -144,7 +145,7 @@ def eye_weights(profile: RigProfile, side: str, samples: dict,
     follow = None
     if UPPER_LID in samples:
         follow = profile.sign("pitch") * lid_follow(samples[UPPER_LID][1], samples[BLINK][1],
-                                                    lid_closed_deg)
+                                                    lid_closed_deg, linear_lids)
     saturation = {k: profile.saturation(k) for k in ("up", "down", "sideways")}
     return mapping.look_weights(side, yaw, pitch, samples[BLINK][1], saturation, follow)
 
