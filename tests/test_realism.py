@@ -113,6 +113,22 @@ def test_real_ten_minute_stretches_are_whole_participants_and_bracket_the_pooled
         assert lo <= r[key] <= hi and hi - lo > 0.0
 
 
+def test_target_verdicts_name_the_seeds_that_miss_a_target():
+    real = {"fixations_per_min": 200.0, "share_time_near_partner": 0.35,
+            "same_sector_next_aversion": 0.32}
+    seeds = [{"seed": 1, "fixations_per_min": 210.0, "share_time_near_partner": 0.30,
+              "same_sector_next_aversion": 0.40, "same_sector_chance": 0.15},
+             {"seed": 2, "fixations_per_min": 300.0, "share_time_near_partner": 0.20,
+              "same_sector_next_aversion": 0.20, "same_sector_chance": 0.15}]
+    v = rl.target_verdicts({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})["talking"]
+    assert v["fixations per minute 0.8-1.25x real"] == {"met": [1], "missed": [2]}
+    assert v["time near the partner within 0.07 of real"] == {"met": [1], "missed": [2]}
+    assert v["persistence >= 0.9x real and > 1.5x chance"] == {"met": [1], "missed": [2]}
+    assert "median fixation within 20 % of real" not in v  # nothing measured: left out
+    lines = rl.verdict_lines({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})
+    assert "| fixations per minute 0.8-1.25x real | 1 of 2 (missed: seed 2) |" in lines
+
+
 @needs_data
 def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usdgaze, tmp_path):
     pytest.importorskip("matplotlib")

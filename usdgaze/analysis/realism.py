@@ -681,6 +681,101 @@ def _kinematics_lines(results: dict, names: list) -> list[str]:
     return lines
 
 
+def _bins_within(seed: dict, real_kin: dict | None, share: float = 0.15) -> bool | None:
+    """Median peak velocity per amplitude bin within ``share`` of the real recordings' (bins
+    up to 16 deg holding at least 20 saccades in the shot); None without the recordings."""
+    if not real_kin or "main_sequence_bins" not in seed.get("kinematics", {}):
+        return None
+    pairs = [(o, r) for o, r in zip(seed["kinematics"]["main_sequence_bins"],
+                                    real_kin["main_sequence_bins"])
+             if o["saccades"] >= 20 and o["bin_deg"][1] <= 16]
+    return bool(pairs) and all(abs(o["peak_velocity"] / r["peak_velocity"] - 1) <= share
+                               for o, r in pairs)
+
+
+#: issue 15's targets for one 10-minute shot: (name, test of (seed, real, real kinematics,
+#: model name) -> bool, or None where the shot or the data cannot say)
+TARGETS = (
+    ("fixations per minute 0.8-1.25x real",
+     lambda s, r, k, n: 0.8 <= s["fixations_per_min"] / r["fixations_per_min"] <= 1.25),
+    ("median fixation within 20 % of real",
+     lambda s, r, k, n: abs(s["median_fixation_ms"] / r["median_fixation_ms"] - 1) <= 0.2),
+    ("fixation-duration KS <= 2x the real halves'",
+     lambda s, r, k, n: s["ks_fixation_duration"] <= 2 * r["ks_halves_fixation_duration"]),
+    ("time in fixations > 1 s <= 3x real or <= 0.06",
+     lambda s, r, k, n: s["share_time_in_long_fixations"]
+     <= max(3 * r["share_time_in_long_fixations"], 0.06)),
+    ("shifts of 0.5-2 deg >= 0.6x real",
+     lambda s, r, k, n: s["share_small_shifts"] >= 0.6 * r["share_small_shifts"]),
+    ("positions per aversion >= 1 + 0.6 (real - 1)",
+     lambda s, r, k, n: s["positions_per_aversion"] >= 1 + 0.6 * (r["positions_per_aversion"] - 1)),
+    ("time near the partner within 0.07 of real",
+     lambda s, r, k, n: abs(s["share_time_near_partner"] - r["share_time_near_partner"]) <= 0.07),
+    ("persistence >= 0.9x real and > 1.5x chance",
+     lambda s, r, k, n: s["same_sector_next_aversion"] >= 0.9 * r["same_sector_next_aversion"]
+     and s["same_sector_next_aversion"] > 1.5 * s["same_sector_chance"]),
+    ("no open-eye channel constant for 1 s",
+     lambda s, r, k, n: s["longest_constant_open_s"] < 1.0),
+    ("blinks: L and R differ, CV >= 0.2, 5-25 % incomplete",
+     lambda s, r, k, n: not s["left_right_identical"] and s["blink_duration_cv"] >= 0.2
+     and 0.05 <= s["incomplete_blink_share"] <= 0.25),
+    ("blinks per minute 20-32 (talking shots)",
+     lambda s, r, k, n: 20 <= s["blinks_per_min"] <= 32 if r.get("label_") == "SPEAK" else None),
+    ("velocity profiles: median correlation <= 0.985; peak < 700 deg/s",
+     lambda s, r, k, n: s["kinematics"]["profile_correlation_median"] <= 0.985
+     and s["kinematics"]["peak_velocity_max"] < 700 if "kinematics" in s else None),
+    ("microsaccades within 15 % of 1.5 per second of fixation",
+     lambda s, r, k, n: abs(s["kinematics"]["microsaccades_per_s"] / 1.5 - 1) <= 0.15
+     if "kinematics" in s else None),
+    ("saccade peak velocity per size within 15 % of the real recordings",
+     lambda s, r, k, n: _bins_within(s, k)),
+)
+
+
+def target_verdicts(results: dict) -> dict[str, dict[str, list]]:
+    """Per model and target, the seeds meeting it and those missing it (``met``, ``missed``;
+    a target a shot cannot say anything about is left out)."""
+    out: dict[str, dict[str, list]] = {}
+    for n, r in results.items():
+        real = dict(r["real"], label_=r.get("label"))
+        out[n] = {}
+        for name, test in TARGETS:
+            met, missed = [], []
+            for s in r["seeds"]:
+                try:
+                    v = test(s, real, r.get("real_kinematics"), n)
+                except (KeyError, TypeError, ZeroDivisionError):
+                    v = None
+                if v is not None:
+                    (met if v else missed).append(s.get("seed"))
+            if met or missed:
+                out[n][name] = {"met": met, "missed": missed}
+    return out
+
+
+def verdict_lines(results: dict) -> list[str]:
+    """The targets as a table: seeds meeting each, the seeds missing it named."""
+    verdicts = target_verdicts(results)
+    names = list(results)
+    lines = ["| target | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for name, _ in TARGETS:
+        cells = []
+        for n in names:
+            v = verdicts[n].get(name)
+            if v is None:
+                cells.append("-")
+                continue
+            total = len(v["met"]) + len(v["missed"])
+            cell = f"{len(v['met'])} of {total}"
+            if v["missed"]:
+                cell += (" (missed: seed" + ("s " if len(v["missed"]) > 1 else " ")
+                         + ", ".join(str(x) for x in v["missed"]) + ")")
+            cells.append(cell)
+        if any(c != "-" for c in cells):
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _span(values, fmt: str) -> str:
     vals = [v for v in values if not (isinstance(v, float) and math.isnan(v))]
     if not vals:

@@ -194,10 +194,6 @@ def layer_samples(path) -> dict:
 
 
 def run_realism(args, data: Path) -> dict:
-    import tempfile
-
-    import numpy as np
-
     from usdgaze.analysis import realism as rl
     from usdgaze.errors import ReadError, UsageError
 
@@ -229,43 +225,18 @@ def run_realism(args, data: Path) -> dict:
         results["layers"] = {"label": args.label, "real": r,
                              "seeds": [rl.compare_shot(layer_samples(p), r) for p in args.layers]}
     else:
-        from usdgaze.generate import generate_to_file
-        from usdgaze.model.builtin import load_model
-        from usdgaze.shot import FrameRate, ShotSpec
-        from usdgaze.synth.curves import SynthOptions
-
-        fps = FrameRate.parse(args.fps)
-        frames = int(round(args.minutes * 60 * float(fps.value)))
-        seeds = _list(args.seeds, "--seeds", int)
         for name in _list(args.models, "--models"):
-            model = load_model(name)
-            label = rl.REAL_LABEL.get(model.name, rl.REAL_LABEL.get(name, "SPEAK"))
-            per_seed = []
-            for seed in seeds:
-                spec = ShotSpec(shot=f"realism_{model.name}", character="Character", seed=seed,
-                                emotion=model.emotion, model=model, frame_start=1,
-                                frame_end=frames, fps=fps,
-                                options=SynthOptions(glissade_deg=args.glissade))
-                with tempfile.TemporaryDirectory(prefix="usdgaze-realism-") as tmp:
-                    out = Path(tmp) / f"{spec.shot}_s{seed}.usdc"
-                    shot = generate_to_file(spec, out)
-                    samples = layer_samples(out)
-                # kinematics need the curves between samples: the same shot at 1 kHz
-                t = np.arange(0.0, spec.duration_s, 0.001)
-                c = shot.motion.evaluate(t)
-                dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg,
-                         "blink": c.blink_eyes}
-                m = rl.compare_shot(samples, real(label), dense)
-                m["seed"] = seed
-                m["samples_per_channel"] = int(samples["t"].size)
-                per_seed.append(m)
-            results[name] = {"label": label, "real": real(label), "seeds": per_seed,
-                             "real_kinematics": real_kinematics()}
+            results[name] = _realism_of_model(args, name, real, real_kinematics)
     print("realism at the fixation level (synthetic range over seeds; real lists on the "
           "same measures, in brackets their range over stretches of "
           f"{args.minutes:g} minutes of whole participants):")
     for line in rl.table_lines(results):
         print(line)
+    print("issue 15's targets, per seed:")
+    for line in rl.verdict_lines(results):
+        print(line)
+    for name, verdicts in rl.target_verdicts(results).items():
+        results[name]["targets"] = verdicts
     if args.plots:
         folder = Path(args.plots)
         if not folder.is_dir():
@@ -273,6 +244,45 @@ def run_realism(args, data: Path) -> dict:
         rl.plot(results, folder / "realism.png")
         print(f"wrote {folder / 'realism.png'}")
     return _plain(results)
+
+
+def _realism_of_model(args, name: str, real, real_kinematics) -> dict:
+    """Shots of one model, one per seed, written, read back and measured (the kinematics on
+    the same shot at 1 kHz) against the real lists of its label."""
+    import tempfile
+
+    import numpy as np
+
+    from usdgaze.analysis import realism as rl
+    from usdgaze.generate import generate_to_file
+    from usdgaze.model.builtin import load_model
+    from usdgaze.shot import FrameRate, ShotSpec
+    from usdgaze.synth.curves import SynthOptions
+
+    fps = FrameRate.parse(args.fps)
+    frames = int(round(args.minutes * 60 * float(fps.value)))
+    model = load_model(name)
+    label = rl.REAL_LABEL.get(model.name, rl.REAL_LABEL.get(name, "SPEAK"))
+    per_seed = []
+    for seed in _list(args.seeds, "--seeds", int):
+        spec = ShotSpec(shot=f"realism_{model.name}", character="Character", seed=seed,
+                        emotion=model.emotion, model=model, frame_start=1,
+                        frame_end=frames, fps=fps,
+                        options=SynthOptions(glissade_deg=args.glissade))
+        with tempfile.TemporaryDirectory(prefix="usdgaze-realism-") as tmp:
+            out = Path(tmp) / f"{spec.shot}_s{seed}.usdc"
+            shot = generate_to_file(spec, out)
+            samples = layer_samples(out)
+        # kinematics need the curves between samples: the same shot at 1 kHz
+        t = np.arange(0.0, spec.duration_s, 0.001)
+        c = shot.motion.evaluate(t)
+        dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg, "blink": c.blink_eyes}
+        m = rl.compare_shot(samples, real(label), dense)
+        m["seed"] = seed
+        m["samples_per_channel"] = int(samples["t"].size)
+        per_seed.append(m)
+    return {"label": label, "real": real(label), "seeds": per_seed,
+            "real_kinematics": real_kinematics()}
 
 
 def _plain(value):
