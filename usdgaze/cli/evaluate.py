@@ -86,7 +86,7 @@ def run(args) -> int:
 
     data = Path(args.data)
     if not data.is_dir():
-        raise ReadError(f"{data}: data folder not found")
+        raise ReadError(f"{data}: data folder not found (give the recordings' folder with --data DIR)")
     if not 0 < args.hours <= 100:
         raise UsageError("--hours: give a length from 0 to 100 hours")
     if args.json:
@@ -201,7 +201,7 @@ def run_realism(args, data: Path) -> dict:
     if not lists.is_file():
         raise ReadError(f"{lists}: the conversation fixation lists are not there")
     if not 0 < args.minutes <= 60:
-        raise UsageError("--minutes: give a shot length from 0 to 60 minutes")
+        raise UsageError("--minutes: give a shot length of more than 0 and at most 60 minutes")
     if not 0.0 <= args.glissade <= 1.0:
         raise UsageError("--glissade: give a glissade size from 0 to 1 degree")
     real_cache: dict[str, dict] = {}
