@@ -111,6 +111,12 @@ def test_before_a_timeline_change_the_shot_is_the_first_emotions_shot():
     changed = synthesize_shot(spec(control=EmotionControl(keys=keys, base=NEUTRAL, blend_s=1.0)))
     switch = (1201 - 1) / 24 - 0.5
     first_new = min(s.t_start for s in changed.motion.timeline.sequences if s.t_start >= switch)
+    # a blink drawn after the switch (the new emotion's) may take a hop of the sequence it
+    # falls in behind its lid, up to BLINK_SNAP_S before it (decision 029)
+    from usdgaze.synth.timeline import BLINK_SNAP_S
+
+    later = [b.t_onset for b in changed.motion.timeline.blinks if b.t_onset >= switch]
+    first_new = min([first_new] + [b - BLINK_SNAP_S for b in later[:1]])
     t = np.arange(0.0, 99.0, 1 / 96)
     a, b = plain.motion.evaluate(t), changed.motion.evaluate(t)
     early = t < first_new

@@ -209,7 +209,8 @@ def test_fitting_the_conversation_data_recovers_its_time_near_the_partner():
     from usdgaze.io.trackers import read_recordings
     from usdgaze.model.builtin import load_builtin
 
-    for label, expected in (("SPEAK", 0.355), ("LISTEN", 0.630)):
+    # (speaking 0.362 since the lists' pauses are read onset to onset, decision 033)
+    for label, expected in (("SPEAK", 0.362), ("LISTEN", 0.630)):
         recs = read_recordings(SHARED_DATA / CONVERSATION, "fixations", CONVERSATION_GEOMETRY,
                                label=label)
         real = sequence_statistics(analyze_all(recs))["share_near_reference"]

@@ -170,6 +170,37 @@ def test_fixation_lists_filter_by_label_and_participants():
     assert all(r.rate_hz == pytest.approx(60) for r in recs)
 
 
+def test_a_fixation_lists_pause_runs_onset_to_onset_inside_a_segment():
+    # decision 033: inside a segment the pause holds the previous fixation's duration; a
+    # segment's first row keeps its pause as the gap
+    from usdgaze.io.trackers import gaps_before_ms
+
+    gaps = gaps_before_ms([200.0, 150.0, 120.0, 300.0], [900.0, 211.1, 150.0, 700.0],
+                          ["a", "a", "a", "b"])
+    assert gaps.tolist() == pytest.approx([0.0, 11.1, 0.0, 700.0])
+
+
+@needs_data
+def test_the_shared_fixation_lists_follow_their_sample_index_inside_a_segment():
+    import csv
+
+    from usdgaze.io.trackers import gaps_before_ms
+
+    path = SHARED_DATA / "conversation_dembinsky2024" / "fixations_all.csv"
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["participant"] == "0" and r["label"] == "SPEAK"]
+    rate = float(np.median([1000 * float(r["length_samples"]) / float(r["duration_ms"])
+                            for r in rows]))
+    gaps = gaps_before_ms([float(r["duration_ms"]) for r in rows],
+                          [float(r["pause_after_ms"]) for r in rows], [r["segment"] for r in rows])
+    same = [a["segment"] == b["segment"] for a, b in zip(rows, rows[1:])]
+    by_index = [(int(b["start_idx"]) - int(a["start_idx"]) - int(a["length_samples"])) / rate * 1000
+                for a, b in zip(rows, rows[1:])]
+    inside = np.asarray(same)
+    assert inside.sum() > 100
+    assert np.allclose(gaps[1:][inside], np.asarray(by_index)[inside], atol=0.5)
+
+
 BAD_CSV = {
     "empty": ("", "empty file"),
     "header only": ("t,x,y,valid\n", "header only"),

@@ -85,14 +85,19 @@ def test_the_real_lists_give_the_published_medians_and_time_near_the_partner(lab
 @pytest.mark.parametrize("label", ["SPEAK", "LISTEN"])
 def test_the_real_lists_are_counted_on_their_sample_clock(label):
     """Decision 024: fixations per minute of tracked time (start_idx gaps inside a
-    segment), on which a person fixates most of the time, as a clean signal does; the
-    pause clock would leave more than half of the time between fixations."""
+    segment), on which a person fixates most of the time, as a clean signal does. Decision
+    033: inside a segment the stretches' times follow start_idx too (the pause runs onset to
+    onset); read as the gap before a fixation it counted every duration twice and left
+    more than half of the time between fixations."""
     stretches = rl.real_fixations(LISTS, label)
     tracked = sum(f.span_s for f in stretches)
     fixating = sum(float(f.duration_s.sum()) for f in stretches)
     assert 0.8 <= fixating / tracked <= 0.95
     paused = sum(float(f.end_s[-1] - f.start_s[0]) for f in stretches)
-    assert fixating / paused < 0.5
+    assert 0.55 < fixating / paused < 0.8  # segment gaps (other labels' turns) remain
+    gaps = np.concatenate([f.start_s[1:] - f.end_s[:-1] for f in stretches])
+    # (read as the gap before, the median gap was the median fixation: 178 / 211 ms)
+    assert gaps.min() >= -1e-6 and np.median(gaps) < 0.06
     r = rl.real_reference(LISTS, label)
     assert r["fixations_per_min"] == pytest.approx(60 * r["fixations"] / tracked)
 

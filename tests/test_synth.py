@@ -365,9 +365,16 @@ def test_the_blink_eye_movement_varies_per_blink_and_with_the_gaze():
     per_blink = motion.blink_movement(t)[closed]
     assert len(set(per_blink.round(6))) > 10
     assert MOVEMENT_FACTOR[0] <= per_blink.min() and per_blink.max() <= MOVEMENT_FACTOR[1]
-    # the same blink factor removed, the dip grows with the eye's elevation
+    # the same blink factor removed, the dip grows with the eye's elevation: x (1 + pitch /
+    # 20 deg) where neither the scale's clip nor the soft limit near the range's end acts
+    from usdgaze.synth.blink import movement_gaze_scale
+
     gaze = dip / (SynthOptions().blink_down_deg * per_blink)
-    assert np.corrcoef(gaze, f.pitch_deg[0][closed])[0, 1] > 0.9
+    pitch = f.pitch_deg[0][closed]
+    inside = np.abs(pitch) < 11.0
+    assert inside.sum() > 100 and np.ptp(pitch[inside]) > 5.0
+    assert np.allclose(gaze[inside], movement_gaze_scale(pitch[inside]), atol=1e-3)
+    assert np.corrcoef(gaze[inside], pitch[inside])[0, 1] > 0.99
     assert dip.max() > 1.5 * dip.min()
 
 

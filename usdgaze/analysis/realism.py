@@ -148,8 +148,9 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
     """The conversation lists of ``label`` (SPEAK / LISTEN): one :class:`Fixations` per
     stretch of a participant's time, cut at losses longer than :data:`MAX_GAP_S`.
 
-    Each row's ``pause_after_ms`` is the gap before its fixation (decision 005); it places
-    the fixations in time. A stretch's observed time (``span_s``, what fixations per minute
+    Each row's ``pause_after_ms`` places its fixation in time: inside a segment it runs
+    from the previous fixation's onset, at a segment's first row it is the gap before it
+    (:func:`usdgaze.io.trackers.gaps_before_ms`, decision 033). A stretch's observed time (``span_s``, what fixations per minute
     divide by) is its tracked time on the list's own sample clock instead (decision 024):
     its fixations' durations plus the ``start_idx`` gaps between successive fixations of
     one segment, at the list's rate (``duration_ms`` / ``length_samples``); the gaps between
@@ -158,7 +159,7 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
 
     from usdgaze.errors import InputError
     from usdgaze.io.recording import ScreenGeometry
-    from usdgaze.io.trackers import _segkey
+    from usdgaze.io.trackers import _segkey, gaps_before_ms
 
     path = Path(path)
     geometry = ScreenGeometry(*map(float, CONVERSATION_GEOMETRY))
@@ -187,6 +188,7 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
     for pid in sorted(rows):
         r = sorted(rows[pid], key=lambda v: (v[0], v[1]))
         arr = np.asarray([v[2:] for v in r], dtype=float)
+        arr[:, 1] = gaps_before_ms(arr[:, 0], arr[:, 1], [v[0] for v in r])
         same_segment = np.asarray([a[0] == b[0] for a, b in zip(r[:-1], r[1:])], dtype=bool)
         # tracked time between a fixation and the next of its segment, on the sample clock
         between = np.where(same_segment,

@@ -439,9 +439,12 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
                        rate_hz: float = 60.0, max_gap_s: float = 1.0) -> list[Recording]:
     """A fixation list (one row per fixation; the Dembinsky 2024 layout) as recordings.
 
-    The rows of one participant and label, in segment order, are one stretch of time: each
-    row's ``pause_after_ms`` is the gap *before* its fixation (the first row of every segment
-    carries the long pause that separated it from the previous one; decision 005). A gap
+    The rows of one participant and label, in segment order, are one stretch of time. Inside
+    a segment a row's ``pause_after_ms`` is the time from the previous fixation's *onset*
+    (it equals the ``start_idx`` step at the list's rate, to 0.03 ms), so the gap before the
+    fixation is that pause less the previous duration; the first row of a segment carries
+    the pause that separated it from the previous segment, taken as the gap (decisions 005,
+    033). A gap
     up to ``max_gap_s`` is eye movement the list does not resolve (saccades, short
     fixations, blinks): its first half keeps the earlier centre, its second half the next
     one. A longer gap is a loss and starts a new recording, so no blink is invented. The
@@ -492,6 +495,7 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     for (pid, lab), rows in sorted(groups.items()):
         rows.sort(key=lambda r: (r[0], r[1]))
         arr = np.asarray([v for _, _, v in rows])
+        arr[:, 1] = gaps_before_ms(arr[:, 0], arr[:, 1], [r[0] for r in rows])
         # A gap longer than max_gap_s is a loss, not eye movement: a new recording starts.
         cuts = np.flatnonzero(arr[1:, 1] / 1000.0 > max_gap_s) + 1
         for i, piece in enumerate(np.split(arr, cuts)):
@@ -501,6 +505,17 @@ def read_fixations_csv(path: str | os.PathLike, geometry: ScreenGeometry | None,
     if not out:
         raise InputError(f"{path}: no stretch long enough to analyse (at least two nodes)")
     return out
+
+
+def gaps_before_ms(duration_ms, pause_ms, segments) -> np.ndarray:
+    """The gap before each fixation of a list in order (the first: 0): inside a segment the
+    pause less the previous fixation's duration (the pause runs onset to onset), at a
+    segment's first row the pause itself (decision 033)."""
+    duration_ms, pause_ms = np.asarray(duration_ms, float), np.asarray(pause_ms, float)
+    same = np.asarray([a == b for a, b in zip(segments[:-1], segments[1:])], dtype=bool)
+    gaps = np.zeros(pause_ms.size)
+    gaps[1:] = np.where(same, np.maximum(pause_ms[1:] - duration_ms[:-1], 0.0), pause_ms[1:])
+    return gaps
 
 
 def _fixations_to_samples(path, arr, geometry, rate_hz, label, participant, segment):
