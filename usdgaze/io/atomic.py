@@ -94,14 +94,18 @@ def reserve_temporary(path: Path) -> Path:
     remove_stale_temporaries(path)
     for attempt in range(100):
         tmp = folder / temporary_name(path, attempt)
+        # known as live before it exists: a signal arriving the moment the file appears
+        # must find it (the name holds this process's id, so no other writer owns it)
+        _LIVE.add(tmp)
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
+            _LIVE.discard(tmp)
             continue
         except OSError as exc:
+            _LIVE.discard(tmp)
             raise WriteError(f"{path}: cannot write ({exc.strerror})") from None
         os.close(fd)
-        _LIVE.add(tmp)
         return tmp
     raise WriteError(f"{path}: cannot write (no free temporary name in {folder})")
 
