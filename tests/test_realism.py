@@ -113,9 +113,24 @@ def test_real_ten_minute_stretches_are_whole_participants_and_bracket_the_pooled
     groups = [{f.group for f in c} for c in parts]
     assert all(not (a & b) for i, a in enumerate(groups) for b in groups[i + 1:])
     r = rl.real_reference(LISTS, label)
+    # the lists were not merged as the detector merges: merged, fewer and longer fixations
+    assert r["merged"]["fixations_per_min"] < 0.9 * r["fixations_per_min"]
+    assert r["merged"]["median_fixation_ms"] > r["median_fixation_ms"]
     for key in ("share_time_near_partner", "same_sector_next_aversion", "fixations_per_min"):
         lo, hi = r["stretch_ranges"][key]
         assert lo <= r[key] <= hi and hi - lo > 0.0
+
+
+def test_real_fixations_can_be_merged_as_the_detector_merges_its_runs():
+    f = rl.Fixations(np.array([0.0, 0.21, 0.50, 0.90]), np.array([0.2, 0.45, 0.80, 1.1]),
+                     np.array([0.0, 0.3, 0.35, 2.0]), np.zeros(4), 1.1)
+    m = rl.merged_like_the_detector(f)
+    # 10 ms and 0.3 deg apart: one fixation spanning the gap, centred by duration; the
+    # third is 50 ms later and 0.19 deg from the merged centre's 0.16: merged too; the
+    # last 100 ms later: kept apart
+    assert m.start_s.tolist() == [0.0, 0.9] and m.end_s.tolist() == pytest.approx([0.8, 1.1])
+    assert m.x_deg[0] == pytest.approx((0.2 * 0.0 + 0.24 * 0.3 + 0.3 * 0.35) / 0.74)
+    assert m.span_s == f.span_s
 
 
 def test_target_verdicts_name_the_seeds_that_miss_a_target():

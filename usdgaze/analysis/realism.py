@@ -560,6 +560,34 @@ def real_stretches(every: list[Fixations], minutes: float) -> list[list[Fixation
     return out
 
 
+#: the figures also given for the real lists merged as the detector merges (the lists were
+#: not: a quarter to a third of their successive fixations lie under 0.5 deg apart)
+MERGED_KEYS = ("fixations_per_min", "median_fixation_ms", "share_time_in_long_fixations",
+               "share_small_shifts")
+
+
+def merged_like_the_detector(f: Fixations) -> Fixations:
+    """``f`` with successive fixations merged as :func:`detect_fixations` merges its runs:
+    less than :data:`MERGE_GAP_S` apart in time and :data:`MERGE_ANGLE_DEG` in place (the
+    centre weighted by duration; the merged one spans the gap)."""
+    out: list[list[float]] = []
+    for a, b, x, y in zip(f.start_s.tolist(), f.end_s.tolist(), f.x_deg.tolist(),
+                          f.y_deg.tolist()):
+        w = b - a
+        if out:
+            p = out[-1]
+            if a - p[1] < MERGE_GAP_S and _angle_of(p[2] / p[4], p[3] / p[4], x, y) < MERGE_ANGLE_DEG:
+                p[1] = b
+                p[2] += w * x
+                p[3] += w * y
+                p[4] += w
+                continue
+        out.append([a, b, w * x, w * y, w])
+    arr = np.asarray(out, dtype=float).reshape(-1, 5)
+    return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4],
+                     f.span_s, f.group)
+
+
 def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> dict:
     """The real lists' measures for ``label``, the two-halves fixation-duration KS, and
     ``stretch_ranges``: each table figure's (min, max) over :func:`real_stretches` of
@@ -575,6 +603,8 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["stretch_ranges"] = {key: (min(x[key] for x in parts), max(x[key] for x in parts))
                            for key, _, _ in TABLE_ROWS}
     m["stretches"] = len(parts)
+    merged = fixation_measures([merged_like_the_detector(f) for f in every])
+    m["merged"] = {key: merged[key] for key in MERGED_KEYS}
     return m
 
 
@@ -613,8 +643,10 @@ def table_lines(results: dict) -> list[str]:
             r = results[n]
             cells.append(_range(r["seeds"], key, fmt))
             spread = r["real"].get("stretch_ranges", {}).get(key)
-            cells.append(fmt.format(r["real"][key]) + (
-                f" ({fmt.format(spread[0])}-{fmt.format(spread[1])})" if spread else ""))
+            merged = r["real"].get("merged", {}).get(key)
+            note = [f"{fmt.format(spread[0])}-{fmt.format(spread[1])}"] if spread else []
+            note += [f"merged {fmt.format(merged)}"] if merged is not None else []
+            cells.append(fmt.format(r["real"][key]) + (f" ({'; '.join(note)})" if note else ""))
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     extra = (
         ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",

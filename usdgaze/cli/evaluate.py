@@ -229,7 +229,8 @@ def run_realism(args, data: Path) -> dict:
             results[name] = _realism_of_model(args, name, real, real_kinematics)
     print("realism at the fixation level (synthetic range over seeds; real lists on the "
           "same measures, in brackets their range over stretches of "
-          f"{args.minutes:g} minutes of whole participants):")
+          f"{args.minutes:g} minutes of whole participants, and the lists merged as the "
+          "detector merges: they were not):")
     for line in rl.table_lines(results):
         print(line)
     print("issue 15's targets, per seed:")
