@@ -123,25 +123,32 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
     fixes = zip(t[run_start].tolist(), t[run_end].tolist(),
                 (cx[run_end] - cx[run_start]).tolist(), (cy[run_end] - cy[run_start]).tolist(),
                 (cw[run_end] - cw[run_start]).tolist())
+    merged = _merged(fixes)
+    arr = np.asarray([m for m in merged if m[1] - m[0] >= MIN_FIXATION_S]).reshape(-1, 5)
+    # observed time: the intervals a tracker would see (neither end lost), as on the real
+    # lists' sample clock (decision 024)
+    span = float(np.sum(dt * (~lost[:-1] & ~lost[1:]))) if t.size else 0.0
+    return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4], span)
+
+
+def _merged(items) -> list[list[float]]:
+    """The merge rule: (start, end, weighted x, weighted y, weight) items in order, each
+    joined to the one before when less than :data:`MERGE_GAP_S` apart in time and
+    :data:`MERGE_ANGLE_DEG` between their weighted centres (the joined one spans the gap)."""
     merged: list[list[float]] = []
-    for f in fixes:
+    for f in items:
         if merged:
             p = merged[-1]
-            px, py = p[2] / p[4], p[3] / p[4]
-            fx, fy = f[2] / f[4], f[3] / f[4]
             if (f[0] - p[1] < MERGE_GAP_S
-                    and _angle_of(px, py, fx, fy) < MERGE_ANGLE_DEG):
+                    and _angle_of(p[2] / p[4], p[3] / p[4], f[2] / f[4], f[3] / f[4])
+                    < MERGE_ANGLE_DEG):
                 p[1] = f[1]
                 p[2] += f[2]
                 p[3] += f[3]
                 p[4] += f[4]
                 continue
         merged.append(list(f))
-    arr = np.asarray([m for m in merged if m[1] - m[0] >= MIN_FIXATION_S]).reshape(-1, 5)
-    # observed time: the intervals a tracker would see (neither end lost), as on the real
-    # lists' sample clock (decision 024)
-    span = float(np.sum(dt * (~lost[:-1] & ~lost[1:]))) if t.size else 0.0
-    return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4], span)
+    return merged
 
 
 def real_fixations(path, label: str, participants: tuple[int, int] | None = None) -> list[Fixations]:
@@ -570,19 +577,8 @@ def merged_like_the_detector(f: Fixations) -> Fixations:
     """``f`` with successive fixations merged as :func:`detect_fixations` merges its runs:
     less than :data:`MERGE_GAP_S` apart in time and :data:`MERGE_ANGLE_DEG` in place (the
     centre weighted by duration; the merged one spans the gap)."""
-    out: list[list[float]] = []
-    for a, b, x, y in zip(f.start_s.tolist(), f.end_s.tolist(), f.x_deg.tolist(),
-                          f.y_deg.tolist()):
-        w = b - a
-        if out:
-            p = out[-1]
-            if a - p[1] < MERGE_GAP_S and _angle_of(p[2] / p[4], p[3] / p[4], x, y) < MERGE_ANGLE_DEG:
-                p[1] = b
-                p[2] += w * x
-                p[3] += w * y
-                p[4] += w
-                continue
-        out.append([a, b, w * x, w * y, w])
+    out = _merged([a, b, (b - a) * x, (b - a) * y, b - a] for a, b, x, y in zip(
+        f.start_s.tolist(), f.end_s.tolist(), f.x_deg.tolist(), f.y_deg.tolist()))
     arr = np.asarray(out, dtype=float).reshape(-1, 5)
     return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4],
                      f.span_s, f.group)
