@@ -96,7 +96,8 @@ def blink_runs(t: np.ndarray, valid: np.ndarray, dt: float | None = None) -> lis
     return [(a, b) for a, b in runs if (t[b - 1] - t[a]) + dt >= MIN_BLINK_S]
 
 
-def _smooth(values: np.ndarray, width: int) -> np.ndarray:
+def moving_average(values: np.ndarray, width: int) -> np.ndarray:
+    """``values`` averaged over ``width`` samples, the ends padded with their own values."""
     if width <= 1:
         return values
     kernel = np.ones(width) / width
@@ -110,7 +111,7 @@ def velocity(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray) -> tuple[np.ndar
     over +/- 2 samples (about a 5 ms span at 1000 Hz)."""
     rate = 1.0 / _step(t)
     width = max(1, int(round(0.003 * rate)))
-    y, p = _smooth(yaw, width), _smooth(pitch, width)
+    y, p = moving_average(yaw, width), moving_average(pitch, width)
     k = max(1, int(round(0.002 * rate)))
     vy = np.full(y.size, np.nan)
     vp = np.full(p.size, np.nan)

@@ -341,15 +341,6 @@ def _widened(t: np.ndarray, lost: np.ndarray, margin_s: float) -> np.ndarray:
     return np.cumsum(out) > 0
 
 
-def _smoothed(v: np.ndarray, n: int) -> np.ndarray:
-    if n <= 1 or v.size < n:
-        return np.asarray(v, dtype=float)
-    out = np.asarray(v, dtype=float).copy()
-    h = n // 2
-    out[h : v.size - h] = np.convolve(v, np.ones(n) / n, mode="valid")
-    return out
-
-
 def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: np.ndarray,
                        min_amplitude_deg: float = 1.0, points: int = 21,
                        max_amplitude_deg: float = math.inf, max_peak: float = math.inf) -> dict:
@@ -363,8 +354,10 @@ def saccade_kinematics(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, lost: 
     largest peak is reported whole)."""
     t = np.asarray(t, dtype=float)
     lost = _widened(t, lost, KINEMATICS_LOSS_MARGIN_S)
-    yaw = _smoothed(np.asarray(yaw, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
-    pitch = _smoothed(np.asarray(pitch, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
+    from usdgaze.analysis.events import moving_average
+
+    yaw = moving_average(np.asarray(yaw, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
+    pitch = moving_average(np.asarray(pitch, dtype=float), KINEMATICS_SMOOTH_SAMPLES)
     dt = np.diff(t)
     speed = step_angles_deg(yaw, pitch) / np.where(dt > 0, dt, np.inf)
     fast = (speed >= IVT_DEG_PER_S) & ~lost[:-1] & ~lost[1:]
@@ -724,41 +717,41 @@ def _bins_within(seed: dict, real_kin: dict | None, share: float = 0.15) -> bool
 
 
 #: issue 15's targets for one 10-minute shot: (name, test of (seed, real, real kinematics,
-#: model name) -> bool, or None where the shot or the data cannot say)
+#: real list label) -> bool, or None where the shot or the data cannot say)
 TARGETS = (
     ("fixations per minute 0.8-1.25x real",
-     lambda s, r, k, n: 0.8 <= s["fixations_per_min"] / r["fixations_per_min"] <= 1.25),
+     lambda s, r, k, label: 0.8 <= s["fixations_per_min"] / r["fixations_per_min"] <= 1.25),
     ("median fixation within 20 % of real",
-     lambda s, r, k, n: abs(s["median_fixation_ms"] / r["median_fixation_ms"] - 1) <= 0.2),
+     lambda s, r, k, label: abs(s["median_fixation_ms"] / r["median_fixation_ms"] - 1) <= 0.2),
     ("fixation-duration KS <= 2x the real halves'",
-     lambda s, r, k, n: s["ks_fixation_duration"] <= 2 * r["ks_halves_fixation_duration"]),
+     lambda s, r, k, label: s["ks_fixation_duration"] <= 2 * r["ks_halves_fixation_duration"]),
     ("time in fixations > 1 s <= 3x real or <= 0.06",
-     lambda s, r, k, n: s["share_time_in_long_fixations"]
+     lambda s, r, k, label: s["share_time_in_long_fixations"]
      <= max(3 * r["share_time_in_long_fixations"], 0.06)),
     ("shifts of 0.5-2 deg >= 0.6x real",
-     lambda s, r, k, n: s["share_small_shifts"] >= 0.6 * r["share_small_shifts"]),
+     lambda s, r, k, label: s["share_small_shifts"] >= 0.6 * r["share_small_shifts"]),
     ("positions per aversion >= 1 + 0.6 (real - 1)",
-     lambda s, r, k, n: s["positions_per_aversion"] >= 1 + 0.6 * (r["positions_per_aversion"] - 1)),
+     lambda s, r, k, label: s["positions_per_aversion"] >= 1 + 0.6 * (r["positions_per_aversion"] - 1)),
     ("time near the partner within 0.07 of real",
-     lambda s, r, k, n: abs(s["share_time_near_partner"] - r["share_time_near_partner"]) <= 0.07),
+     lambda s, r, k, label: abs(s["share_time_near_partner"] - r["share_time_near_partner"]) <= 0.07),
     ("persistence >= 0.9x real and > 1.5x chance",
-     lambda s, r, k, n: s["same_sector_next_aversion"] >= 0.9 * r["same_sector_next_aversion"]
+     lambda s, r, k, label: s["same_sector_next_aversion"] >= 0.9 * r["same_sector_next_aversion"]
      and s["same_sector_next_aversion"] > 1.5 * s["same_sector_chance"]),
     ("no open-eye channel constant for 1 s",
-     lambda s, r, k, n: s["longest_constant_open_s"] < 1.0),
+     lambda s, r, k, label: s["longest_constant_open_s"] < 1.0),
     ("blinks: L and R differ, CV >= 0.2, 5-25 % incomplete",
-     lambda s, r, k, n: not s["left_right_identical"] and s["blink_duration_cv"] >= 0.2
+     lambda s, r, k, label: not s["left_right_identical"] and s["blink_duration_cv"] >= 0.2
      and 0.05 <= s["incomplete_blink_share"] <= 0.25),
     ("blinks per minute 20-32 (talking shots)",
-     lambda s, r, k, n: 20 <= s["blinks_per_min"] <= 32 if r.get("label_") == "SPEAK" else None),
+     lambda s, r, k, label: 20 <= s["blinks_per_min"] <= 32 if label == "SPEAK" else None),
     ("velocity profiles: median correlation <= 0.985; peak < 700 deg/s",
-     lambda s, r, k, n: s["kinematics"]["profile_correlation_median"] <= 0.985
+     lambda s, r, k, label: s["kinematics"]["profile_correlation_median"] <= 0.985
      and s["kinematics"]["peak_velocity_max"] < 700 if "kinematics" in s else None),
     ("microsaccades within 15 % of 1.5 per second of fixation",
-     lambda s, r, k, n: abs(s["kinematics"]["microsaccades_per_s"] / 1.5 - 1) <= 0.15
+     lambda s, r, k, label: abs(s["kinematics"]["microsaccades_per_s"] / 1.5 - 1) <= 0.15
      if "kinematics" in s else None),
     ("saccade peak velocity per size within 15 % of the real recordings",
-     lambda s, r, k, n: _bins_within(s, k)),
+     lambda s, r, k, label: _bins_within(s, k)),
 )
 
 
@@ -767,13 +760,12 @@ def target_verdicts(results: dict) -> dict[str, dict[str, list]]:
     a target a shot cannot say anything about is left out)."""
     out: dict[str, dict[str, list]] = {}
     for n, r in results.items():
-        real = dict(r["real"], label_=r.get("label"))
         out[n] = {}
         for name, test in TARGETS:
             met, missed = [], []
             for s in r["seeds"]:
                 try:
-                    v = test(s, real, r.get("real_kinematics"), n)
+                    v = test(s, r["real"], r.get("real_kinematics"), r.get("label"))
                 except (KeyError, TypeError, ZeroDivisionError):
                     v = None
                 if v is not None:

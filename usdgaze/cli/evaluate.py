@@ -194,6 +194,8 @@ def layer_samples(path) -> dict:
 
 
 def run_realism(args, data: Path) -> dict:
+    import functools
+
     from usdgaze.analysis import realism as rl
     from usdgaze.errors import ReadError, UsageError
 
@@ -211,13 +213,8 @@ def run_realism(args, data: Path) -> dict:
             real_cache[label] = rl.real_reference(lists, label, args.minutes)
         return real_cache[label]
 
-    kinematics_cache: list = []
-
-    def real_kinematics():
-        # the real 1 kHz recordings' saccades, on the same measure (None when absent)
-        if not kinematics_cache:
-            kinematics_cache.append(rl.real_kinematics(data))
-        return kinematics_cache[0]
+    # the real 1 kHz recordings' saccades, on the same measure (None when absent), read once
+    real_kinematics = functools.cache(lambda: rl.real_kinematics(data))
 
     results: dict[str, dict] = {}
     if args.layers:
