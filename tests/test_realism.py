@@ -194,6 +194,18 @@ def test_the_microsaccade_detector_counts_small_quick_moves_inside_fixations_onl
     assert rl.microsaccade_rate(t, x, y, lost)["microsaccades"] < onsets.size
 
 
+def test_the_microsaccade_count_leaves_out_the_whole_margin_around_a_long_blink():
+    # the margin was a convolution in int8: past 127 lost samples in its window it wrapped
+    # round, and parts of the 0.15 s either side of a 200 ms blink counted as fixation
+    t = np.arange(0.0, 4.0, 0.001)
+    x = np.cumsum(np.random.default_rng(5).normal(0, 0.002, t.size))
+    y = np.zeros(t.size)
+    lost = (t >= 2.0) & (t < 2.2)
+    with_blink = rl.microsaccade_rate(t, x, y, lost)["fixation_s"]
+    still = rl.microsaccade_rate(t, x, y, np.zeros(t.size, bool))["fixation_s"]
+    assert still - with_blink == pytest.approx(0.2 + 2 * rl.MICROSACCADE_BLINK_S, abs=0.01)
+
+
 @pytest.fixture(scope="module")
 def measured_shots():
     """10-minute shots at 60 fps of talking and listening (seed 1), written, read back and

@@ -477,11 +477,7 @@ def microsaccade_rate(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
         v[k, 2:-2] = (c[4:] + c[3:-1] - c[1:-3] - c[:-4]) / (6.0 * dt)
     # the lids' closing and reopening move the eye too (not a microsaccade): the samples
     # within MICROSACCADE_BLINK_S of a loss are left out, as usual around blinks
-    lost = np.asarray(lost, dtype=bool)
-    if lost.any():
-        k = int(round(MICROSACCADE_BLINK_S / dt))
-        near = np.convolve(lost.astype(np.int8), np.ones(2 * k + 1, dtype=np.int8), "same") > 0
-        inside &= ~near
+    inside &= ~_widened(t, lost, MICROSACCADE_BLINK_S)
     inside[:2] = inside[-2:] = False
     if not inside.any():
         return {"microsaccades": 0, "fixation_s": 0.0, "microsaccades_per_s": math.nan}
