@@ -426,6 +426,13 @@ def test_usdskel_profile_maps_the_lid_follow_to_its_blend_shapes(tmp_path):
     assert audit_layer(out).verdict in ("identical",)
 
 
+def channel_samples(prim, *names: str) -> list[np.ndarray]:
+    """Every time sample of the prim's ``usdgaze:NAME`` attributes, on the first's time codes."""
+    attrs = [prim.GetAttribute(f"usdgaze:{n}") for n in names]
+    times = attrs[0].GetTimeSamples()
+    return [np.array([a.Get(t) for t in times]) for a in attrs]
+
+
 def test_an_incomplete_blink_does_not_shut_the_upper_lid(tmp_path):
     # 0.3.0 shut the lid from blink 0.5, so an incomplete blink (peak 0.6-0.9) looked
     # complete on the lid channel (decision 032)
@@ -433,10 +440,7 @@ def test_an_incomplete_blink_does_not_shut_the_upper_lid(tmp_path):
     generate_to_file(spec(load_builtin("happy"), LIDS, frames=(1001, 4600), emotion="happy"),
                      gaze)
     stage = Usd.Stage.Open(str(gaze))
-    prim = stage.GetPrimAtPath(EYES[0])
-    times = prim.GetAttribute("usdgaze:upperLid").GetTimeSamples()
-    lid, blink = (np.array([prim.GetAttribute(f"usdgaze:{n}").Get(t) for t in times])
-                  for n in ("upperLid", "blink"))
+    lid, blink = channel_samples(stage.GetPrimAtPath(EYES[0]), "upperLid", "blink")
     edges = np.diff(np.concatenate([[0], (blink > 0).astype(np.int8), [0]]))
     runs = list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
     incomplete = [(a, b) for a, b in runs if 0.5 <= blink[a:b].max() < 0.95]
@@ -456,10 +460,8 @@ def test_validation_reads_an_upper_lid_by_the_rule_its_version_wrote_it_with(tmp
     shutil.copy(Path(__file__).parent / "data" / "layer_usdgaze_0.3.0_lids.usda", old)
     assert apply_rules(read_gaze(old)) == []
     old_stage = Usd.Stage.Open(str(old))
-    prim = old_stage.GetPrimAtPath("/Golden/Head/Eye_L")
-    times = prim.GetAttribute("usdgaze:blink").GetTimeSamples()
-    blink = np.array([prim.GetAttribute("usdgaze:blink").Get(t) for t in times])
-    lid = np.array([prim.GetAttribute("usdgaze:upperLid").Get(t) for t in times])
+    blink, lid = channel_samples(old_stage.GetPrimAtPath("/Golden/Head/Eye_L"), "blink",
+                                 "upperLid")
     between = (blink > 0.5) & (blink < 1.0)
     assert between.any() and np.allclose(lid[between], -50.0, atol=1e-3)
     # the same shut-at-0.5 lid in a layer of this version is caught
