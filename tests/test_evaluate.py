@@ -33,18 +33,18 @@ def test_first_order_chains_predict_held_out_participants_better_than_order_0():
 
 
 @pytest.mark.parametrize("name", ["talking", "listening"])
-def test_parameters_are_recovered_from_2_hours_of_generated_motion(name):
-    # `usdgaze evaluate recovery` reports 10 h (README). The state rows' distance is a bias
-    # of the detection, not noise (0.029 / 0.024 at 2 h and at 10 h), so its bound holds;
-    # the element rows see a fifth of the events (0.065 / 0.051 at 2 h, 0.038 / 0.035 at
-    # 10 h), so theirs is scaled. Refits that count element classes order-0 or two apart,
-    # or that pool the blink-bridged sequences into the state chain, fail it (0.13-0.25).
+def test_parameters_are_recovered_from_10_hours_of_generated_motion(name):
+    # The README's figure, on its own length and targets. At 2 h the state rows' distance
+    # sat on its bound with the seed (talking 0.0246-0.0303 over seeds 1-3, for 0.4.0's
+    # built-ins as for 0.5.0's), so the test runs what the README claims. Refits that count
+    # element classes order-0 or two apart, or that pool the blink-bridged sequences into
+    # the state chain, fail it (0.13-0.25).
     from usdgaze.analysis.evaluate import evaluate_recovery
     from usdgaze.model.builtin import load_builtin
 
-    r = evaluate_recovery(load_builtin(name), hours=2.0)
+    r = evaluate_recovery(load_builtin(name), hours=10.0)
     assert r["max_state_row_tv"] <= 0.03
-    assert r["element_rows_weighted_mean_tv"] <= 0.075
+    assert r["element_rows_weighted_mean_tv"] <= 0.05
 
 
 @pytest.fixture(scope="module")

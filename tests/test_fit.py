@@ -414,3 +414,30 @@ def test_fitting_the_conversation_lists_gives_the_built_in_fixation_level():
     for group, name in (("mutual", "duration_s"), ("aversion", "arc_deg")):
         a, b = level.chain(group, name), shipped.chain(group, name)
         assert np.abs(a.initial - b.initial).max() < 0.03
+
+
+@needs_data
+def test_the_built_in_fixation_level_is_fitted_on_the_lists_merged_as_the_detector_merges():
+    # decision 034: the lists split a quarter to a third of their fixations under 0.5 deg;
+    # the detector on a layer would not, so the fixation level learns the merged ones
+    from usdgaze.analysis import realism as rl
+    from usdgaze.analysis.builtin_models import CONVERSATION
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.model.fixation_level import fit_fixation_level
+
+    def level(pieces):  # positions from each participant's median gaze, as the built-ins
+        centre = {g: (np.median(np.concatenate([p.x_deg for p in pieces if p.group == g])),
+                      np.median(np.concatenate([p.y_deg for p in pieces if p.group == g])))
+                  for g in {p.group for p in pieces}}
+        return fit_fixation_level([(p.duration_s, -(p.x_deg - centre[p.group][0]),
+                                    p.y_deg - centre[p.group][1]) for p in pieces], 2.0, "t")
+
+    lists = SHARED_DATA / CONVERSATION
+    merged = level(rl.detected_real_fixations(lists, "LISTEN"))
+    listed = level(rl.real_fixations(lists, "LISTEN"))
+    shipped = load_builtin("listening").fixation_level
+    for group in ("mutual", "aversion"):
+        ours = shipped.chain(group, "duration_s").initial
+        near = np.abs(ours - merged.chain(group, "duration_s").initial).sum()
+        far = np.abs(ours - listed.chain(group, "duration_s").initial).sum()
+        assert near < 0.5 * far, (group, near, far)

@@ -72,10 +72,14 @@ def test_a_channel_held_still_while_the_eye_is_open_is_measured_and_blinks_are_n
 
 
 @needs_data
-@pytest.mark.parametrize("label, median_ms, near", [("SPEAK", 178, 0.35), ("LISTEN", 211, 0.64)])
-def test_the_real_lists_give_the_published_medians_and_time_near_the_partner(label, median_ms, near):
+@pytest.mark.parametrize("label, median_ms, merged_ms, near",
+                         [("SPEAK", 178, 200, 0.35), ("LISTEN", 211, 266, 0.64)])
+def test_the_real_lists_give_the_published_medians_and_time_near_the_partner(
+        label, median_ms, merged_ms, near):
     r = rl.real_reference(LISTS, label)
-    assert r["median_fixation_ms"] == pytest.approx(median_ms, abs=1.5)
+    # the lists' own median, and the reference: the lists merged as the detector merges
+    assert r["listed"]["median_fixation_ms"] == pytest.approx(median_ms, abs=1.5)
+    assert r["median_fixation_ms"] == pytest.approx(merged_ms, abs=1.5)
     assert r["share_time_near_partner"] == pytest.approx(near, abs=0.01)
     assert 0.0 < r["ks_halves_fixation_duration"] < 0.15
     assert r["same_sector_next_aversion"] > 1.5 * r["same_sector_chance"]
@@ -113,9 +117,10 @@ def test_real_ten_minute_stretches_are_whole_participants_and_bracket_the_pooled
     groups = [{f.group for f in c} for c in parts]
     assert all(not (a & b) for i, a in enumerate(groups) for b in groups[i + 1:])
     r = rl.real_reference(LISTS, label)
-    # the lists were not merged as the detector merges: merged, fewer and longer fixations
-    assert r["merged"]["fixations_per_min"] < 0.9 * r["fixations_per_min"]
-    assert r["merged"]["median_fixation_ms"] > r["median_fixation_ms"]
+    # the lists were not merged as the detector merges: the reference (merged) holds fewer
+    # and longer fixations than the lists as listed (decision 034)
+    assert r["fixations_per_min"] < 0.9 * r["listed"]["fixations_per_min"]
+    assert r["median_fixation_ms"] > r["listed"]["median_fixation_ms"]
     for key in ("share_time_near_partner", "same_sector_next_aversion", "fixations_per_min"):
         lo, hi = r["stretch_ranges"][key]
         assert lo <= r[key] <= hi and hi - lo > 0.0
@@ -254,9 +259,11 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
     assert 450 <= v <= 650
     # microsaccades at the option's rate per second of fixation time, measured (decision 030)
     assert 0.85 * 1.5 <= k["microsaccades_per_s"] <= 1.1 * 1.5
+    # against the lists merged as the detector merges (decision 034; 0.4.0's listening,
+    # fitted on the lists unmerged, gave 1.5x the fixations and a KS of 0.21)
+    assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]
     if name == "talking":
         assert 20 <= m["blinks_per_min"] <= 32
-        assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]
     else:
         assert m["share_time_in_long_fixations"] <= max(3 * real["share_time_in_long_fixations"], 0.06)
 

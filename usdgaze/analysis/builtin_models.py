@@ -96,15 +96,16 @@ def _with(model: MarkovModel, **changes) -> MarkovModel:
 
 
 def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float):
-    """Fixation-level chains (decision 017) fitted on the lists of ``labels``: every
+    """Fixation-level chains (decision 017) fitted on the lists of ``labels`` as the
+    detector on a layer sees fixations (merged by its rule, decision 034): every
     fixation's duration and its position from the participant's median gaze (the same
     reference the sequence chains use)."""
-    from usdgaze.analysis.realism import real_fixations
+    from usdgaze.analysis.realism import detected_real_fixations
     from usdgaze.model.fixation_level import fit_fixation_level
 
     stretches = []
     for label in labels:
-        pieces = real_fixations(conv, label)
+        pieces = detected_real_fixations(conv, label)
         for pid in sorted({p.group for p in pieces}):
             mine = [p for p in pieces if p.group == pid]
             cx = float(np.median(np.concatenate([p.x_deg for p in mine])))
@@ -113,7 +114,8 @@ def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float)
             stretches += [(p.duration_s, -(p.x_deg - cx), p.y_deg - cy) for p in mine]
     return fit_fixation_level(stretches, threshold_deg,
                               f"Dembinsky et al. 2024 conversation fixation lists "
-                              f"({' and '.join(labels)}), every fixation")
+                              f"({' and '.join(labels)}), every fixation, merged across gaps < 75 ms "
+                              f"and < 0.5 deg as the detector merges")
 
 
 DERIVED_NOTE = "derived from happy: no emotion-labelled recordings are available"

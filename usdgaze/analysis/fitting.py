@@ -214,12 +214,13 @@ LEVEL_MAX_RATE_HZ = 120.0
 
 def _level_stretches(analyses: Sequence[Analysis]) -> list[tuple]:
     """(duration s, yaw, pitch offsets from the reference) of every fixation, a stretch per
-    recording: sample recordings through the plain I-VT detector that made the real lists
-    (``usdgaze.analysis.realism``); fixation lists (format ``fixations``) row by row."""
+    recording: sample recordings through the plain I-VT detector of
+    ``usdgaze.analysis.realism``; fixation lists (format ``fixations``) row by row, merged
+    by that detector's rule (decision 034)."""
     import numpy as np
 
     from usdgaze.analysis.pipeline import to_yaw_pitch
-    from usdgaze.analysis.realism import detect_fixations, real_fixations
+    from usdgaze.analysis.realism import detect_fixations, detected_real_fixations
 
     out = []
     lists: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
@@ -243,7 +244,7 @@ def _level_stretches(analyses: Sequence[Analysis]) -> list[tuple]:
         f = detect_fixations(t, yaw, pitch, lost)
         out.append((f.duration_s, f.x_deg - ref[0], f.y_deg - ref[1]))
     for (source, label), refs in sorted(lists.items()):
-        for f in real_fixations(source, label):
+        for f in detected_real_fixations(source, label):
             if f.group in refs:
                 ry, rp = refs[f.group]
                 # list centres are the subject's view (x + right): yaw = -x
@@ -269,7 +270,7 @@ def fixation_level_from(analyses: Sequence[Analysis], opts: AnalysisOptions):
     try:
         return fit_fixation_level(stretches, opts.threshold_deg,
                                   "fixations of the fitted recordings (I-VT 30 deg/s; fixation "
-                                  "lists row by row)"), ""
+                                  "lists row by row, merged by the detector's rule)"), ""
     except (InputError, ModelError) as exc:
         return None, f"the fixation level could not be fitted: {exc}"
 

@@ -556,9 +556,9 @@ def real_stretches(every: list[Fixations], minutes: float) -> list[list[Fixation
     return out
 
 
-#: the figures also given for the real lists merged as the detector merges (the lists were
-#: not: a quarter to a third of their successive fixations lie under 0.5 deg apart)
-MERGED_KEYS = ("fixations_per_min", "median_fixation_ms", "share_time_in_long_fixations",
+#: the figures also given for the real lists as listed (unmerged): a quarter to a third of
+#: their successive fixations lie under 0.5 deg apart, split by the tracker's filter
+LISTED_KEYS = ("fixations_per_min", "median_fixation_ms", "share_time_in_long_fixations",
                "share_small_shifts")
 
 
@@ -573,13 +573,22 @@ def merged_like_the_detector(f: Fixations) -> Fixations:
                      f.span_s, f.group)
 
 
+def detected_real_fixations(path, label: str,
+                            participants: tuple[int, int] | None = None) -> list[Fixations]:
+    """The real lists as the detector on a layer would have found them: every stretch of
+    :func:`real_fixations` merged by :func:`merged_like_the_detector` (decision 034). What
+    layers are compared with, and what the built-ins' fixation level is fitted on."""
+    return [merged_like_the_detector(f) for f in real_fixations(path, label, participants)]
+
+
 def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> dict:
-    """The real lists' measures for ``label``, the two-halves fixation-duration KS, and
-    ``stretch_ranges``: each table figure's (min, max) over :func:`real_stretches` of
-    ``stretch_minutes`` (how far real 10-minute samples spread)."""
-    every = real_fixations(fixations_csv, label)
-    first = real_fixations(fixations_csv, label, (0, 9))
-    second = real_fixations(fixations_csv, label, (10, 18))
+    """The real lists' measures for ``label``, merged as the detector merges (decision 034),
+    the two-halves fixation-duration KS, ``stretch_ranges``: each table figure's (min,
+    max) over :func:`real_stretches` of ``stretch_minutes`` (how far real 10-minute samples
+    spread), and ``listed``: the figures of :data:`LISTED_KEYS` on the lists unmerged."""
+    every = detected_real_fixations(fixations_csv, label)
+    first = detected_real_fixations(fixations_csv, label, (0, 9))
+    second = detected_real_fixations(fixations_csv, label, (10, 18))
     m = fixation_measures(every)
     m["ks_halves_fixation_duration"] = ks_distance(
         fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
@@ -588,8 +597,8 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["stretch_ranges"] = {key: (min(x[key] for x in parts), max(x[key] for x in parts))
                            for key, _, _ in TABLE_ROWS}
     m["stretches"] = len(parts)
-    merged = fixation_measures([merged_like_the_detector(f) for f in every])
-    m["merged"] = {key: merged[key] for key in MERGED_KEYS}
+    listed = fixation_measures(real_fixations(fixations_csv, label))
+    m["listed"] = {key: listed[key] for key in LISTED_KEYS}
     return m
 
 
@@ -628,9 +637,9 @@ def table_lines(results: dict) -> list[str]:
             r = results[n]
             cells.append(_range(r["seeds"], key, fmt))
             spread = r["real"].get("stretch_ranges", {}).get(key)
-            merged = r["real"].get("merged", {}).get(key)
+            listed = r["real"].get("listed", {}).get(key)
             note = [f"{fmt.format(spread[0])}-{fmt.format(spread[1])}"] if spread else []
-            note += [f"merged {fmt.format(merged)}"] if merged is not None else []
+            note += [f"as listed {fmt.format(listed)}"] if listed is not None else []
             cells.append(fmt.format(r["real"][key]) + (f" ({'; '.join(note)})" if note else ""))
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     extra = (

@@ -224,10 +224,10 @@ def run_realism(args, data: Path) -> dict:
     else:
         for name in _list(args.models, "--models"):
             results[name] = _realism_of_model(args, name, real, real_kinematics)
-    print("realism at the fixation level (synthetic range over seeds; real lists on the "
-          "same measures, in brackets their range over stretches of "
-          f"{args.minutes:g} minutes of whole participants, and the lists merged as the "
-          "detector merges: they were not):")
+    print("realism at the fixation level (synthetic range over seeds; the real lists merged "
+          "as the detector merges, on the same measures; in brackets their range over "
+          f"stretches of {args.minutes:g} minutes of whole participants, and the lists as "
+          "listed, unmerged):")
     for line in rl.table_lines(results):
         print(line)
     print("issue 15's targets, per seed:")
