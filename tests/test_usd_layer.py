@@ -256,3 +256,29 @@ def test_tiny_and_negative_frame_ranges_sample_every_frame_and_nothing_outside(t
     times = read_gaze_layer(path).channels["left"][YAW][0]
     assert np.isin(np.arange(start, end + 1), times).all()
     assert times.min() == start and times.max() == end
+
+
+@pytest.mark.parametrize("rigged", [False, True])
+def test_a_shot_is_built_in_crate_data_and_exports_the_same_text_and_crate(tmp_path, rigged):
+    # decision 035: the anonymous layer a shot is built in holds crate data (a third less
+    # memory for its time samples than the text format's data); both exports are the bytes
+    # a text-backed layer gives
+    from usdgaze.generate import generate_layer
+
+    spec = ShotSpec(shot="sh1", character="Character", seed=2, emotion="happy",
+                    model=load_builtin("happy"), frame_start=1, frame_end=48,
+                    fps=FrameRate.parse("24"))
+    if rigged:
+        from tests.rig_assets import xform_asset
+
+        layer, _ = generate_layer(spec, asset=xform_asset(tmp_path / "alice.usda"), rig="xform")
+    else:
+        layer, _ = generate_layer(spec)
+    assert layer.GetFileFormat().formatId == "usdc"
+    text = Sdf.Layer.CreateAnonymous(".usda")
+    text.TransferContent(layer)
+    for ext in ("usda", "usdc"):
+        ours, theirs = tmp_path / f"ours.{ext}", tmp_path / f"theirs.{ext}"
+        layer.Export(str(ours))
+        text.Export(str(theirs))
+        assert ours.read_bytes() == theirs.read_bytes(), ext

@@ -31,7 +31,7 @@ from usdgaze.usd.opening import open_stage_sha256
 from usdgaze.usd.rig_modes import RigState, rig_mode
 from usdgaze.usd.rig_modes.base import ANIM_NAME, GAZE_OP  # noqa: F401 - GAZE_OP for callers
 from usdgaze.usd.schema import GAZE_API
-from usdgaze.usd.writer import LayerTiming, write_gaze_channels
+from usdgaze.usd.writer import LayerTiming, new_layer, write_gaze_channels
 
 SCOPE_NAMES = {"left": "usdgaze_L", "right": "usdgaze_R"}
 
@@ -76,7 +76,7 @@ class RigTarget:
                     timing: LayerTiming) -> Sdf.Layer:
         closed = recorded_option(provenance, "lid_closed_deg")
         lid_closed = float(closed) if isinstance(closed, (int, float)) else 50.0
-        layer = Sdf.Layer.CreateAnonymous(".usda")
+        layer = new_layer()
         with Sdf.ChangeBlock():
             layer.defaultPrim = Sdf.Path(self.root).name
             layer.timeCodesPerSecond = timing.fps

@@ -178,13 +178,20 @@ def write_lids(layer: Sdf.Layer, head: Sdf.PrimSpec, side: str, samples: dict,
         deque(map(layer.SetTimeSample, repeat(spec.path, len(times)), times, values), maxlen=0)
 
 
+def new_layer() -> Sdf.Layer:
+    """An anonymous layer to build a shot in, held in memory as crate data (decision 035):
+    its time samples take about a third less memory than in the text format's data, and a
+    shot's export peaks lower; exported to .usda or .usdc it gives the same bytes."""
+    return Sdf.Layer.CreateAnonymous(".usdc")
+
+
 def build_default_layer(character: str, eyes: Sequence[dict], provenance: dict[str, Any],
                         timing: LayerTiming) -> Sdf.Layer:
     """An anonymous layer holding a self-contained default character with animated eyes.
 
     ``eyes`` are the per-eye channel samples of :func:`usdgaze.usd.contract.channel_samples`.
     """
-    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer = new_layer()
     with Sdf.ChangeBlock():
         layer.defaultPrim = character
         layer.timeCodesPerSecond = timing.fps
