@@ -322,7 +322,12 @@ def test_the_two_lids_blink_together_within_a_few_ms_but_not_identically():
         lag = t[window][np.argmax(right[window])] - t[window][np.argmax(left[window])]
         assert abs(lag) <= SIDE_OFFSET_MAX_S + 0.001
         ratio = right[window].max() / left[window].max()
-        assert 1 - SIDE_PEAK_DIFFERENCE_MAX - 1e-3 <= ratio <= 1 + 1e-9
+        if b.peak >= 1.0:  # a complete blink: both lids meet (0.4.0's right lid stopped short)
+            assert right[window].max() > 0.999 and left[window].max() > 0.999
+        else:
+            assert 1 - SIDE_PEAK_DIFFERENCE_MAX - 1e-3 <= ratio <= 1 + SIDE_PEAK_DIFFERENCE_MAX + 1e-3
+    incomplete = [b for b in motion.timeline.blinks if b.peak < 1.0]
+    assert incomplete and len({b.right[1] > 1.0 for b in incomplete}) == 2  # either side less
 
 
 def test_a_glissade_is_off_by_default_and_when_on_overshoots_and_settles_without_a_step():

@@ -28,8 +28,9 @@ OCCLUDED_FRACTION = 0.5
 #: share of blinks that do not close fully, and the range of their peak closure
 INCOMPLETE_SHARE = 0.15  # assumption inside the 5-25 % of issue 15 (S blink literature)
 INCOMPLETE_PEAK = (0.6, 0.9)
-#: the right lid leads or lags the left by up to this (near-synchronous: a few ms) and
-#: closes up to this share less or more (S lid-kinematics studies)
+#: the right lid leads or lags the left by up to this (near-synchronous: a few ms) and, in
+#: an incomplete blink, closes up to this share less or more (S lid-kinematics studies); in
+#: a complete blink both lids meet
 SIDE_OFFSET_MAX_S = 0.004
 SIDE_PEAK_DIFFERENCE_MAX = 0.04
 #: blink-associated eye movement (Collewijn, van der Steen & Steinman 1985; Bour et al.
@@ -71,10 +72,18 @@ def lid_duration_s(duration_s: float, peak: float = 1.0) -> float:
 
 
 def draw_sides(stream) -> tuple[float, float]:
-    """The right lid's (onset offset s, peak factor) for one blink, from two uniforms."""
+    """The right lid's (onset offset s, peak factor) for one blink, from two uniforms; the
+    factor applies to an incomplete blink only (:func:`right_peak`)."""
     u, v = stream.uniforms(2)
     return (float(SIDE_OFFSET_MAX_S * (2.0 * u - 1.0)),
-            float(1.0 - SIDE_PEAK_DIFFERENCE_MAX * v))
+            float(1.0 + SIDE_PEAK_DIFFERENCE_MAX * (2.0 * v - 1.0)))
+
+
+def right_peak(peak: np.ndarray, factor: np.ndarray) -> np.ndarray:
+    """The right lid's peak closure: the left's in a complete blink (the lids meet), else
+    the left's times the blink's side factor, at most 1."""
+    peak = np.asarray(peak, dtype=float)
+    return np.where(peak >= 1.0, peak, np.minimum(peak * np.asarray(factor, dtype=float), 1.0))
 
 
 def draw_movement(stream) -> float:

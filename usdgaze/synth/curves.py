@@ -30,7 +30,7 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform, movement_gaze_scale
+from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform, movement_gaze_scale, right_peak
 from usdgaze.synth.timeline import (
     MIN_MUTUAL_RADIUS_DEG,
     Timeline,
@@ -591,7 +591,8 @@ class Motion:
 
     def blink_eyes(self, t: np.ndarray) -> np.ndarray:
         """Both lids' closure (left, right), shape (2, N): the right lid a few ms off the
-        left and closing a little less or more (:mod:`usdgaze.synth.blink`)."""
+        left, shutting with it in a complete blink and closing a little less or more in an
+        incomplete one (:mod:`usdgaze.synth.blink`)."""
         t = np.asarray(t, dtype=float)
         left = self.blink(t)
         if not self._blink_onsets.size:
@@ -602,7 +603,7 @@ class Motion:
         valid = idx >= 0
         i = np.where(valid, idx, 0)
         u = (t - onsets[i]) / self._blink_durations[i]
-        right = np.where(valid, blink_waveform(u, self._blink_peaks[i] * factor[i]), 0.0)
+        right = np.where(valid, blink_waveform(u, right_peak(self._blink_peaks[i], factor[i])), 0.0)
         if self.options.blink_scale != 1.0:
             right = right * self.options.blink_scale
         return np.stack([left, right])
