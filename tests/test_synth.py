@@ -175,6 +175,21 @@ def test_the_soft_limit_is_continuous_monotonic_and_the_identity_well_inside():
     assert np.max(np.abs(np.diff(y))) <= np.max(np.diff(x)) * (1 + 1e-9)  # slope <= 1
 
 
+def test_the_eyes_keep_converging_as_they_near_the_range_limits():
+    # an outside review found 0.4.0's eyes turning parallel near the yaw limit (vergence
+    # 2.4 deg straight ahead, 0.2-0.5 beyond 33 deg): each eye was limited on its own
+    from usdgaze.synth.curves import both_eyes_limited
+
+    offsets = np.linspace(-60.0, 60.0, 2401)
+    yaw, _ = vergence_angles(offsets, np.zeros_like(offsets), 0.063, 1.5)
+    limited = both_eyes_limited(yaw, -35.0, 35.0)
+    vergence = yaw[1] - yaw[0]
+    np.testing.assert_allclose(limited[1] - limited[0], vergence, atol=1e-12)
+    assert np.abs(limited).max() < 35.0 and np.all(np.diff(limited, axis=1) >= 0)
+    inside = np.abs(offsets) < 25.0
+    np.testing.assert_array_equal(limited[:, inside], yaw[:, inside])
+
+
 def test_both_eyes_converge_on_the_reference_at_1_5_m():
     yaw, pitch = vergence_angles(np.array([0.0]), np.array([0.0]), 0.063, 1.5)
     vergence = np.degrees(2 * np.arctan(0.0315 / 1.5))

@@ -14,7 +14,8 @@
   turns a little nasal-down while the lid is closed.
 * Both eyes: the same gaze offset from the reference, plus vergence on the point the
   cyclopean gaze hits at the reference distance; final angles saturate smoothly inside the
-  oculomotor range (never on a limit), zero torsion.
+  oculomotor range, both eyes together so they keep converging (never on a limit), zero
+  torsion.
 
 All of it is a pure function of the timeline and the named random streams, evaluated at any
 times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
@@ -664,8 +665,8 @@ class Motion:
         move = lids_closure * self.blink_movement(t)
         yaw = yaw + np.array([[-o.blink_nasal_deg], [o.blink_nasal_deg]]) * move
         pitch = pitch - o.blink_down_deg * move * movement_gaze_scale(pitch)
-        yaw = soft_limit(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
-        pitch = soft_limit(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
+        yaw = both_eyes_limited(yaw, -o.yaw_limit_deg, o.yaw_limit_deg)
+        pitch = both_eyes_limited(pitch, -o.pitch_down_limit_deg, o.pitch_up_limit_deg)
         upper = lids.upper_lid(pitch, lids_closure, o) if o.lids == "follow" else None
         return EyeCurves(t, yaw, pitch, blink, self.state(t, lids_closure.max(axis=0)), offset,
                          upper, lids_closure)
@@ -677,18 +678,31 @@ SOFT_LIMIT_KNEE_DEG = 5.0
 _SOFT_LIMIT_REACH = 0.98
 
 
-def soft_limit(angle: np.ndarray, low: float, high: float) -> np.ndarray:
-    """Angles inside ``(low, high)``: unchanged up to :data:`SOFT_LIMIT_KNEE_DEG` before a
-    limit, then an exponential saturation, continuous with continuous slope, that stays
-    ``0.02 x knee`` inside it (an eye does not stop dead at its range, and no sample sits
-    exactly on a limit)."""
-    knee = min(SOFT_LIMIT_KNEE_DEG, 0.25 * (high - low))
+def soft_limit(angle: np.ndarray, low, high) -> np.ndarray:
+    """Angles inside ``(low, high)`` (numbers, or arrays broadcasting with ``angle``):
+    unchanged up to :data:`SOFT_LIMIT_KNEE_DEG` before a limit, then an exponential
+    saturation, continuous with continuous slope, that stays ``0.02 x knee`` inside it (an
+    eye does not stop dead at its range, and no sample sits exactly on a limit)."""
+    knee = np.minimum(SOFT_LIMIT_KNEE_DEG, 0.25 * (np.asarray(high) - np.asarray(low)))
     a = np.asarray(angle, dtype=float)
     hi_k, lo_k = high - knee, low + knee
     with np.errstate(over="ignore"):
         up = hi_k + _SOFT_LIMIT_REACH * knee * -np.expm1(-(a - hi_k) / (_SOFT_LIMIT_REACH * knee))
         down = lo_k - _SOFT_LIMIT_REACH * knee * -np.expm1((a - lo_k) / (_SOFT_LIMIT_REACH * knee))
     return np.where(a > hi_k, up, np.where(a < lo_k, down, a))
+
+
+def both_eyes_limited(angles: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Both eyes' angles (shape (2, N)) inside ``(low, high)`` by one saturation of their
+    mean, each eye keeping its difference from it: the eyes keep converging on the partner's
+    distance near the range's ends (limited one by one, they turned parallel there; the
+    range for the mean narrows by the larger difference, so neither eye reaches a limit)."""
+    angles = np.asarray(angles, dtype=float)
+    mean = angles.mean(axis=0)
+    diff = angles - mean
+    margin = np.abs(diff).max(axis=0)
+    limited = soft_limit(mean, low + margin, high - margin)
+    return np.where(limited == mean, angles, limited + diff)  # untouched well inside
 
 
 def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
@@ -739,4 +753,4 @@ def synthesize(model, duration_s: float, streams: Streams,
 
 
 __all__ = ["EyeCurves", "Motion", "SynthOptions", "STATES", "FIXATION", "synthesize",
-           "saccade_duration_s", "vergence_angles"]
+           "saccade_duration_s", "vergence_angles", "both_eyes_limited"]
