@@ -188,6 +188,12 @@ def test_the_eyes_keep_converging_as_they_near_the_range_limits():
     assert np.abs(limited).max() < 35.0 and np.all(np.diff(limited, axis=1) >= 0)
     inside = np.abs(offsets) < 25.0
     np.testing.assert_array_equal(limited[:, inside], yaw[:, inside])
+    # any pair of angles, eyes either side of 180 deg or far apart (hypothesis found both):
+    # strictly inside the range
+    pairs = np.random.default_rng(3).uniform(-180.0, 180.0, (2, 100000))
+    pairs[:, :4] = [[170.0, 80.0, -179.0, 34.0], [-170.0, -80.0, 179.0, 36.0]]
+    out = both_eyes_limited(pairs, -25.0, 20.0)
+    assert np.all(out > -25.0) and np.all(out < 20.0) and np.all(np.isfinite(out))
 
 
 def test_both_eyes_converge_on_the_reference_at_1_5_m():

@@ -696,13 +696,21 @@ def both_eyes_limited(angles: np.ndarray, low: float, high: float) -> np.ndarray
     """Both eyes' angles (shape (2, N)) inside ``(low, high)`` by one saturation of their
     mean, each eye keeping its difference from it: the eyes keep converging on the partner's
     distance near the range's ends (limited one by one, they turned parallel there; the
-    range for the mean narrows by the larger difference, so neither eye reaches a limit)."""
+    range for the mean narrows by the larger difference, so neither eye reaches a limit).
+    The mean is circular (two eyes either side of 180 deg average near 180, not 0); a
+    difference wider than a quarter of the range (no real vergence) narrows it by only that
+    much, and an eye still outside is limited on its own."""
     angles = np.asarray(angles, dtype=float)
-    mean = angles.mean(axis=0)
-    diff = angles - mean
-    margin = np.abs(diff).max(axis=0)
+    rad = np.radians(angles)
+    mean = np.degrees(np.arctan2(np.sin(rad).sum(axis=0), np.cos(rad).sum(axis=0)))
+    diff = (angles - mean + 180.0) % 360.0 - 180.0
+    margin = np.minimum(np.abs(diff).max(axis=0), 0.25 * (high - low))
     limited = soft_limit(mean, low + margin, high - margin)
-    return np.where(limited == mean, angles, limited + diff)  # untouched well inside
+    out = limited + diff
+    inside = (out > low) & (out < high)
+    out = np.where(inside, out, soft_limit(out, low, high))
+    # untouched where the mean is well inside and so is each eye
+    return np.where((limited == mean) & (angles > low) & (angles < high), angles, out)
 
 
 def vergence_angles(offset_yaw_deg: np.ndarray, offset_pitch_deg: np.ndarray,
