@@ -68,6 +68,12 @@ def _step(distance: np.ndarray) -> np.ndarray:
     return np.clip(distance + 0.5, 0.0, 1.0)
 
 
+def _step_in_place(distance: np.ndarray) -> np.ndarray:
+    """:func:`_step` in the distance's own array (a float array it may overwrite)."""
+    distance += 0.5
+    return np.clip(distance, 0.0, 1.0, out=distance)
+
+
 class EyeRenderer:
     """Renders frames of one size; build once, call :meth:`render` per frame."""
 
@@ -94,39 +100,59 @@ class EyeRenderer:
     def _face(width: int, height: int, cx: float, cy: float, radius: float) -> np.ndarray:
         """The face region around the eyes: skin over the background, and a brow above each
         eye (the character's own left brow on the image's right)."""
-        # float32 rows and columns broadcast: the face costs a few image-sized float32s
-        u = ((np.arange(width, dtype=np.float32) + 0.5 - cx) / radius)[None, :]
-        v = (-(np.arange(height, dtype=np.float32) + 0.5 - cy) / radius)[:, None]
-        face = _step((1.0 - np.sqrt((u / 3.2) ** 2 + ((v + 0.3) / 2.6) ** 2)) * radius * 2.6)
-        out = BACKGROUND + (SKIN - BACKGROUND)[None, None, :] * face[..., None].astype(np.float32)
+        # float32 rows and columns broadcast, image-sized arrays worked in place: the face
+        # costs a few image-sized float32s (a render's peak memory is made here)
+        f32 = np.float32
+        u = ((np.arange(width, dtype=f32) + 0.5 - cx) / radius)[None, :]
+        v = (-(np.arange(height, dtype=f32) + 0.5 - cy) / radius)[:, None]
+        face = (u / 3.2) ** 2 + ((v + 0.3) / 2.6) ** 2
+        np.sqrt(face, out=face)
+        np.subtract(1.0, face, out=face)
+        face *= f32(radius * 2.6)
+        face = _step_in_place(face)
+        out = np.multiply((SKIN - BACKGROUND)[None, None, :], face[..., None])
+        out += BACKGROUND
         for ex in (-1.3, 1.3):
             du = u - ex
             # an arch 1.5 radii above the eye, thickest in its middle
             centre = 1.45 + 0.12 * np.clip(1.0 - (du / 1.1) ** 2, 0.0, 1.0)
             half = 0.10 * np.clip(1.0 - (du / 1.15) ** 2, 0.0, 1.0)
-            brow = _step((half - np.abs(v - centre)) * radius) * (np.abs(du) < 1.15)
-            out += (BROW - out) * (brow * face)[..., None].astype(np.float32)
-        return out.astype(np.float32)
+            brow = np.subtract(v, centre)
+            np.abs(brow, out=brow)
+            np.subtract(half, brow, out=brow)
+            brow *= f32(radius)
+            brow = _step_in_place(brow)
+            brow *= (np.abs(du) < 1.15)
+            brow *= face
+            change = np.subtract(BROW, out)
+            change *= brow[..., None]
+            out += change
+            del change, brow
+        return out.astype(np.float32, copy=False)
 
     @staticmethod
     def _geometry(cx: float, cy: float, radius: float) -> EyeGeometry:
         size = int(math.ceil(2.6 * radius)) + 2
         x0, y0 = int(round(cx - size / 2)), int(round(cy - size / 2))
-        yy, xx = np.mgrid[0:size, 0:size].astype(np.float64)
-        u = (xx + x0 + 0.5 - cx) / radius
-        v = -(yy + y0 + 0.5 - cy) / radius  # image rows go down; +v is up
+        # float32 throughout, rows and columns broadcast: float64 temporaries of the box made
+        # a render's peak memory (28 MiB an eye at 960x540, against 8 kept)
+        f32 = np.float32
+        u = ((np.arange(size, dtype=f32) + f32(x0 + 0.5 - cx)) / f32(radius))[None, :]
+        v = (-(np.arange(size, dtype=f32) + f32(y0 + 0.5 - cy)) / f32(radius))[:, None]
+        u, v = np.broadcast_to(u, (size, size)).copy(), np.broadcast_to(v, (size, size)).copy()
         r = np.sqrt(u * u + v * v)
         z = np.sqrt(np.clip(1.0 - r * r, 0.0, 1.0))
         # pixels just outside the rim take the rim's normal so the blend there is clean
-        rim = np.maximum(r, 1.0)
+        rim = np.maximum(r, f32(1.0))
         nx, ny = u / rim, v / rim
-        socket_d = (1.0 - np.sqrt((u / 1.22) ** 2 + (v / 1.12) ** 2)) * radius * 1.1
-        socket = _step(socket_d)
-        base = np.zeros(u.shape + (3,))  # the face under the box, filled in by __init__
-        f32 = np.float32
-        return EyeGeometry(x0, y0, size, radius, nx.astype(f32), ny.astype(f32), z.astype(f32),
-                           u.astype(f32), v.astype(f32), _step((1.0 - r) * radius).astype(f32),
-                           (0.35 + 0.65 * z).astype(f32), base.astype(f32), socket.astype(f32),
+        del rim
+        socket = _step((1.0 - np.sqrt((u / f32(1.22)) ** 2 + (v / f32(1.12)) ** 2))
+                       * f32(radius * 1.1))
+        ball = _step((1.0 - r) * f32(radius))
+        del r
+        base = np.zeros(u.shape + (3,), dtype=f32)  # the face under the box, filled in by __init__
+        return EyeGeometry(x0, y0, size, radius, nx, ny, z, u, v, ball.astype(f32),
+                           (0.35 + 0.65 * z).astype(f32), base, socket.astype(f32),
                            np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)).astype(f32))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
@@ -169,10 +195,13 @@ class EyeRenderer:
         iris = _step((cos_a - _COS_IRIS) * (scale / _SIN_IRIS))[..., None]
         pupil = _step((cos_a - _COS_PUPIL) * (scale / _SIN_PUPIL))[..., None]
         del cos_a, scale
-        colour = SCLERA + (IRIS - SCLERA) * iris
+        colour = np.multiply(IRIS - SCLERA, iris)
+        colour += SCLERA
         del iris
-        colour += (PUPIL - colour) * pupil
-        del pupil
+        toward_pupil = np.subtract(PUPIL, colour)
+        toward_pupil *= pupil
+        colour += toward_pupil
+        del pupil, toward_pupil
         colour *= g.shade[..., None]
         colour -= g.base
         colour *= g.ball[..., None]
@@ -188,8 +217,14 @@ class EyeRenderer:
         lid = np.maximum(_step(above), _step(below)) * g.socket
         edge_band = np.maximum(_step(3.0 - np.abs(above - 3.0)), _step(2.5 - np.abs(below - 2.5)))
         edge_band *= g.ball  # the margins end at the eye's corners
-        skin = SKIN + (LID_EDGE - SKIN) * (edge_band * g.socket)[..., None]
-        return out + (skin - out) * lid[..., None]
+        edge_band *= g.socket
+        skin = (LID_EDGE - SKIN) * edge_band[..., None]
+        del edge_band
+        skin += SKIN
+        skin -= out
+        skin *= lid[..., None]
+        out += skin
+        return out
 
 
 def pupil_centroids(rgba: np.ndarray, threshold: float = 0.05) -> dict[str, tuple[float, float] | None]:

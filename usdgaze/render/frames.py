@@ -315,6 +315,23 @@ def label_eyes(rgba: np.ndarray, renderer, font: str) -> np.ndarray:
 _RENDERER = None
 
 
+#: glibc's mallopt parameter for the size from which an allocation gets its own mapping
+_M_MMAP_THRESHOLD = -3
+
+
+def _map_large_arrays() -> None:
+    """Keep glibc giving every allocation of 1 MiB or more its own mapping, returned to the
+    system when freed. By default glibc raises that threshold each time such a block is
+    freed, after which a frame's image-sized arrays come from the heap and stay resident
+    between frames: 8 MiB of a 960x540 render's peak (decision 037). A no-op elsewhere."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").mallopt(_M_MMAP_THRESHOLD, 1024 * 1024)
+    except (OSError, AttributeError):
+        pass
+
+
 def _give_back_memory() -> None:
     """Return freed heap pages to the system between the render's phases (glibc keeps
     them otherwise, and the next phase's peak stacks on them); a no-op elsewhere."""
@@ -392,6 +409,7 @@ def render_layer(path: str | os.PathLike, out_dir: str | os.PathLike,
     that another layer file rendered are refused (UsageError)."""
     from usdgaze.usd.gaze_data import read_gaze
 
+    _map_large_arrays()
     if step < 1:
         raise UsageError("must be a whole number of at least 1", field="step")
     if jobs < 1:
