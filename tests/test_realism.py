@@ -138,6 +138,29 @@ def test_real_fixations_can_be_merged_as_the_detector_merges_its_runs():
     assert m.span_s == f.span_s
 
 
+def test_large_shifts_and_the_shifts_inside_an_aversion_are_measured():
+    # partner at the origin (reference zero): near, away 5 deg right, 17 deg right (a 12 deg
+    # shift inside the aversion), 17 deg right and 1 deg up, back near the partner
+    x = np.array([0.0, 5.0, 17.0, 17.0, 0.5])
+    y = np.array([0.0, 0.0, 0.0, 1.0, 0.0])
+    start = np.arange(5) * 0.3
+    m = rl.fixation_measures([rl.Fixations(start, start + 0.25, x, y, 1.5)], reference="zero")
+    assert m["share_large_shifts"] == pytest.approx(2 / 4)  # 12 deg and the 16.5 deg back
+    assert m["median_aversion_shift_deg"] == pytest.approx(np.median([12.0, 1.0]))
+
+
+@needs_data
+def test_real_speakers_shift_gaze_far_and_within_their_aversions():
+    # the outside review's figures: a third of real speakers' shifts exceed 10 deg, and
+    # inside an aversion they move several degrees at a time (usdgaze 0.5.0's talking
+    # layers: 8-15 % and 2.7 deg; the gap README's "Not met yet" names)
+    r = rl.real_reference(LISTS, "SPEAK")
+    assert 0.25 <= r["share_large_shifts"] <= 0.45
+    assert 4.0 <= r["median_aversion_shift_deg"] <= 10.0
+    lo, hi = r["stretch_ranges"]["share_large_shifts"]
+    assert lo <= r["share_large_shifts"] <= hi
+
+
 def test_target_verdicts_name_the_seeds_that_miss_a_target():
     real = {"fixations_per_min": 200.0, "share_time_near_partner": 0.35,
             "same_sector_next_aversion": 0.32}

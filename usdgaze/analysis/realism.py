@@ -30,6 +30,8 @@ MIN_FIXATION_S = 0.060
 NEAR_PARTNER_DEG = 2.0
 LONG_FIXATION_S = 1.0
 SMALL_SHIFT_DEG = (0.5, 2.0)
+#: a large gaze shift (an outside review: real speakers make 30 % of their shifts over it)
+LARGE_SHIFT_DEG = 10.0
 POSITION_SHIFT_DEG = 1.0
 SECTOR_DEG = 45.0
 #: the real lists' screen: 2250 x 1500 px, 637 x 439 mm at 675 mm
@@ -223,6 +225,7 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
     (what the real lists allow); ``zero`` the origin (a layer's offsets from the reference).
     """
     durations, shifts, positions, same, near_time, total_time, span = [], [], [], [], 0.0, 0.0, 0.0
+    away_shifts = []  # between successive fixations of one aversion
     sectors_all = []
     count = 0
     centres: dict[str, tuple[float, float]] = {}
@@ -253,6 +256,7 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
             if b - a > 1:
                 hop = angle_deg(f.x_deg[a:b - 1], f.y_deg[a:b - 1], f.x_deg[a + 1:b], f.y_deg[a + 1:b])
                 positions.append(1 + int(np.sum(hop >= POSITION_SHIFT_DEG)))
+                away_shifts.append(hop)
             else:
                 positions.append(1)
             # an aversion's direction: its time-weighted mean offset from the partner
@@ -266,6 +270,7 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
             prev = s
     d = np.concatenate(durations) if durations else np.empty(0)
     sh = np.concatenate(shifts) if shifts else np.empty(0)
+    away = np.concatenate(away_shifts) if away_shifts else np.empty(0)
     p = np.bincount(np.asarray(sectors_all, dtype=int), minlength=8) / max(len(sectors_all), 1)
     return {
         "fixations": int(count),
@@ -273,6 +278,8 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
         "median_fixation_ms": 1000.0 * float(np.median(d)) if d.size else math.nan,
         "share_time_in_long_fixations": float(d[d > LONG_FIXATION_S].sum() / d.sum()) if d.size else math.nan,
         "share_small_shifts": float(np.mean((sh >= SMALL_SHIFT_DEG[0]) & (sh < SMALL_SHIFT_DEG[1]))) if sh.size else math.nan,
+        "share_large_shifts": float(np.mean(sh > LARGE_SHIFT_DEG)) if sh.size else math.nan,
+        "median_aversion_shift_deg": float(np.median(away)) if away.size else math.nan,
         "positions_per_aversion": float(np.mean(positions)) if positions else math.nan,
         "same_sector_next_aversion": float(np.mean(same)) if same else math.nan,
         "same_sector_chance": float(np.sum(p * p)),
@@ -527,6 +534,8 @@ TABLE_ROWS = (
     ("median_fixation_ms", "median fixation (ms)", "{:.0f}"),
     ("share_time_in_long_fixations", "share of fixation time in fixations > 1 s", "{:.2f}"),
     ("share_small_shifts", "share of fixation-to-fixation shifts of 0.5-2 deg", "{:.2f}"),
+    ("share_large_shifts", "share of fixation-to-fixation shifts over 10 deg", "{:.2f}"),
+    ("median_aversion_shift_deg", "median shift between fixations of one aversion (deg)", "{:.1f}"),
     ("positions_per_aversion", "gaze positions per aversion (shifts >= 1 deg + 1)", "{:.2f}"),
     ("same_sector_next_aversion", "next aversion in the same 45 deg sector", "{:.2f}"),
     ("share_time_near_partner", "fixation time within 2 deg of the partner", "{:.2f}"),
