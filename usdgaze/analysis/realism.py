@@ -582,12 +582,11 @@ def merged_like_the_detector(f: Fixations) -> Fixations:
                      f.span_s, f.group)
 
 
-def detected_real_fixations(path, label: str,
-                            participants: tuple[int, int] | None = None) -> list[Fixations]:
+def detected_real_fixations(path, label: str) -> list[Fixations]:
     """The real lists as the detector on a layer would have found them: every stretch of
     :func:`real_fixations` merged by :func:`merged_like_the_detector` (decision 034). What
     layers are compared with, and what the built-ins' fixation level is fitted on."""
-    return [merged_like_the_detector(f) for f in real_fixations(path, label, participants)]
+    return [merged_like_the_detector(f) for f in real_fixations(path, label)]
 
 
 def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> dict:
@@ -595,9 +594,10 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     the two-halves fixation-duration KS, ``stretch_ranges``: each table figure's (min,
     max) over :func:`real_stretches` of ``stretch_minutes`` (how far real 10-minute samples
     spread), and ``listed``: the figures of :data:`LISTED_KEYS` on the lists unmerged."""
-    every = detected_real_fixations(fixations_csv, label)
-    first = detected_real_fixations(fixations_csv, label, (0, 9))
-    second = detected_real_fixations(fixations_csv, label, (10, 18))
+    as_listed = real_fixations(fixations_csv, label)  # read once: a stretch is one person's
+    every = [merged_like_the_detector(f) for f in as_listed]
+    first = [f for f in every if int(f.group) <= 9]
+    second = [f for f in every if 10 <= int(f.group) <= 18]
     m = fixation_measures(every)
     m["ks_halves_fixation_duration"] = ks_distance(
         fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
@@ -606,7 +606,7 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["stretch_ranges"] = {key: (min(x[key] for x in parts), max(x[key] for x in parts))
                            for key, _, _ in TABLE_ROWS}
     m["stretches"] = len(parts)
-    listed = fixation_measures(real_fixations(fixations_csv, label))
+    listed = fixation_measures(as_listed)
     m["listed"] = {key: listed[key] for key in LISTED_KEYS}
     return m
 

@@ -151,9 +151,9 @@ class EyeRenderer:
         ball = _step((1.0 - r) * f32(radius))
         del r
         base = np.zeros(u.shape + (3,), dtype=f32)  # the face under the box, filled in by __init__
-        return EyeGeometry(x0, y0, size, radius, nx, ny, z, u, v, ball.astype(f32),
-                           (0.35 + 0.65 * z).astype(f32), base, socket.astype(f32),
-                           np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)).astype(f32))
+        # all float32 already (float32 arrays with Python numbers stay float32): no copies
+        return EyeGeometry(x0, y0, size, radius, nx, ny, z, u, v, ball, 0.35 + 0.65 * z, base,
+                           socket, np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
                blink: dict[str, float],
