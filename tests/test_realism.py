@@ -174,7 +174,40 @@ def test_target_verdicts_name_the_seeds_that_miss_a_target():
     assert v["persistence >= 0.9x real and > 1.5x chance"] == {"met": [1], "missed": [2]}
     assert "median fixation within 20 % of real" not in v  # nothing measured: left out
     lines = rl.verdict_lines({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})
-    assert "| fixations per minute 0.8-1.25x real | 1 of 2 (missed: seed 2) |" in lines
+    assert "| fixations per minute 0.8-1.25x real | 1 of 2 (missed: seed 2) | - |" in lines
+    assert lines[0] == "| target | talking | real SPEAK stretches |"
+
+
+def test_the_targets_are_also_applied_to_real_stretches_of_the_shot_length():
+    real = {"fixations_per_min": 200.0, "share_time_near_partner": 0.35,
+            "stretch_measures": [{"fixations_per_min": 190.0, "share_time_near_partner": 0.12},
+                                 {"fixations_per_min": 300.0, "share_time_near_partner": 0.40},
+                                 {"fixations_per_min": 205.0}]}
+    seeds = [{"seed": 1, "fixations_per_min": 210.0, "share_time_near_partner": 0.30}]
+    v = rl.target_verdicts({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})["talking"]
+    assert v["fixations per minute 0.8-1.25x real"]["real_stretches"] == {"met": 2, "of": 3}
+    # a stretch the target cannot be measured on is left out of the count
+    assert v["time near the partner within 0.07 of real"]["real_stretches"] == {"met": 1, "of": 2}
+    lines = rl.verdict_lines({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})
+    assert "| time near the partner within 0.07 of real | 1 of 1 | 1 of 2 |" in lines
+
+
+@needs_data
+def test_real_people_over_ten_minutes_miss_the_near_partner_and_persistence_targets_often():
+    # why usdgaze does not squeeze its seeds to meet these two on every seed (decision 038):
+    # real 10-minute stretches of whole participants spread 0.12-0.57 near the partner
+    # while speaking, and their persistence spreads 0.17-0.49
+    for label in ("SPEAK", "LISTEN"):
+        r = rl.real_reference(LISTS, label)
+        parts = r["stretch_measures"]
+        assert len(parts) == r["stretches"] >= 5
+        near = [abs(p["share_time_near_partner"] - r["share_time_near_partner"]) <= 0.07
+                for p in parts]
+        persist = [p["same_sector_next_aversion"] >= 0.9 * r["same_sector_next_aversion"]
+                   for p in parts]
+        assert sum(near) <= len(parts) - 2 and sum(persist) <= len(parts) - 2
+        assert all("durations_s" not in p for p in parts)  # scalars only: JSON stays small
+        assert all(0.0 <= p["ks_fixation_duration"] < 0.2 for p in parts)
 
 
 @needs_data

@@ -602,7 +602,12 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["ks_halves_fixation_duration"] = ks_distance(
         fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
     parts = [fixation_measures(c) for c in real_stretches(every, stretch_minutes)]
+    for part in parts:
+        part["ks_fixation_duration"] = ks_distance(part["durations_s"], m["durations_s"])
     m["stretch_minutes"] = stretch_minutes
+    # each stretch's scalar measures: what the targets say of real people over a shot's length
+    m["stretch_measures"] = [{k: v for k, v in part.items() if not isinstance(v, np.ndarray)}
+                             for part in parts]
     m["stretch_ranges"] = {key: (min(x[key] for x in parts), max(x[key] for x in parts))
                            for key, _, _ in TABLE_ROWS}
     m["stretches"] = len(parts)
@@ -769,44 +774,61 @@ TARGETS = (
 )
 
 
-def target_verdicts(results: dict) -> dict[str, dict[str, list]]:
+def _verdict(test, s: dict, r: dict, k, label) -> bool | None:
+    try:
+        return test(s, r, k, label)
+    except (KeyError, TypeError, ZeroDivisionError):
+        return None
+
+
+def target_verdicts(results: dict) -> dict[str, dict[str, dict]]:
     """Per model and target, the seeds meeting it and those missing it (``met``, ``missed``;
-    a target a shot cannot say anything about is left out)."""
-    out: dict[str, dict[str, list]] = {}
+    a target a shot cannot say anything about is left out), and ``real_stretches``: how many
+    of the real lists' stretches of the shot's length meet the same target against the
+    pooled lists (``met``, ``of``; the targets the lists can say anything about). Real
+    people's own 10-minute records spread far wider than some targets allow (decision 038)."""
+    out: dict[str, dict[str, dict]] = {}
     for n, r in results.items():
         out[n] = {}
+        stretches = r["real"].get("stretch_measures", [])
         for name, test in TARGETS:
             met, missed = [], []
             for s in r["seeds"]:
-                try:
-                    v = test(s, r["real"], r.get("real_kinematics"), r.get("label"))
-                except (KeyError, TypeError, ZeroDivisionError):
-                    v = None
+                v = _verdict(test, s, r["real"], r.get("real_kinematics"), r.get("label"))
                 if v is not None:
                     (met if v else missed).append(s.get("seed"))
             if met or missed:
                 out[n][name] = {"met": met, "missed": missed}
+                real = [_verdict(test, s, r["real"], None, r.get("label")) for s in stretches]
+                real = [v for v in real if v is not None]
+                if real:
+                    out[n][name]["real_stretches"] = {"met": sum(real), "of": len(real)}
     return out
 
 
 def verdict_lines(results: dict) -> list[str]:
-    """The targets as a table: seeds meeting each, the seeds missing it named."""
+    """The targets as a table: seeds meeting each, the seeds missing it named; beside each
+    model, how many of the real lists' stretches of the same length meet it."""
     verdicts = target_verdicts(results)
     names = list(results)
-    lines = ["| target | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    heads = []
+    for n in names:
+        heads += [n, f"real {results[n].get('label') or n} stretches"]
+    lines = ["| target | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
     for name, _ in TARGETS:
         cells = []
         for n in names:
             v = verdicts[n].get(name)
             if v is None:
-                cells.append("-")
+                cells += ["-", "-"]
                 continue
             total = len(v["met"]) + len(v["missed"])
             cell = f"{len(v['met'])} of {total}"
             if v["missed"]:
                 cell += (" (missed: seed" + ("s " if len(v["missed"]) > 1 else " ")
                          + ", ".join(str(x) for x in v["missed"]) + ")")
-            cells.append(cell)
+            real = v.get("real_stretches")
+            cells += [cell, f"{real['met']} of {real['of']}" if real else "-"]
         if any(c != "-" for c in cells):
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines

@@ -230,7 +230,8 @@ def run_realism(args, data: Path) -> dict:
           "listed, unmerged):")
     for line in rl.table_lines(results):
         print(line)
-    print("issue 15's targets, per seed:")
+    print("issue 15's targets, per seed; beside them the real lists' stretches of "
+          f"{args.minutes:g} minutes that meet the same target against the pooled lists:")
     for line in rl.verdict_lines(results):
         print(line)
     for name, verdicts in rl.target_verdicts(results).items():
