@@ -44,6 +44,21 @@ def test_fixations_closer_than_half_a_degree_merge_and_short_ones_are_dropped():
     assert f.duration_s[0] == pytest.approx(2 * (0.2 - 1 / 60) + 0.02)
 
 
+def test_the_shortest_fixation_kept_is_the_detectors_floor_and_a_shot_takes_the_lists_own():
+    # 60 ms (issue 15's detector) keeps a 90 ms glance; the real lists' 111 ms drops it
+    t, x, y = _steps([(0, 0), (8, 0), (0, 0)], [0.3, 0.1, 0.3])
+    lost = np.zeros(t.size, bool)
+    assert rl.detect_fixations(t, x, y, lost).start_s.size == 3
+    assert rl.detect_fixations(t, x, y, lost, min_fixation_s=0.111).start_s.size == 2
+    samples = {"t": t, "yaw": np.stack([x, x]), "pitch": np.stack([y, y]),
+               "blink": np.zeros((2, t.size))}
+    real = {"durations_s": np.array([0.2, 0.3]), "shortest_fixation_s": 0.111}
+    m = rl.compare_shot(samples, real)
+    assert m["fixations"] == 2 and m["min_fixation_s"] == 0.111
+    assert rl.compare_shot(samples, real, min_fixation_s=0.06)["fixations"] == 3
+    assert rl.compare_shot(samples, {"durations_s": real["durations_s"]})["fixations"] == 3
+
+
 def test_lost_samples_split_fixations_and_never_join_one():
     t, x, y = _steps([(0, 0)], [1.0])
     lost = np.zeros(t.size, bool)
@@ -193,6 +208,15 @@ def test_the_targets_are_also_applied_to_real_stretches_of_the_shot_length():
 
 
 @needs_data
+@pytest.mark.parametrize("label", ["SPEAK", "LISTEN"])
+def test_the_real_lists_hold_no_fixation_under_ten_samples_of_their_90_hz_tracker(label):
+    # the floor layers are detected with by default (decision 039), not issue 15's 60 ms
+    r = rl.real_reference(LISTS, label)
+    assert r["shortest_fixation_s"] == pytest.approx(10 / 90.07, abs=0.001)
+    assert r["listed"]["fixations_per_min"] > r["fixations_per_min"]  # merging only joins
+
+
+@needs_data
 def test_real_people_over_ten_minutes_miss_the_near_partner_and_persistence_targets_often():
     # why usdgaze does not squeeze its seeds to meet these two on every seed (decision 038):
     # real 10-minute stretches of whole participants spread 0.12-0.57 near the partner
@@ -231,6 +255,8 @@ def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usd
     (["--models", "nosuch"], 2, "nosuch"),
     (["--glissade", "2"], 2, "--glissade"),
     (["--glissade", "nan"], 2, "--glissade"),
+    (["--min-fixation-ms", "0"], 2, "--min-fixation-ms"),
+    (["--min-fixation-ms", "nan"], 2, "--min-fixation-ms"),
 ])
 def test_evaluate_realism_refuses_bad_values_in_one_line(run_usdgaze, args, code, words):
     r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, *args)

@@ -100,11 +100,13 @@ def _angle_of(x0: float, y0: float, x1: float, y1: float) -> float:
 
 
 def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
-                     lost: np.ndarray) -> Fixations:
+                     lost: np.ndarray, min_fixation_s: float = MIN_FIXATION_S) -> Fixations:
     """I-VT fixations of cyclopean samples at times ``t`` (s, increasing, any spacing).
 
     ``lost``: samples the tracker would not see (closed lids). Centres are time-weighted
-    means of the samples over each fixation's intervals.
+    means of the samples over each fixation's intervals. Merged fixations shorter than
+    ``min_fixation_s`` are dropped (the issue's detector: 60 ms; the real lists' own
+    tracker: 10 samples at 90 Hz, 111 ms, decision 039).
     """
     t = np.asarray(t, dtype=float)
     yaw, pitch = np.asarray(yaw, dtype=float), np.asarray(pitch, dtype=float)
@@ -126,7 +128,7 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
                 (cx[run_end] - cx[run_start]).tolist(), (cy[run_end] - cy[run_start]).tolist(),
                 (cw[run_end] - cw[run_start]).tolist())
     merged = _merged(fixes)
-    arr = np.asarray([m for m in merged if m[1] - m[0] >= MIN_FIXATION_S]).reshape(-1, 5)
+    arr = np.asarray([m for m in merged if m[1] - m[0] >= min_fixation_s]).reshape(-1, 5)
     # observed time: the intervals a tracker would see (neither end lost), as on the real
     # lists' sample clock (decision 024)
     span = float(np.sum(dt * (~lost[:-1] & ~lost[1:]))) if t.size else 0.0
@@ -613,19 +615,27 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["stretches"] = len(parts)
     listed = fixation_measures(as_listed)
     m["listed"] = {key: listed[key] for key in LISTED_KEYS}
+    # the lists' own floor: their tracker kept no fixation under 10 samples (decision 039)
+    m["shortest_fixation_s"] = float(listed["durations_s"].min())
     return m
 
 
-def compare_shot(samples: dict, real: dict, dense: dict | None = None) -> dict:
+def compare_shot(samples: dict, real: dict, dense: dict | None = None,
+                 min_fixation_s: float | None = None) -> dict:
     """Measures of one written shot against the real ones.
 
     ``samples``: ``t`` (s), ``yaw`` / ``pitch`` (2, N) as read back from the layer (left,
     right), ``blink`` (2, N). ``dense``: the same keys at a lab tracker's rate, for the
-    saccade kinematics (a layer at 24-60 fps holds too few samples inside a saccade)."""
+    saccade kinematics (a layer at 24-60 fps holds too few samples inside a saccade).
+    ``min_fixation_s``: the detector's shortest fixation; by default the real lists' own
+    (``real["shortest_fixation_s"]``, 111 ms: the same measure on both, decision 039)."""
     t, yaw, pitch, blink = samples["t"], samples["yaw"], samples["pitch"], samples["blink"]
     lost = blink.max(axis=0) >= 0.5
-    fix = detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0), lost)
+    if min_fixation_s is None:
+        min_fixation_s = real.get("shortest_fixation_s", MIN_FIXATION_S)
+    fix = detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0), lost, min_fixation_s)
     m = fixation_measures([fix])
+    m["min_fixation_s"] = float(min_fixation_s)
     m["ks_fixation_duration"] = ks_distance(m["durations_s"], real["durations_s"])
     m["longest_constant_open_s"] = longest_constant_open_s(
         t, [yaw[0], yaw[1], pitch[0], pitch[1]], blink.max(axis=0))

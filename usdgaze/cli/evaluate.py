@@ -51,6 +51,9 @@ def register(sub) -> None:
     p.add_argument("--label", default="SPEAK", choices=("SPEAK", "LISTEN"),
                    help="realism: the real list --layers are compared with (default SPEAK)")
     p.add_argument("--plots", metavar="DIR", help="realism: write realism.png here")
+    p.add_argument("--min-fixation-ms", type=float, default=None, metavar="MS",
+                   help="realism: the fixation detector's shortest fixation on layers (default: "
+                        "the real lists' own, 111 ms; 60 is issue 15's detector)")
     p.add_argument("--glissade", type=float, default=0.0, metavar="DEG",
                    help="realism: shoot with a post-saccadic glissade of up to DEG (default 0: "
                         "off, as generate)")
@@ -206,6 +209,10 @@ def run_realism(args, data: Path) -> dict:
         raise UsageError("--minutes: give a shot length of more than 0 and at most 60 minutes")
     if not 0.0 <= args.glissade <= 1.0:
         raise UsageError("--glissade: give a glissade size from 0 to 1 degree")
+    if args.min_fixation_ms is not None and not 0.0 < args.min_fixation_ms <= 1000.0:
+        raise UsageError("--min-fixation-ms: give a shortest fixation of more than 0 and at "
+                         "most 1000 ms")
+    floor = None if args.min_fixation_ms is None else args.min_fixation_ms / 1000.0
     real_cache: dict[str, dict] = {}
 
     def real(label):
@@ -220,14 +227,16 @@ def run_realism(args, data: Path) -> dict:
     if args.layers:
         r = real(args.label)
         results["layers"] = {"label": args.label, "real": r,
-                             "seeds": [rl.compare_shot(layer_samples(p), r) for p in args.layers]}
+                             "seeds": [rl.compare_shot(layer_samples(p), r, None, floor)
+                                       for p in args.layers]}
     else:
         for name in _list(args.models, "--models"):
-            results[name] = _realism_of_model(args, name, real, real_kinematics)
-    print("realism at the fixation level (synthetic range over seeds; the real lists merged "
-          "as the detector merges, on the same measures; in brackets their range over "
-          f"stretches of {args.minutes:g} minutes of whole participants, and the lists as "
-          "listed, unmerged):")
+            results[name] = _realism_of_model(args, name, real, real_kinematics, floor)
+    used = sorted({round(1000 * s["min_fixation_s"]) for r in results.values() for s in r["seeds"]})
+    print("realism at the fixation level (synthetic range over seeds, fixations of at least "
+          f"{'/'.join(str(v) for v in used)} ms; the real lists merged as the detector merges, "
+          "on the same measures; in brackets their range over stretches of "
+          f"{args.minutes:g} minutes of whole participants, and the lists as listed, unmerged):")
     for line in rl.table_lines(results):
         print(line)
     print("issue 15's targets, per seed; beside them the real lists' stretches of "
@@ -245,7 +254,7 @@ def run_realism(args, data: Path) -> dict:
     return _plain(results)
 
 
-def _realism_of_model(args, name: str, real, real_kinematics) -> dict:
+def _realism_of_model(args, name: str, real, real_kinematics, floor: float | None) -> dict:
     """Shots of one model, one per seed, written, read back and measured (the kinematics on
     the same shot at 1 kHz) against the real lists of its label."""
     import tempfile
@@ -276,7 +285,7 @@ def _realism_of_model(args, name: str, real, real_kinematics) -> dict:
         t = np.arange(0.0, spec.duration_s, 0.001)
         c = shot.motion.evaluate(t)
         dense = {"t": t, "yaw": c.yaw_deg, "pitch": c.pitch_deg, "blink": c.blink_eyes}
-        m = rl.compare_shot(samples, real(label), dense)
+        m = rl.compare_shot(samples, real(label), dense, floor)
         m["seed"] = seed
         m["samples_per_channel"] = int(samples["t"].size)
         per_seed.append(m)
