@@ -162,6 +162,10 @@ def test_large_shifts_and_the_shifts_inside_an_aversion_are_measured():
     m = rl.fixation_measures([rl.Fixations(start, start + 0.25, x, y, 1.5)], reference="zero")
     assert m["share_large_shifts"] == pytest.approx(2 / 4)  # 12 deg and the 16.5 deg back
     assert m["median_aversion_shift_deg"] == pytest.approx(np.median([12.0, 1.0]))
+    # one aversion (three fixations away) in 1.5 s of tracked time
+    assert m["aversions_per_min"] == pytest.approx(60.0 / 1.5)
+    two = rl.Fixations(start, start + 0.25, np.array([0.0, 5.0, 0.0, 17.0, 0.5]), y, 1.5)
+    assert rl.fixation_measures([two], reference="zero")["aversions_per_min"] == pytest.approx(80.0)
 
 
 @needs_data
@@ -174,6 +178,8 @@ def test_real_speakers_shift_gaze_far_and_within_their_aversions():
     assert 4.0 <= r["median_aversion_shift_deg"] <= 10.0
     lo, hi = r["stretch_ranges"]["share_large_shifts"]
     assert lo <= r["share_large_shifts"] <= hi
+    # and they look away about 31 times a minute (talking layers of 0.5.0: 15-20)
+    assert 25.0 <= r["aversions_per_min"] <= 36.0
 
 
 def test_target_verdicts_name_the_seeds_that_miss_a_target():

@@ -283,6 +283,8 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
         "share_large_shifts": float(np.mean(sh > LARGE_SHIFT_DEG)) if sh.size else math.nan,
         "median_aversion_shift_deg": float(np.median(away)) if away.size else math.nan,
         "positions_per_aversion": float(np.mean(positions)) if positions else math.nan,
+        # how often the gaze leaves the partner (real speakers and listeners: 31 a minute)
+        "aversions_per_min": 60.0 * len(positions) / span if span else math.nan,
         "same_sector_next_aversion": float(np.mean(same)) if same else math.nan,
         "same_sector_chance": float(np.sum(p * p)),
         "share_time_near_partner": near_time / total_time if total_time else math.nan,
@@ -539,6 +541,7 @@ TABLE_ROWS = (
     ("share_large_shifts", "share of fixation-to-fixation shifts over 10 deg", "{:.2f}"),
     ("median_aversion_shift_deg", "median shift between fixations of one aversion (deg)", "{:.1f}"),
     ("positions_per_aversion", "gaze positions per aversion (shifts >= 1 deg + 1)", "{:.2f}"),
+    ("aversions_per_min", "aversions per minute (runs of fixations beyond 2 deg)", "{:.1f}"),
     ("same_sector_next_aversion", "next aversion in the same 45 deg sector", "{:.2f}"),
     ("share_time_near_partner", "fixation time within 2 deg of the partner", "{:.2f}"),
 )
