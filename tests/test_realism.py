@@ -59,6 +59,42 @@ def test_the_shortest_fixation_kept_is_the_detectors_floor_and_a_shot_takes_the_
     assert rl.compare_shot(samples, {"durations_s": real["durations_s"]})["fixations"] == 3
 
 
+def test_the_same_durations_on_two_sample_clocks_differ_by_plain_ks_and_agree_smoothed():
+    # one set of true durations counted by a 90 Hz tracker and by a 60 fps layer
+    rng = np.random.default_rng(4)
+    true = np.exp(rng.normal(np.log(0.25), 0.5, 20000)) + 0.1
+    # a clock at a random phase counts floor(duration / step + phase) samples
+    on90 = np.floor(true * 90.0 + rng.uniform(size=true.size)) / 90.0
+    on60 = np.floor(true * 60.0 + rng.uniform(size=true.size)) / 60.0
+    plain = rl.ks_distance(on90, on60)
+    smoothed = rl.smoothed_ks_distance(on90, 1 / 90.0, on60, 1 / 60.0)
+    assert plain > 0.02 and smoothed < 0.5 * plain and smoothed < 0.01
+    assert rl.smoothed_ks_distance(on90, 1 / 90.0, on90, 1 / 90.0) == 0.0
+    # a real difference stays: 20 % longer durations
+    assert rl.smoothed_ks_distance(on90, 1 / 90.0, 1.2 * on60, 1 / 60.0) > 0.1
+    assert np.isnan(rl.smoothed_ks_distance([], 0.01, on90, 0.01))
+
+
+def test_a_perfect_model_of_a_list_re_read_at_a_frame_rate_is_reproducible_and_on_its_grid():
+    d = np.round(np.linspace(0.111, 1.0, 500) * 90.0) / 90.0
+    a = rl.requantized(d, 1 / 90.0, 1 / 60.0, 0.111)
+    assert np.array_equal(a, rl.requantized(d, 1 / 90.0, 1 / 60.0, 0.111))
+    assert a.min() >= 0.111 and np.allclose(a * 60.0, np.round(a * 60.0))
+    assert abs(a.mean() - (d.mean() + 0.5 / 90.0)) < 0.01  # unbiased but for the sample
+
+
+def test_a_shot_is_compared_on_both_clocks_when_it_knows_its_frame_step():
+    t, x, y = _steps([(0, 0), (8, 0), (0, 0), (8, 0)], [0.3, 0.2, 0.4, 0.25])
+    samples = {"t": t, "yaw": np.stack([x, x]), "pitch": np.stack([y, y]),
+               "blink": np.zeros((2, t.size))}
+    real = {"durations_s": np.array([0.2, 0.3, 0.4, 0.25]), "shortest_fixation_s": 0.111,
+            "sample_step_s": 1 / 90.0}
+    assert np.isnan(rl.compare_shot(samples, real)["ks_fixation_duration_smoothed"])
+    m = rl.compare_shot(dict(samples, frame_step_s=1 / 60.0), real)
+    assert 0.0 <= m["ks_fixation_duration_smoothed"] <= 1.0
+    assert 0.0 <= m["ks_perfect_model"] <= 1.0 and 0.0 <= m["ks_perfect_model_smoothed"] <= 1.0
+
+
 def test_lost_samples_split_fixations_and_never_join_one():
     t, x, y = _steps([(0, 0)], [1.0])
     lost = np.zeros(t.size, bool)
@@ -220,6 +256,9 @@ def test_the_real_lists_hold_no_fixation_under_ten_samples_of_their_90_hz_tracke
     r = rl.real_reference(LISTS, label)
     assert r["shortest_fixation_s"] == pytest.approx(10 / 90.07, abs=0.001)
     assert r["listed"]["fixations_per_min"] > r["fixations_per_min"]  # merging only joins
+    assert r["sample_step_s"] == pytest.approx(1 / 90.06, rel=0.002)
+    # both halves on one clock: spreading over it changes their KS little
+    assert abs(r["ks_halves_smoothed"] - r["ks_halves_fixation_duration"]) < 0.01
 
 
 @needs_data

@@ -50,6 +50,7 @@ class Fixations:
     y_deg: np.ndarray
     span_s: float  # the observed time (what fixations per minute divide by)
     group: str = ""  # stretches of one group (a participant) share one reference
+    sample_step_s: float = 0.0  # the clock durations were counted on (0: continuous)
 
     @property
     def duration_s(self) -> np.ndarray:
@@ -211,7 +212,7 @@ def real_fixations(path, label: str, participants: tuple[int, int] | None = None
             start = np.cumsum(gap + np.concatenate([[0.0], dur[:-1]]))
             x, y = geometry.degrees(piece[:, 2], piece[:, 3])
             tracked = float(dur.sum() + inner[:-1].sum())
-            out.append(Fixations(start, start + dur, x, y, tracked, str(pid)))
+            out.append(Fixations(start, start + dur, x, y, tracked, str(pid), 1.0 / rate_hz))
     return out
 
 
@@ -521,6 +522,50 @@ def _fit_main_sequence(amps: np.ndarray, peaks: np.ndarray) -> tuple[float, floa
     return best[1], best[2]
 
 
+def _integrated_cdf(sorted_values: np.ndarray, cumsum: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The integral of the empirical CDF up to each ``u``: mean of max(u - value, 0)."""
+    k = np.searchsorted(sorted_values, u, side="left")
+    return (k * u - np.concatenate([[0.0], cumsum])[k]) / sorted_values.size
+
+
+def smoothed_cdf(values, step: float, x: np.ndarray) -> np.ndarray:
+    """The CDF of ``values`` each spread evenly over ``step`` around itself (a duration a
+    tracker counts in samples of ``step`` s is known only to a sample), at ``x``."""
+    v = np.sort(np.asarray(values, dtype=float))
+    c = np.cumsum(v)
+    return (_integrated_cdf(v, c, x + step / 2) - _integrated_cdf(v, c, x - step / 2)) / step
+
+
+#: where the smoothed CDFs are compared: 0.5 ms steps up to 6 s (fixations run to 5 s)
+_SMOOTHED_GRID = np.arange(0.0, 6.0, 0.0005)
+
+
+def smoothed_ks_distance(a, step_a: float, b, step_b: float) -> float:
+    """KS distance between two duration samples counted on different sample clocks, each
+    value spread over its own clock's step (decision 040): a 90 Hz list and a 60 fps layer
+    put the same durations on grids 11.1 and 16.7 ms apart, which the plain KS reads as a
+    difference (real durations re-read at 60 fps: 0.12 against their own lists)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size == 0 or b.size == 0:
+        return math.nan
+    return float(np.max(np.abs(smoothed_cdf(a, step_a, _SMOOTHED_GRID)
+                               - smoothed_cdf(b, step_b, _SMOOTHED_GRID))))
+
+
+def requantized(durations, step_from: float, step_to: float, floor_s: float,
+                seed: int = 0) -> np.ndarray:
+    """``durations`` counted on a clock of ``step_from`` s as a clock of ``step_to`` s would
+    count the same fixations (each true duration uniform inside its first clock's sample,
+    the second clock at a random phase; fixed ``seed``, so reproducible), those from
+    ``floor_s`` on: what a perfect model of the lists would show when read at a layer's
+    frame rate."""
+    d = np.asarray(durations, dtype=float)
+    rng = np.random.default_rng(seed)
+    true = d + rng.uniform(0.0, step_from, d.size)
+    out = np.floor((true + rng.uniform(0.0, step_to, d.size)) / step_to) * step_to
+    return out[out >= floor_s]
+
+
 def ks_distance(a, b) -> float:
     a, b = np.sort(np.asarray(a, float)), np.sort(np.asarray(b, float))
     if not a.size or not b.size:
@@ -584,7 +629,7 @@ def merged_like_the_detector(f: Fixations) -> Fixations:
         f.start_s.tolist(), f.end_s.tolist(), f.x_deg.tolist(), f.y_deg.tolist()))
     arr = np.asarray(out, dtype=float).reshape(-1, 5)
     return Fixations(arr[:, 0], arr[:, 1], arr[:, 2] / arr[:, 4], arr[:, 3] / arr[:, 4],
-                     f.span_s, f.group)
+                     f.span_s, f.group, f.sample_step_s)
 
 
 def detected_real_fixations(path, label: str) -> list[Fixations]:
@@ -620,6 +665,10 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["listed"] = {key: listed[key] for key in LISTED_KEYS}
     # the lists' own floor: their tracker kept no fixation under 10 samples (decision 039)
     m["shortest_fixation_s"] = float(listed["durations_s"].min())
+    m["sample_step_s"] = step = float(np.median([f.sample_step_s for f in as_listed]))
+    m["ks_halves_smoothed"] = smoothed_ks_distance(
+        fixation_measures(first)["durations_s"], step,
+        fixation_measures(second)["durations_s"], step)
     return m
 
 
@@ -640,6 +689,18 @@ def compare_shot(samples: dict, real: dict, dense: dict | None = None,
     m = fixation_measures([fix])
     m["min_fixation_s"] = float(min_fixation_s)
     m["ks_fixation_duration"] = ks_distance(m["durations_s"], real["durations_s"])
+    # the two clocks' grids apart (decision 040): the KS on durations spread over their
+    # clocks' samples, and what a perfect model of the lists shows at this frame rate
+    step, real_step = samples.get("frame_step_s"), real.get("sample_step_s")
+    m["ks_fixation_duration_smoothed"] = m["ks_perfect_model"] = math.nan
+    m["ks_perfect_model_smoothed"] = math.nan
+    if step and real_step:
+        m["ks_fixation_duration_smoothed"] = smoothed_ks_distance(
+            m["durations_s"], step, real["durations_s"], real_step)
+        perfect = requantized(real["durations_s"], real_step, step, min_fixation_s)
+        m["ks_perfect_model"] = ks_distance(perfect, real["durations_s"])
+        m["ks_perfect_model_smoothed"] = smoothed_ks_distance(
+            perfect, step, real["durations_s"], real_step)
     m["longest_constant_open_s"] = longest_constant_open_s(
         t, [yaw[0], yaw[1], pitch[0], pitch[1]], blink.max(axis=0))
     m.update(blink_measures(t, blink[0], blink[1]))
@@ -672,6 +733,12 @@ def table_lines(results: dict) -> list[str]:
     extra = (
         ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",
          "ks_halves_fixation_duration", "halves {:.3f}"),
+        ("ks_perfect_model", "the same KS for the lists' own durations read at whole frames "
+         "of the shot's rate", "{:.3f}", None, "-"),
+        ("ks_fixation_duration_smoothed", "fixation-duration KS, each duration spread over "
+         "its clock's sample", "{:.3f}", "ks_halves_smoothed", "halves {:.3f}"),
+        ("ks_perfect_model_smoothed", "the same, spread, for the lists' durations read at "
+         "whole frames", "{:.3f}", None, "-"),
         ("same_sector_chance", "same-sector chance (sum of squared sector shares)", "{:.2f}",
          "same_sector_chance", "{:.2f}"),
         ("longest_constant_open_s", "longest constant open-eye channel (s)", "{:.2f}", None, "-"),

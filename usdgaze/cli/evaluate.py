@@ -193,7 +193,8 @@ def layer_samples(path) -> dict:
                          else e[name][1].astype(float) for e in eyes])
 
     return {"t": (times - times[0]) / layer.time_codes_per_second, "yaw": channel(YAW),
-            "pitch": channel(PITCH), "blink": channel(BLINK)}
+            "pitch": channel(PITCH), "blink": channel(BLINK),
+            "frame_step_s": 1.0 / layer.time_codes_per_second}  # time codes are frames
 
 
 def run_realism(args, data: Path) -> dict:
