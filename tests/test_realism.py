@@ -294,6 +294,25 @@ def test_evaluate_realism_prints_the_table_and_writes_json_and_a_picture(run_usd
 
 
 @needs_data
+def test_evaluate_realism_measures_given_layers_and_names_them(run_usdgaze, tmp_path):
+    layer = tmp_path / "sh010_gaze.usdc"
+    r = run_usdgaze("generate", "--emotion", "happy", "--seed", "3", "--frames", "1-1440",
+                    "--fps", "24", "-o", layer, "--quiet")
+    assert r.code == 0, r.err
+    out = tmp_path / "r.json"
+    r = run_usdgaze("evaluate", "realism", "--data", SHARED_DATA, "--layers", layer,
+                    "--label", "SPEAK", "--json", out)
+    assert r.code == 0, r.err
+    assert "| layers | real SPEAK |" in r.out
+    seed = json.loads(out.read_text())["realism"]["layers"]["seeds"][0]
+    assert seed["seed"] == "sh010_gaze.usdc" and seed["fixations"] > 50
+    # at 24 fps whole frames are 41.7 ms: the plain KS of a perfect model is far off, the
+    # durations spread over their samples are not
+    assert seed["ks_perfect_model"] > 0.12 > seed["ks_perfect_model_smoothed"]
+    assert seed["ks_fixation_duration_smoothed"] < seed["ks_fixation_duration"]
+
+
+@needs_data
 @pytest.mark.parametrize("args, code, words", [
     (["--seeds", "x"], 2, "--seeds"),
     (["--minutes", "0"], 2, "--minutes"),

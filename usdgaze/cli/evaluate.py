@@ -228,7 +228,8 @@ def run_realism(args, data: Path) -> dict:
     if args.layers:
         r = real(args.label)
         results["layers"] = {"label": args.label, "real": r,
-                             "seeds": [rl.compare_shot(layer_samples(p), r, None, floor)
+                             "seeds": [dict(rl.compare_shot(layer_samples(p), r, None, floor),
+                                            seed=Path(p).name)  # a verdict names the layer
                                        for p in args.layers]}
     else:
         for name in _list(args.models, "--models"):
