@@ -88,6 +88,18 @@ def test_help_shows_an_example(run_usdgaze):
     assert r.code == 0 and "example:" in r.out and "--frames 1001-1240" in r.out
 
 
+@pytest.mark.parametrize("command", ["generate", "fit", "farm", "batch", "render", "validate",
+                                     "audit", "analyze", "evaluate", "inspect", "models"])
+def test_every_help_example_keeps_its_line_breaks(run_usdgaze, command):
+    # a docstring's backslash-newline would join an example's lines into one with runs of
+    # spaces (fit and farm did until a new user saw it)
+    r = run_usdgaze(command, "--help")
+    assert r.code == 0
+    for line in r.out.splitlines():
+        if line.lstrip().startswith("usdgaze ") or line.lstrip().startswith("openjd "):
+            assert "    " not in line.strip().split("#")[0].rstrip(), line
+
+
 def test_the_version_is_printed(run_usdgaze):
     from usdgaze import __version__
 

@@ -205,6 +205,24 @@ if __name__ == "__main__":
                                                   {"left": 0.35, "right": 0.35}))
 
 
+def test_a_font_openimageio_cannot_use_gets_one_line_and_nothing_from_openimageio(tmp_path):
+    # OpenImageIO prints a buffer's pending error (on stdout) when the buffer goes; the one
+    # line must stay the whole output (a new user saw three more lines before the fix)
+    import subprocess
+    import sys
+
+    layer = a_layer(tmp_path / "g.usda", frames=(1001, 1002))
+    proc = subprocess.run([sys.executable, "-m", "usdgaze", "render", str(layer), "-o",
+                           str(tmp_path / "out"), "--size", "160x90", "--font", "nosuchfont"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == ""  # where OpenImageIO prints a buffer's forgotten error
+    assert proc.stderr.strip().splitlines() == [
+        "usdgaze: error: --font: cannot draw text with 'nosuchfont' (a bundled font name or "
+        "a full path to a .ttf)"]
+    assert not any((tmp_path / "out").glob("*.exr"))
+
+
 def test_a_composed_shot_renders_in_shot_time(tmp_path):
     a_layer(tmp_path / "gaze.usda", frames=(1001, 1004))
     shot = Sdf.Layer.CreateNew(str(tmp_path / "shot.usda"))

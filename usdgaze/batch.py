@@ -686,7 +686,8 @@ def check_summary_target(path: Path) -> None:
     if not folder.is_dir():
         raise WriteError(f"{path}: cannot write the summary: '{folder}' is not a folder")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise WriteError(f"{path}: cannot write the summary: '{folder}' is not writable")
+        raise WriteError(f"{path}: cannot write the summary: '{folder}' is not writable "
+                         "(no shot was run)")
 
 
 @contextmanager

@@ -13,7 +13,8 @@ sequences   synthetic against real participants at the paper's level: KS distanc
             sequences and time near the partner
 realism     at the level a viewer sees: 10-minute shots of --models written as layers, every
             sample read back, a plain I-VT fixation detector (30 deg/s, merge < 75 ms and
-            < 0.5 deg, >= 60 ms) against the real conversation fixation lists
+            < 0.5 deg, at least the lists' shortest fixation, 111 ms; --min-fixation-ms)
+            against the real conversation fixation lists
             (talking / happy vs SPEAK, listening vs LISTEN); --layers measures given layers
             instead; --plots DIR draws the histograms and the main sequence
 freeviewing models fitted on the free-viewing recordings (--reference node and median):

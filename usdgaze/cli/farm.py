@@ -1,4 +1,4 @@
-"""usdgaze farm: write an Open Job Description job bundle for a manifest.
+r"""usdgaze farm: write an Open Job Description job bundle for a manifest.
 
 example:
   usdgaze farm shots.json -o bundle/

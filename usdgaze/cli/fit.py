@@ -1,4 +1,4 @@
-"""usdgaze fit: recordings (one emotion or mode) -> a model JSON file.
+r"""usdgaze fit: recordings (one emotion or mode) -> a model JSON file.
 
 example:
   usdgaze fit fixations_all.csv --format fixations --label SPEAK \

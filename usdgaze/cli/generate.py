@@ -163,6 +163,6 @@ def run(args) -> int:
         n = len(result.time_codes)
         print(f"wrote {args.output}: shot {spec.shot}, {describe_emotion(spec)}, seed {spec.seed}, "
               f"frames {spec.frame_start}-{spec.frame_end} at {spec.fps.text} fps, "
-              f"{n} samples per channel"
+              f"{n} sample{'s' if n != 1 else ''} per channel"
               + (f", over {args.asset} ({args.rig} rig)" if args.asset else ""), file=sys.stdout)
     return 0

@@ -41,8 +41,8 @@ def add_pipeline_options(p) -> None:
                    help="keep node-level edges even where the tracker rate allows refining")
     g.add_argument("--detector", default="pso",
                    help="sample-level detector: pso (edges where human coders put them, PSOs "
-                   "apart, blinks with their lid phases; the default) or ek2003 (the original, "
-                   "which the built-in models were fitted with)")
+                   "apart, blinks with their lid phases; the default, and what the built-in models' "
+                   "blink chains are fitted with) or ek2003 (the original, usdgaze 0.1-0.2)")
 
 
 def geometry_from(args):

@@ -254,6 +254,19 @@ def write_strips(out, height: int, rows: Callable[[int, int], np.ndarray]) -> bo
     return True
 
 
+def _draw_text(buf, x: int, y: int, text: str, size: int, font: str, **align) -> None:
+    """OpenImageIO's render_text, or one clear error: a font it cannot use leaves an error
+    pending on the buffer, which OpenImageIO would print when the buffer goes; it is
+    taken off first."""
+    import OpenImageIO as oiio
+
+    if not oiio.ImageBufAlgo.render_text(buf, x, y, text, size, font, TEXT, **align):
+        buf.geterror()
+        oiio.geterror()
+        raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
+                         "full path to a .ttf)", field="font")
+
+
 def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
     """Text in the top-left corner, drawn by OpenImageIO into just that strip of the image."""
     import OpenImageIO as oiio
@@ -264,9 +277,7 @@ def burn_in(rgba: np.ndarray, lines: list[str], font: str) -> np.ndarray:
     buf = oiio.ImageBuf(oiio.ImageSpec(w, strip, 4, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(0, w, 0, strip, 0, 1, 0, 4), np.ascontiguousarray(rgba[:strip]))
     for k, line in enumerate(lines):
-        if not oiio.ImageBufAlgo.render_text(buf, 12, 12 + size * (k + 1), line, size, font, TEXT):
-            raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
-                             "full path to a .ttf)", field="font")
+        _draw_text(buf, 12, 12 + size * (k + 1), line, size, font)
     rgba[:strip] = buf.get_pixels(oiio.FLOAT).reshape(strip, w, 4)
     return rgba
 
@@ -278,9 +289,7 @@ def _caption(sheet: np.ndarray, text: str, font: str) -> None:
     h, w = 26, sheet.shape[1]
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 4, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, 4), np.ascontiguousarray(sheet[:h]))
-    if not oiio.ImageBufAlgo.render_text(buf, 8, 19, text, 14, font, TEXT):
-        raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
-                         "full path to a .ttf)", field="font")
+    _draw_text(buf, 8, 19, text, 14, font)
     sheet[:h] = buf.get_pixels(oiio.FLOAT).reshape(h, w, 4)
 
 
@@ -304,10 +313,8 @@ def label_eyes(rgba: np.ndarray, renderer, font: str) -> np.ndarray:
     buf.set_pixels(oiio.ROI(0, w, 0, y1 - y0, 0, 1, 0, 4), np.ascontiguousarray(rgba[y0:y1]))
     for side, letter in (("left", "L"), ("right", "R")):
         g = renderer.eyes[side]
-        if not oiio.ImageBufAlgo.render_text(buf, int(g.x0 + g.size // 2), base - y0, letter,
-                                             size, font, TEXT, alignx="center"):
-            raise UsageError(f"cannot draw text with '{font}' (a bundled font name or a "
-                             "full path to a .ttf)", field="font")
+        _draw_text(buf, int(g.x0 + g.size // 2), base - y0, letter, size, font,
+                   alignx="center")
     rgba[y0:y1] = buf.get_pixels(oiio.FLOAT).reshape(y1 - y0, w, 4)
     return rgba
 
