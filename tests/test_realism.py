@@ -59,40 +59,57 @@ def test_the_shortest_fixation_kept_is_the_detectors_floor_and_a_shot_takes_the_
     assert rl.compare_shot(samples, {"durations_s": real["durations_s"]})["fixations"] == 3
 
 
-def test_the_same_durations_on_two_sample_clocks_differ_by_plain_ks_and_agree_smoothed():
-    # one set of true durations counted by a 90 Hz tracker and by a 60 fps layer
+def test_the_same_durations_on_two_clocks_differ_by_plain_ks_and_agree_smoothed():
+    # one set of true durations: counted by a 90 Hz tracker (at a random phase) and as a
+    # layer's detector sees them, nearly continuous
     rng = np.random.default_rng(4)
     true = np.exp(rng.normal(np.log(0.25), 0.5, 20000)) + 0.1
-    # a clock at a random phase counts floor(duration / step + phase) samples
     on90 = np.floor(true * 90.0 + rng.uniform(size=true.size)) / 90.0
-    on60 = np.floor(true * 60.0 + rng.uniform(size=true.size)) / 60.0
-    plain = rl.ks_distance(on90, on60)
-    smoothed = rl.smoothed_ks_distance(on90, 1 / 90.0, on60, 1 / 60.0)
-    assert plain > 0.02 and smoothed < 0.5 * plain and smoothed < 0.01
+    plain = rl.ks_distance(on90, true)
+    smoothed = rl.smoothed_ks_distance(on90, 1 / 90.0, true, 0.0)
+    assert plain > 0.02 and smoothed < 0.01 and smoothed < 0.5 * plain
     assert rl.smoothed_ks_distance(on90, 1 / 90.0, on90, 1 / 90.0) == 0.0
-    # a real difference stays: 20 % longer durations
-    assert rl.smoothed_ks_distance(on90, 1 / 90.0, 1.2 * on60, 1 / 60.0) > 0.1
+    # step 0 on both is the plain KS; a real difference stays (20 % longer)
+    assert rl.smoothed_ks_distance(on90, 0.0, true, 0.0) == pytest.approx(plain)
+    assert rl.smoothed_ks_distance(on90, 1 / 90.0, 1.2 * true, 0.0) > 0.1
+    # exact at any length: no grid to run off (all at 7 s against all at 8 s)
+    assert rl.smoothed_ks_distance([7.0] * 5, 1 / 90.0, [8.0] * 5, 0.0) == pytest.approx(1.0)
     assert np.isnan(rl.smoothed_ks_distance([], 0.01, on90, 0.01))
 
 
-def test_a_perfect_model_of_a_list_re_read_at_a_frame_rate_is_reproducible_and_on_its_grid():
-    d = np.round(np.linspace(0.111, 1.0, 500) * 90.0) / 90.0
-    a = rl.requantized(d, 1 / 90.0, 1 / 60.0, 0.111)
-    assert np.array_equal(a, rl.requantized(d, 1 / 90.0, 1 / 60.0, 0.111))
-    assert a.min() >= 0.111 and np.allclose(a * 60.0, np.round(a * 60.0))
-    assert abs(a.mean() - (d.mean() + 0.5 / 90.0)) < 0.01  # unbiased but for the sample
+def test_a_perfect_model_of_a_list_is_its_durations_made_continuous_and_reproducible():
+    step = 1 / 90.0
+    d = np.round(np.linspace(0.111, 1.0, 5000) * 90.0) / 90.0
+    a = rl.made_continuous(d, step, 0.0)
+    assert np.array_equal(a, rl.made_continuous(d, step, 0.0))
+    assert abs(a.mean() - d.mean()) < 0.0005  # centred on the count: samples x step
+    assert np.all(np.abs(a - d) <= step / 2)
+    assert np.mean(np.isclose(a * 90.0, np.round(a * 90.0))) < 0.01  # off the grid
+    assert rl.made_continuous(d, step, 0.2).min() >= 0.2
 
 
-def test_a_shot_is_compared_on_both_clocks_when_it_knows_its_frame_step():
+def test_the_lists_floor_is_their_shortest_less_half_a_sample():
+    # a tracker counting 10 samples at a random phase keeps fixations from 9 samples on,
+    # half of them at 9.5: a hard floor on a layer's continuous durations sits there
+    assert rl.lists_floor_s({"shortest_fixation_s": 0.111, "sample_step_s": 0.011}) == \
+        pytest.approx(0.1055)
+    assert rl.lists_floor_s({}) == rl.MIN_FIXATION_S
+
+
+def test_a_shot_is_compared_with_the_lists_spread_over_their_sample():
     t, x, y = _steps([(0, 0), (8, 0), (0, 0), (8, 0)], [0.3, 0.2, 0.4, 0.25])
     samples = {"t": t, "yaw": np.stack([x, x]), "pitch": np.stack([y, y]),
                "blink": np.zeros((2, t.size))}
     real = {"durations_s": np.array([0.2, 0.3, 0.4, 0.25]), "shortest_fixation_s": 0.111,
-            "sample_step_s": 1 / 90.0}
+            "sample_step_s": 0.05}
+    m = rl.compare_shot(samples, real)
+    assert m["ks_fixation_duration_smoothed"] == rl.smoothed_ks_distance(
+        m["durations_s"], 0.0, real["durations_s"], 0.05)
+    assert m["ks_fixation_duration_smoothed"] != rl.smoothed_ks_distance(
+        m["durations_s"], 0.05, real["durations_s"], 0.0)  # the layer is not the one spread
+    assert m["min_fixation_s"] == pytest.approx(0.111 - 0.025)
+    del real["sample_step_s"]
     assert np.isnan(rl.compare_shot(samples, real)["ks_fixation_duration_smoothed"])
-    m = rl.compare_shot(dict(samples, frame_step_s=1 / 60.0), real)
-    assert 0.0 <= m["ks_fixation_duration_smoothed"] <= 1.0
-    assert 0.0 <= m["ks_perfect_model"] <= 1.0 and 0.0 <= m["ks_perfect_model_smoothed"] <= 1.0
 
 
 def test_lost_samples_split_fixations_and_never_join_one():
@@ -235,6 +252,17 @@ def test_target_verdicts_name_the_seeds_that_miss_a_target():
     assert lines[0] == "| target | talking | real SPEAK stretches |"
 
 
+def test_a_target_measured_nan_is_neither_met_nor_missed():
+    real = {"same_sector_next_aversion": 0.32, "share_time_near_partner": 0.35}
+    seeds = [{"seed": 1, "same_sector_next_aversion": float("nan"), "same_sector_chance": 0.1,
+              "share_time_near_partner": 0.36},
+             {"seed": 2, "same_sector_next_aversion": 0.40, "same_sector_chance": 0.1,
+              "share_time_near_partner": 0.36}]
+    v = rl.target_verdicts({"talking": {"label": "SPEAK", "real": real, "seeds": seeds}})["talking"]
+    assert v["persistence >= 0.9x real and > 1.5x chance"] == {"met": [2], "missed": []}
+    assert v["time near the partner within 0.07 of real"] == {"met": [1, 2], "missed": []}
+
+
 def test_the_targets_are_also_applied_to_real_stretches_of_the_shot_length():
     real = {"fixations_per_min": 200.0, "share_time_near_partner": 0.35,
             "stretch_measures": [{"fixations_per_min": 190.0, "share_time_near_partner": 0.12},
@@ -257,8 +285,11 @@ def test_the_real_lists_hold_no_fixation_under_ten_samples_of_their_90_hz_tracke
     assert r["shortest_fixation_s"] == pytest.approx(10 / 90.07, abs=0.001)
     assert r["listed"]["fixations_per_min"] > r["fixations_per_min"]  # merging only joins
     assert r["sample_step_s"] == pytest.approx(1 / 90.06, rel=0.002)
-    # both halves on one clock: spreading over it changes their KS little
+    # both halves on one clock: spreading over it changes their KS, but little
+    assert r["ks_halves_smoothed"] != r["ks_halves_fixation_duration"]
     assert abs(r["ks_halves_smoothed"] - r["ks_halves_fixation_duration"]) < 0.01
+    # a perfect model (the lists made continuous) scores 0.02-0.04 by plain KS: the clock
+    assert 0.015 < r["ks_perfect_model"] < 0.05 and r["ks_perfect_model_smoothed"] < 0.01
 
 
 @needs_data
@@ -276,7 +307,11 @@ def test_real_people_over_ten_minutes_miss_the_near_partner_and_persistence_targ
                    for p in parts]
         assert sum(near) <= len(parts) - 2 and sum(persist) <= len(parts) - 2
         assert all("durations_s" not in p for p in parts)  # scalars only: JSON stays small
-        assert all(0.0 <= p["ks_fixation_duration"] < 0.2 for p in parts)
+        # each stretch against the lists without itself
+        chunks = rl.real_stretches(rl.detected_real_fixations(LISTS, label), 10.0)
+        rest = np.concatenate([f.duration_s for c in chunks[1:] for f in c])
+        first = np.concatenate([f.duration_s for f in chunks[0]])
+        assert parts[0]["ks_fixation_duration"] == rl.ks_distance(first, rest)
 
 
 @needs_data
@@ -305,10 +340,7 @@ def test_evaluate_realism_measures_given_layers_and_names_them(run_usdgaze, tmp_
     assert r.code == 0, r.err
     assert "| layers | real SPEAK |" in r.out
     seed = json.loads(out.read_text())["realism"]["layers"]["seeds"][0]
-    assert seed["seed"] == "sh010_gaze.usdc" and seed["fixations"] > 50
-    # at 24 fps whole frames are 41.7 ms: the plain KS of a perfect model is far off, the
-    # durations spread over their samples are not
-    assert seed["ks_perfect_model"] > 0.12 > seed["ks_perfect_model_smoothed"]
+    assert seed["seed"] == str(layer) and seed["fixations"] > 50  # named as given
     assert seed["ks_fixation_duration_smoothed"] < seed["ks_fixation_duration"]
 
 

@@ -679,12 +679,13 @@ def write_summary(summary: dict, path: Path, manifest: Manifest | None = None,
 def check_summary_target(path: Path) -> None:
     """Refuse, before any shot runs, a summary that could not be written at the end."""
     if path.is_dir():
-        raise WriteError(f"{path}: cannot write the summary: it is a folder")
+        raise WriteError(f"{path}: cannot write the summary: it is a folder (no shot was run)")
     folder = Path(os.path.abspath(path)).parent
     while not folder.exists():
         folder = folder.parent
     if not folder.is_dir():
-        raise WriteError(f"{path}: cannot write the summary: '{folder}' is not a folder")
+        raise WriteError(f"{path}: cannot write the summary: '{folder}' is not a folder "
+                         "(no shot was run)")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise WriteError(f"{path}: cannot write the summary: '{folder}' is not writable "
                          "(no shot was run)")

@@ -107,7 +107,7 @@ def detect_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray,
     ``lost``: samples the tracker would not see (closed lids). Centres are time-weighted
     means of the samples over each fixation's intervals. Merged fixations shorter than
     ``min_fixation_s`` are dropped (the issue's detector: 60 ms; the real lists' own
-    tracker: 10 samples at 90 Hz, 111 ms, decision 039).
+    tracker: 10 samples at 90 Hz, which :func:`lists_floor_s` matches; decision 039).
     """
     t = np.asarray(t, dtype=float)
     yaw, pitch = np.asarray(yaw, dtype=float), np.asarray(pitch, dtype=float)
@@ -528,42 +528,54 @@ def _integrated_cdf(sorted_values: np.ndarray, cumsum: np.ndarray, u: np.ndarray
     return (k * u - np.concatenate([[0.0], cumsum])[k]) / sorted_values.size
 
 
-def smoothed_cdf(values, step: float, x: np.ndarray) -> np.ndarray:
-    """The CDF of ``values`` each spread evenly over ``step`` around itself (a duration a
-    tracker counts in samples of ``step`` s is known only to a sample), at ``x``."""
+def smoothed_cdf(values, step: float, x: np.ndarray, left: bool = False) -> np.ndarray:
+    """The CDF at ``x`` of ``values`` each spread evenly over [v - step/2, v + step/2] (a
+    duration a tracker counts in samples of ``step`` s is known only to a sample, centred:
+    samples x step). ``step`` 0: the plain empirical CDF (``left``: its left limits)."""
     v = np.sort(np.asarray(values, dtype=float))
+    x = np.asarray(x, dtype=float)
+    if step <= 0:
+        return np.searchsorted(v, x, side="left" if left else "right") / v.size
     c = np.cumsum(v)
     return (_integrated_cdf(v, c, x + step / 2) - _integrated_cdf(v, c, x - step / 2)) / step
 
 
-#: where the smoothed CDFs are compared: 0.5 ms steps up to 6 s (fixations run to 5 s)
-_SMOOTHED_GRID = np.arange(0.0, 6.0, 0.0005)
-
-
 def smoothed_ks_distance(a, step_a: float, b, step_b: float) -> float:
-    """KS distance between two duration samples counted on different sample clocks, each
-    value spread over its own clock's step (decision 040): a 90 Hz list and a 60 fps layer
-    put the same durations on grids 11.1 and 16.7 ms apart, which the plain KS reads as a
-    difference (real durations re-read at 60 fps: 0.12 against their own lists)."""
+    """KS distance between two duration samples counted on different clocks, each value
+    spread over its own clock's sample (``step`` 0: a continuous one; decision 040). The
+    real lists count 90 Hz samples while a layer's durations are nearly continuous (its
+    sub-frame samples at every gaze shift), which a plain KS reads as a difference. Exact:
+    both CDFs are piecewise linear or steps, so the largest gap lies at a breakpoint."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size == 0 or b.size == 0:
         return math.nan
-    return float(np.max(np.abs(smoothed_cdf(a, step_a, _SMOOTHED_GRID)
-                               - smoothed_cdf(b, step_b, _SMOOTHED_GRID))))
+    x = np.unique(np.concatenate([a - step_a / 2, a + step_a / 2, b - step_b / 2, b + step_b / 2]))
+    gap = np.abs(smoothed_cdf(a, step_a, x) - smoothed_cdf(b, step_b, x))
+    if step_a <= 0 or step_b <= 0:  # a step function: its left limits too
+        gap = np.maximum(gap, np.abs(smoothed_cdf(a, step_a, x, left=True)
+                                     - smoothed_cdf(b, step_b, x, left=True)))
+    return float(gap.max())
 
 
-def requantized(durations, step_from: float, step_to: float, floor_s: float,
-                seed: int = 0) -> np.ndarray:
-    """``durations`` counted on a clock of ``step_from`` s as a clock of ``step_to`` s would
-    count the same fixations (each true duration uniform inside its first clock's sample,
-    the second clock at a random phase; fixed ``seed``, so reproducible), those from
-    ``floor_s`` on: what a perfect model of the lists would show when read at a layer's
-    frame rate."""
+def made_continuous(durations, step: float, floor_s: float, seed: int = 0) -> np.ndarray:
+    """``durations`` counted in samples of ``step`` s as the true durations they stand for
+    (each uniform within half a sample either side; fixed ``seed``, so reproducible), those
+    from ``floor_s`` on: what a perfect model of the lists would show on a layer, whose
+    detected durations are nearly continuous."""
     d = np.asarray(durations, dtype=float)
-    rng = np.random.default_rng(seed)
-    true = d + rng.uniform(0.0, step_from, d.size)
-    out = np.floor((true + rng.uniform(0.0, step_to, d.size)) / step_to) * step_to
-    return out[out >= floor_s]
+    true = d + np.random.default_rng(seed).uniform(-step / 2, step / 2, d.size)
+    return true[true >= floor_s]
+
+
+def lists_floor_s(real: dict) -> float:
+    """The shortest fixation a layer's detector keeps to match the lists (decision 039):
+    their tracker kept counts of at least 10 samples, and a fixation counts 10 samples at a
+    random phase from 9 samples on, half the time at 9.5: the shortest listed duration less
+    half a sample. Without the lists' clock, :data:`MIN_FIXATION_S`."""
+    shortest, step = real.get("shortest_fixation_s"), real.get("sample_step_s")
+    if shortest is None:
+        return MIN_FIXATION_S
+    return float(shortest) - 0.5 * float(step or 0.0)
 
 
 def ks_distance(a, b) -> float:
@@ -651,9 +663,11 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m = fixation_measures(every)
     m["ks_halves_fixation_duration"] = ks_distance(
         fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
-    parts = [fixation_measures(c) for c in real_stretches(every, stretch_minutes)]
-    for part in parts:
-        part["ks_fixation_duration"] = ks_distance(part["durations_s"], m["durations_s"])
+    chunks = real_stretches(every, stretch_minutes)
+    parts = [fixation_measures(c) for c in chunks]
+    for k, part in enumerate(parts):  # against the lists without the stretch itself
+        rest = [f.duration_s for j, c in enumerate(chunks) if j != k for f in c]
+        part["ks_fixation_duration"] = ks_distance(part["durations_s"], np.concatenate(rest))
     m["stretch_minutes"] = stretch_minutes
     # each stretch's scalar measures: what the targets say of real people over a shot's length
     m["stretch_measures"] = [{k: v for k, v in part.items() if not isinstance(v, np.ndarray)}
@@ -669,6 +683,11 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     m["ks_halves_smoothed"] = smoothed_ks_distance(
         fixation_measures(first)["durations_s"], step,
         fixation_measures(second)["durations_s"], step)
+    # a perfect model: the lists' own durations as the true ones they stand for, measured
+    # as a layer is (decision 040) - the scale of the plain KS's clock effect
+    perfect = made_continuous(m["durations_s"], step, lists_floor_s(m))
+    m["ks_perfect_model"] = ks_distance(perfect, m["durations_s"])
+    m["ks_perfect_model_smoothed"] = smoothed_ks_distance(perfect, 0.0, m["durations_s"], step)
     return m
 
 
@@ -679,28 +698,20 @@ def compare_shot(samples: dict, real: dict, dense: dict | None = None,
     ``samples``: ``t`` (s), ``yaw`` / ``pitch`` (2, N) as read back from the layer (left,
     right), ``blink`` (2, N). ``dense``: the same keys at a lab tracker's rate, for the
     saccade kinematics (a layer at 24-60 fps holds too few samples inside a saccade).
-    ``min_fixation_s``: the detector's shortest fixation; by default the real lists' own
-    (``real["shortest_fixation_s"]``, 111 ms: the same measure on both, decision 039)."""
+    ``min_fixation_s``: the detector's shortest fixation; by default the one that matches
+    the real lists' floor of 10 samples (:func:`lists_floor_s`, 105.5 ms; decision 039)."""
     t, yaw, pitch, blink = samples["t"], samples["yaw"], samples["pitch"], samples["blink"]
     lost = blink.max(axis=0) >= 0.5
     if min_fixation_s is None:
-        min_fixation_s = real.get("shortest_fixation_s", MIN_FIXATION_S)
+        min_fixation_s = lists_floor_s(real)
     fix = detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0), lost, min_fixation_s)
     m = fixation_measures([fix])
     m["min_fixation_s"] = float(min_fixation_s)
     m["ks_fixation_duration"] = ks_distance(m["durations_s"], real["durations_s"])
-    # the two clocks' grids apart (decision 040): the KS on durations spread over their
-    # clocks' samples, and what a perfect model of the lists shows at this frame rate
-    step, real_step = samples.get("frame_step_s"), real.get("sample_step_s")
-    m["ks_fixation_duration_smoothed"] = m["ks_perfect_model"] = math.nan
-    m["ks_perfect_model_smoothed"] = math.nan
-    if step and real_step:
-        m["ks_fixation_duration_smoothed"] = smoothed_ks_distance(
-            m["durations_s"], step, real["durations_s"], real_step)
-        perfect = requantized(real["durations_s"], real_step, step, min_fixation_s)
-        m["ks_perfect_model"] = ks_distance(perfect, real["durations_s"])
-        m["ks_perfect_model_smoothed"] = smoothed_ks_distance(
-            perfect, step, real["durations_s"], real_step)
+    # the lists count 90 Hz samples, a layer's durations are nearly continuous (decision 040)
+    real_step = real.get("sample_step_s")
+    m["ks_fixation_duration_smoothed"] = smoothed_ks_distance(
+        m["durations_s"], 0.0, real["durations_s"], real_step) if real_step else math.nan
     m["longest_constant_open_s"] = longest_constant_open_s(
         t, [yaw[0], yaw[1], pitch[0], pitch[1]], blink.max(axis=0))
     m.update(blink_measures(t, blink[0], blink[1]))
@@ -733,12 +744,10 @@ def table_lines(results: dict) -> list[str]:
     extra = (
         ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",
          "ks_halves_fixation_duration", "halves {:.3f}"),
-        ("ks_perfect_model", "the same KS for the lists' own durations read at whole frames "
-         "of the shot's rate", "{:.3f}", None, "-"),
-        ("ks_fixation_duration_smoothed", "fixation-duration KS, each duration spread over "
-         "its clock's sample", "{:.3f}", "ks_halves_smoothed", "halves {:.3f}"),
-        ("ks_perfect_model_smoothed", "the same, spread, for the lists' durations read at "
-         "whole frames", "{:.3f}", None, "-"),
+        ("ks_fixation_duration_smoothed", "fixation-duration KS, the lists' durations spread "
+         "over their 90 Hz sample", "{:.3f}", "ks_halves_smoothed", "halves {:.3f}"),
+        (None, "the two KS for a perfect model (the lists' durations made continuous)",
+         "{:.3f}", ("ks_perfect_model", "ks_perfect_model_smoothed"), "{:.3f} / {:.3f}"),
         ("same_sector_chance", "same-sector chance (sum of squared sector shares)", "{:.2f}",
          "same_sector_chance", "{:.2f}"),
         ("longest_constant_open_s", "longest constant open-eye channel (s)", "{:.2f}", None, "-"),
@@ -751,8 +760,11 @@ def table_lines(results: dict) -> list[str]:
         cells = []
         for n in names:
             r = results[n]
-            cells.append(_range(r["seeds"], key, fmt))
-            cells.append(real_fmt.format(r["real"][real_key]) if real_key else real_fmt)
+            cells.append(_range(r["seeds"], key, fmt) if key else "-")
+            if isinstance(real_key, tuple):
+                cells.append(real_fmt.format(*(r["real"][k] for k in real_key)))
+            else:
+                cells.append(real_fmt.format(r["real"][real_key]) if real_key else real_fmt)
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     if all("kinematics" in s for n in names for s in results[n]["seeds"]):
         lines += _kinematics_lines(results, names)
@@ -854,19 +866,37 @@ TARGETS = (
 )
 
 
+class _Seen(dict):
+    """A shot's measures that remember which were read (a verdict on a NaN is no verdict)."""
+
+    def __init__(self, values: dict) -> None:
+        super().__init__(values)
+        self.read: list = []
+
+    def __getitem__(self, key):
+        value = super().__getitem__(key)
+        self.read.append(value)
+        return value
+
+
 def _verdict(test, s: dict, r: dict, k, label) -> bool | None:
+    seen = _Seen(s)
     try:
-        return test(s, r, k, label)
+        v = test(seen, r, k, label)
     except (KeyError, TypeError, ZeroDivisionError):
         return None
+    if any(isinstance(x, float) and math.isnan(x) for x in seen.read):
+        return None  # not measured (e.g. no aversion in a short shot): neither met nor missed
+    return v
 
 
 def target_verdicts(results: dict) -> dict[str, dict[str, dict]]:
     """Per model and target, the seeds meeting it and those missing it (``met``, ``missed``;
-    a target a shot cannot say anything about is left out), and ``real_stretches``: how many
-    of the real lists' stretches of the shot's length meet the same target against the
-    pooled lists (``met``, ``of``; the targets the lists can say anything about). Real
-    people's own 10-minute records spread far wider than some targets allow (decision 038)."""
+    a target a shot cannot say anything about, or measured NaN, is left out), and
+    ``real_stretches``: how many of the real lists' stretches of ``--minutes`` meet the same
+    target against the pooled lists (``met``, ``of``; the targets the lists can say anything
+    about). Real people's own 10-minute records spread wider than some targets allow
+    (decision 038)."""
     out: dict[str, dict[str, dict]] = {}
     for n, r in results.items():
         out[n] = {}

@@ -13,7 +13,7 @@ sequences   synthetic against real participants at the paper's level: KS distanc
             sequences and time near the partner
 realism     at the level a viewer sees: 10-minute shots of --models written as layers, every
             sample read back, a plain I-VT fixation detector (30 deg/s, merge < 75 ms and
-            < 0.5 deg, at least the lists' shortest fixation, 111 ms; --min-fixation-ms)
+            < 0.5 deg, from 105.5 ms: the lists' 10-sample floor; --min-fixation-ms)
             against the real conversation fixation lists
             (talking / happy vs SPEAK, listening vs LISTEN); --layers measures given layers
             instead; --plots DIR draws the histograms and the main sequence
@@ -54,7 +54,7 @@ def register(sub) -> None:
     p.add_argument("--plots", metavar="DIR", help="realism: write realism.png here")
     p.add_argument("--min-fixation-ms", type=float, default=None, metavar="MS",
                    help="realism: the fixation detector's shortest fixation on layers (default: "
-                        "the real lists' own, 111 ms; 60 is issue 15's detector)")
+                        "the real lists' 10-sample floor, 105.5 ms; 60 is issue 15's detector)")
     p.add_argument("--glissade", type=float, default=0.0, metavar="DEG",
                    help="realism: shoot with a post-saccadic glissade of up to DEG (default 0: "
                         "off, as generate)")
@@ -194,8 +194,7 @@ def layer_samples(path) -> dict:
                          else e[name][1].astype(float) for e in eyes])
 
     return {"t": (times - times[0]) / layer.time_codes_per_second, "yaw": channel(YAW),
-            "pitch": channel(PITCH), "blink": channel(BLINK),
-            "frame_step_s": 1.0 / layer.time_codes_per_second}  # time codes are frames
+            "pitch": channel(PITCH), "blink": channel(BLINK)}
 
 
 def run_realism(args, data: Path) -> dict:
@@ -230,7 +229,7 @@ def run_realism(args, data: Path) -> dict:
         r = real(args.label)
         results["layers"] = {"label": args.label, "real": r,
                              "seeds": [dict(rl.compare_shot(layer_samples(p), r, None, floor),
-                                            seed=Path(p).name)  # a verdict names the layer
+                                            seed=str(p))  # a verdict names the layer
                                        for p in args.layers]}
     else:
         for name in _list(args.models, "--models"):
