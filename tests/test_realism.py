@@ -503,3 +503,8 @@ def test_the_outsider_check_reads_a_layer_with_pxr_alone(tmp_path):
     peak = float(re.search(r"largest peak (\d+) deg/s", out).group(1))
     assert 150 <= rate <= 350, out  # real SPEAK: 233 a minute
     assert 300 <= v <= 800 and peak < 700, out
+    # the lists' floor drops the short pieces: fewer fixations, none under 105.5 ms
+    floor = subprocess.run([sys.executable, str(script), str(layer), "--min-fixation-ms", "105.5"],
+                           capture_output=True, text=True, check=True).stdout
+    counted = int(re.search(r": (\d+) fixations", floor).group(1))
+    assert 0 < counted < int(re.search(r": (\d+) fixations", out).group(1)), (out, floor)

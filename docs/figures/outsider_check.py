@@ -1,11 +1,13 @@
 """An outsider's check of written gaze layers: pxr and numpy only, no usdgaze import.
 
     python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames] [--saccades]
+        [--min-fixation-ms MS]
 
 For each layer: the cyclopean gaze (mean of both eyes' usdgaze:yaw / usdgaze:pitch) at every
 time sample (or, with --frames, at whole frames only, as a viewer or a frame-based tool
 sees it), a sample lost while either eye's usdgaze:blink >= 0.5, I-VT at 30 deg/s,
-fixations merged across gaps < 75 ms whose centres lie < 0.5 deg apart, kept from 60 ms;
+fixations merged across gaps < 75 ms whose centres lie < 0.5 deg apart, kept from 60 ms
+(issue 15's detector; --min-fixation-ms 105.5 matches the real lists' 10-sample floor);
 then fixations per minute of tracked time, the median fixation and the share of fixation
 time in fixations longer than 1 s (the way the conversation fixation lists were made; issue
 15's table). With --saccades, the saccades as the layer plays them (I-VT 30 deg/s, the speed
@@ -54,7 +56,7 @@ def read(path, frames_only=False):
     return times / stage.GetTimeCodesPerSecond(), yaw, pitch, blink >= 0.5
 
 
-def fixations(t, yaw, pitch, lost):
+def fixations(t, yaw, pitch, lost, min_fix_s=MIN_FIX_S):
     d = _direction(yaw, pitch)
     dt = np.diff(t)
     speed = _angle(d[:, :-1], d[:, 1:]) / np.where(dt > 0, dt, np.inf)
@@ -85,7 +87,7 @@ def fixations(t, yaw, pitch, lost):
                     p[k] += f[k]
                 continue
         merged.append(list(f))
-    dur = np.asarray([m[1] - m[0] for m in merged if m[1] - m[0] >= MIN_FIX_S])
+    dur = np.asarray([m[1] - m[0] for m in merged if m[1] - m[0] >= min_fix_s])
     tracked = float(np.sum(dt * (~lost[:-1] & ~lost[1:])))
     return dur, tracked
 
@@ -121,14 +123,25 @@ def main_sequence(amp, peak, dur):
 def main(argv):
     frames_only = "--frames" in argv
     with_saccades = "--saccades" in argv
-    paths = [a for a in argv if a not in ("--frames", "--saccades")]
+    min_fix_s, rest = MIN_FIX_S, []
+    args = iter(argv)
+    for a in args:
+        if a == "--min-fixation-ms":
+            try:
+                min_fix_s = float(next(args)) / 1000.0
+            except (StopIteration, ValueError):
+                print("--min-fixation-ms: give a duration in ms", file=sys.stderr)
+                return 2
+        else:
+            rest.append(a)
+    paths = [a for a in rest if a not in ("--frames", "--saccades")]
     if not paths:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     Sdf.Layer  # noqa: B018 (pxr is the only USD reader used)
     for path in paths:
         samples = read(path, frames_only)
-        dur, tracked = fixations(*samples)
+        dur, tracked = fixations(*samples, min_fix_s)
         long_share = float(dur[dur > 1.0].sum() / dur.sum()) if dur.size else float("nan")
         print(f"{path}: {dur.size} fixations, {60.0 * dur.size / tracked:.0f} per minute of "
               f"tracked time, median {1000 * np.median(dur):.0f} ms, share of fixation time "
