@@ -112,6 +112,35 @@ def test_a_shot_is_compared_with_the_lists_spread_over_their_sample():
     assert np.isnan(rl.compare_shot(samples, real)["ks_fixation_duration_smoothed"])
 
 
+def test_a_layer_is_cut_as_the_lists_are_so_runs_end_where_their_stretches_do():
+    # 40 s of fixations, 0.3 s each, alternating 10 s near the partner and 10 s away
+    start = np.arange(0.0, 40.0, 0.3)
+    away = (start // 10.0) % 2 == 1
+    x = np.where(away, 6.0 + 1.5 * (np.arange(start.size) % 3), 0.0)
+    f = rl.Fixations(start, start + 0.25, x, np.zeros(start.size), 40.0)
+    pieces = rl.cut_like_the_lists(f, np.array([4.0]), gap_s=1.0)
+    again = rl.cut_like_the_lists(f, np.array([4.0]), gap_s=1.0)
+    assert [list(a.start_s) for a in again] == [list(a.start_s) for a in pieces]
+    for piece in pieces:  # whole fixations inside 4 s pieces, a second lost between
+        assert piece.end_s[-1] - piece.start_s[0] <= 4.0 and piece.span_s <= 4.0 + 1e-9
+    assert sum(p.start_s.size for p in pieces) < start.size
+    whole = rl.fixation_measures([f], reference="zero")
+    cut = rl.fixation_measures(pieces, reference="zero")
+    assert whole["aversions_per_min"] == pytest.approx(2 / (40 / 60))
+    assert cut["aversions_per_min"] > 2 * whole["aversions_per_min"]  # cut runs count anew
+    assert cut["positions_per_aversion"] < whole["positions_per_aversion"]
+
+
+def test_a_shot_reports_its_run_figures_cut_as_the_lists_are_when_it_knows_their_lengths():
+    t, x, y = _steps([(0, 0), (8, 0), (0, 0), (8, 0)] * 5, [0.3, 0.2, 0.4, 0.25] * 5)
+    samples = {"t": t, "yaw": np.stack([x, x]), "pitch": np.stack([y, y]),
+               "blink": np.zeros((2, t.size))}
+    real = {"durations_s": np.array([0.2, 0.3])}
+    assert "cut_like_the_lists" not in rl.compare_shot(samples, real)
+    m = rl.compare_shot(samples, dict(real, stretch_lengths_s=np.array([1.5])))
+    assert set(m["cut_like_the_lists"]) == set(rl.CUT_KEYS)
+
+
 def test_lost_samples_split_fixations_and_never_join_one():
     t, x, y = _steps([(0, 0)], [1.0])
     lost = np.zeros(t.size, bool)

@@ -651,6 +651,37 @@ def detected_real_fixations(path, label: str) -> list[Fixations]:
     return [merged_like_the_detector(f) for f in real_fixations(path, label)]
 
 
+#: the figures that depend on how long a stretch runs (runs of fixations are cut at its ends)
+CUT_KEYS = ("aversions_per_min", "positions_per_aversion", "same_sector_next_aversion",
+            "share_time_in_long_fixations")
+
+
+def cut_like_the_lists(f: Fixations, lengths_s: np.ndarray, gap_s: float = MAX_GAP_S
+                       ) -> list[Fixations]:
+    """``f`` cut as the real lists are cut by their losses: pieces as long as the lists'
+    stretches, in a fixed shuffled order (cycled), a loss of ``gap_s`` between two, the
+    fixations that do not lie whole inside a piece left out; each piece's tracked time is
+    its share of ``f``'s. Deterministic. The lists' stretches are short (speaking: median
+    3.3 s), so a run of fixations there is often cut where a layer's runs on (decision 041)."""
+    lengths = np.asarray(lengths_s, dtype=float)
+    lengths = lengths[lengths > 0]
+    lengths = lengths[np.random.default_rng(0).permutation(lengths.size)]
+    if f.start_s.size == 0 or lengths.size == 0:
+        return [f]
+    t0, t1 = float(f.start_s[0]), float(f.end_s[-1])
+    rate = f.span_s / (t1 - t0) if t1 > t0 else 0.0
+    out, at, k = [], t0, 0
+    while at < t1:
+        end = at + lengths[k % lengths.size]
+        inside = (f.start_s >= at) & (f.end_s <= end)
+        if inside.any():
+            out.append(Fixations(f.start_s[inside], f.end_s[inside], f.x_deg[inside],
+                                 f.y_deg[inside], (min(end, t1) - at) * rate, f.group,
+                                 f.sample_step_s))
+        at, k = end + gap_s, k + 1
+    return out
+
+
 def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> dict:
     """The real lists' measures for ``label``, merged as the detector merges (decision 034),
     the two-halves fixation-duration KS, ``stretch_ranges``: each table figure's (min,
@@ -680,6 +711,9 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     # the lists' own floor: their tracker kept no fixation under 10 samples (decision 039)
     m["shortest_fixation_s"] = float(listed["durations_s"].min())
     m["sample_step_s"] = step = float(np.median([f.sample_step_s for f in as_listed]))
+    # how long the lists' stretches run between losses (a layer is cut so for CUT_KEYS)
+    m["stretch_lengths_s"] = np.asarray([f.end_s[-1] - f.start_s[0] for f in every
+                                         if f.start_s.size], dtype=float)
     m["ks_halves_smoothed"] = smoothed_ks_distance(
         fixation_measures(first)["durations_s"], step,
         fixation_measures(second)["durations_s"], step)
@@ -712,6 +746,10 @@ def compare_shot(samples: dict, real: dict, dense: dict | None = None,
     real_step = real.get("sample_step_s")
     m["ks_fixation_duration_smoothed"] = smoothed_ks_distance(
         m["durations_s"], 0.0, real["durations_s"], real_step) if real_step else math.nan
+    lengths = real.get("stretch_lengths_s")
+    if lengths is not None and len(lengths):
+        cut = fixation_measures(cut_like_the_lists(fix, lengths))
+        m["cut_like_the_lists"] = {k: cut[k] for k in CUT_KEYS}
     m["longest_constant_open_s"] = longest_constant_open_s(
         t, [yaw[0], yaw[1], pitch[0], pitch[1]], blink.max(axis=0))
     m.update(blink_measures(t, blink[0], blink[1]))
@@ -741,6 +779,17 @@ def table_lines(results: dict) -> list[str]:
             note += [f"as listed {fmt.format(listed)}"] if listed is not None else []
             cells.append(fmt.format(r["real"][key]) + (f" ({'; '.join(note)})" if note else ""))
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    titles = {key: (title, fmt) for key, title, fmt in TABLE_ROWS}
+    for key in CUT_KEYS:  # decision 041
+        if not all("cut_like_the_lists" in s for n in names for s in results[n]["seeds"]):
+            break
+        title, fmt = titles[key]
+        cells = []
+        for n in names:
+            r = results[n]
+            cells.append(_span([s["cut_like_the_lists"][key] for s in r["seeds"]], fmt))
+            cells.append(fmt.format(r["real"][key]))
+        lines.append(f"| {title}, the layer cut as the lists are | " + " | ".join(cells) + " |")
     extra = (
         ("ks_fixation_duration", "fixation-duration KS to the real lists", "{:.3f}",
          "ks_halves_fixation_duration", "halves {:.3f}"),
