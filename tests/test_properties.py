@@ -454,3 +454,25 @@ def test_detected_events_tile_the_recording_for_any_signal(seed, rate, seconds, 
         inside[e.i_start:e.i_end] = True
     for a, b in blink_runs(rec.t, rec.valid, 1.0 / rec.rate_hz):
         assert inside[a:b].all()
+
+
+# --- the realism measure's KS across two clocks (decision 040) ------------------------------------
+
+durations = st.lists(st.floats(0.05, 12.0, allow_nan=False), min_size=1, max_size=60)
+steps = st.sampled_from([0.0, 1 / 90, 1 / 60, 1 / 24, 0.1])
+
+
+@examples(60)
+@given(a=durations, b=durations, step_a=steps, step_b=steps, shift=st.floats(-0.04, 0.04))
+def test_the_two_clock_ks_is_a_distance_for_any_durations(a, b, step_a, step_b, shift):
+    from usdgaze.analysis.realism import ks_distance, smoothed_ks_distance
+
+    d = smoothed_ks_distance(a, step_a, b, step_b)
+    assert 0.0 <= d <= 1.0 + 1e-12
+    assert d == smoothed_ks_distance(b, step_b, a, step_a)  # symmetric
+    assert smoothed_ks_distance(a, step_a, a, step_a) == 0.0
+    if step_a == step_b == 0.0:  # no clock to spread over: the plain KS
+        assert math.isclose(d, ks_distance(a, b), abs_tol=1e-12)
+    # moving both samples together changes nothing (up to rounding)
+    moved = smoothed_ks_distance(np.add(a, shift), step_a, np.add(b, shift), step_b)
+    assert math.isclose(moved, d, abs_tol=1e-9)
