@@ -53,8 +53,9 @@ def register(sub) -> None:
                    help="realism: the real list --layers are compared with (default SPEAK)")
     p.add_argument("--plots", metavar="DIR", help="realism: write realism.png here")
     p.add_argument("--min-fixation-ms", type=float, default=None, metavar="MS",
-                   help="realism: the fixation detector's shortest fixation on layers (default: "
-                        "the real lists' 10-sample floor, 105.5 ms; 60 is issue 15's detector)")
+                   help="realism: the fixation detector's shortest fixation on layers "
+                        "(default: the real lists' 10-sample floor, 105.5 ms; 60 is the "
+                        "targets' own detector, docs/realism.md)")
     p.add_argument("--glissade", type=float, default=0.0, metavar="DEG",
                    help="realism: shoot with a post-saccadic glissade of up to DEG (default 0: "
                         "off, as generate)")
@@ -241,8 +242,9 @@ def run_realism(args, data: Path) -> dict:
           f"{args.minutes:g} minutes of whole participants, and the lists as listed, unmerged):")
     for line in rl.table_lines(results):
         print(line)
-    print("issue 15's targets, per seed; beside them the real lists' stretches of "
-          f"{args.minutes:g} minutes that meet the same target against the pooled lists:")
+    print("the realism targets (docs/realism.md), per seed; beside them the real lists' "
+          f"stretches of {args.minutes:g} minutes that meet the same target against the "
+          "pooled lists:")
     for line in rl.verdict_lines(results):
         print(line)
     for name, verdicts in rl.target_verdicts(results).items():
