@@ -692,8 +692,8 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     first = [f for f in every if int(f.group) <= 9]
     second = [f for f in every if 10 <= int(f.group) <= 18]
     m = fixation_measures(every)
-    m["ks_halves_fixation_duration"] = ks_distance(
-        fixation_measures(first)["durations_s"], fixation_measures(second)["durations_s"])
+    halves = [fixation_measures(h)["durations_s"] for h in (first, second)]
+    m["ks_halves_fixation_duration"] = ks_distance(*halves)
     chunks = real_stretches(every, stretch_minutes)
     parts = [fixation_measures(c) for c in chunks]
     for k, part in enumerate(parts):  # against the lists without the stretch itself
@@ -714,9 +714,7 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     # how long the lists' stretches run between losses (a layer is cut so for CUT_KEYS)
     m["stretch_lengths_s"] = np.asarray([f.end_s[-1] - f.start_s[0] for f in every
                                          if f.start_s.size], dtype=float)
-    m["ks_halves_smoothed"] = smoothed_ks_distance(
-        fixation_measures(first)["durations_s"], step,
-        fixation_measures(second)["durations_s"], step)
+    m["ks_halves_smoothed"] = smoothed_ks_distance(halves[0], step, halves[1], step)
     # a perfect model: the lists' own durations as the true ones they stand for, measured
     # as a layer is (decision 040) - the scale of the plain KS's clock effect
     perfect = made_continuous(m["durations_s"], step, lists_floor_s(m))
@@ -780,9 +778,8 @@ def table_lines(results: dict) -> list[str]:
             cells.append(fmt.format(r["real"][key]) + (f" ({'; '.join(note)})" if note else ""))
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     titles = {key: (title, fmt) for key, title, fmt in TABLE_ROWS}
-    for key in CUT_KEYS:  # decision 041
-        if not all("cut_like_the_lists" in s for n in names for s in results[n]["seeds"]):
-            break
+    cut = all("cut_like_the_lists" in s for n in names for s in results[n]["seeds"])
+    for key in CUT_KEYS if cut else ():  # decision 041
         title, fmt = titles[key]
         cells = []
         for n in names:
