@@ -11,11 +11,11 @@ import pytest
 from tests.conftest import SHARED_DATA
 from usdgaze.errors import InputError
 from usdgaze.model.fit import (
-    censoring_weights,
+    ClassSpec,
     fit_model,
     fitted_edges,
-    kaplan_meier_masses,
     smoothed_rows,
+    within_class_survival,
 )
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE
 from usdgaze.resources import schemas_dir
@@ -59,60 +59,115 @@ def test_an_unseen_row_falls_back_to_the_marginal():
     assert rows[0, 0] == pytest.approx((3 + 0.25) / 4.5)
 
 
-def _watched(rng, durations, window_s):
-    """Renewal intervals watched through windows of ``window_s`` (turns) placed at random:
-    the durations of those that start inside a window, complete or cut by its end."""
-    ends = np.cumsum(durations)
-    starts = ends - durations
-    complete, censored = [], []
-    for w0 in rng.uniform(0, ends[-1] - window_s, size=2000):
-        w1 = w0 + window_s
-        inside = (starts >= w0) & (starts < w1)
-        for a, b in zip(starts[inside], ends[inside]):
-            if b <= w1:
-                complete.append(b - a)
+def _blinks():
+    from usdgaze.model.builtin import load_builtin
+
+    return load_builtin("neutral").elements["blink"]
+
+
+def _stationary(chain) -> np.ndarray:
+    w, v = np.linalg.eig(chain.transitions.T)
+    s = np.real(v[:, np.argmin(np.abs(w - 1))])
+    return s / s.sum()
+
+
+def _sticky_chain(rng, n):
+    """Aversion durations of a chain whose long class (4-16 s) follows itself with 0.7,
+    and mutual gaze of 0.3-1.2 s: what real speakers' long aversions look like."""
+    edges = np.array([0.1, 0.4, 1.6, 4.0, 16.0])
+    rows = np.array([[0.4, 0.4, 0.15, 0.05], [0.3, 0.45, 0.2, 0.05],
+                     [0.2, 0.4, 0.3, 0.1], [0.05, 0.1, 0.15, 0.7]])
+    k, classes = 0, np.empty(n, int)
+    for i in range(n):
+        classes[i] = k
+        k = rng.choice(4, p=rows[k])
+    lo, hi = np.log(edges[classes]), np.log(edges[classes + 1])
+    w, v = np.linalg.eig(rows.T)
+    truth = np.real(v[:, np.argmin(np.abs(w - 1))])
+    return np.exp(rng.uniform(lo, hi)), truth / truth.sum()
+
+
+def _watched_segments(rng, aversions, mutual, lengths):
+    """Alternating aversion / mutual sequences watched through segments of the given lengths
+    placed at random, as a tracker's losses cut a conversation: each segment's sequences as
+    fitting sees them (the first and last only as far as the segment shows them)."""
+    d = np.empty(2 * aversions.size)
+    d[0::2], d[1::2] = aversions, mutual
+    ends = np.cumsum(d)
+    segments = []
+    for length in lengths:
+        t0 = rng.uniform(0, ends[-1] - length - 1)
+        t1 = t0 + length
+        i0, i1 = np.searchsorted(ends, [t0, t1], side="right")
+        seg = []
+        for i in range(i0, i1 + 1):
+            seen = min(ends[i], t1) - max(ends[i] - d[i], t0)
+            if i % 2 == 0:
+                seg.append((SACCADE, {"duration_s": seen, "magnitude_deg": 5.0,
+                                      "direction_deg": 0.0}))
             else:
-                censored.append(w1 - a)
-    return np.asarray(complete), np.asarray(censored)
+                seg.append((FIXATION, {"duration_s": seen, "magnitude_deg": 0.7}))
+        segments.append(seg)
+    return segments
 
 
-def test_kaplan_meier_undoes_the_short_bias_of_short_windows():
-    rng = np.random.default_rng(7)
-    durations = rng.lognormal(np.log(1.5), 0.9, size=20_000)
-    edges = np.array([0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 1e9])
-    truth = np.histogram(durations, edges)[0] / durations.size
-    complete, censored = _watched(rng, durations, window_s=7.0)
-    naive = np.histogram(complete, edges)[0] / complete.size
-    km = kaplan_meier_masses(np.concatenate([complete, censored]),
-                             np.r_[np.zeros(complete.size, bool), np.ones(censored.size, bool)],
-                             edges)
-    assert km.sum() == pytest.approx(1.0)
-    assert 0.5 * np.abs(naive - truth).sum() > 0.1  # the bias is real ...
-    # ... and Kaplan-Meier removes it; beyond the 7 s turns the data cannot say how the
-    # mass spreads, so the classes from 4 s up are compared together
-    np.testing.assert_allclose(km[:4], truth[:4], atol=0.02)
-    assert km[4:].sum() == pytest.approx(truth[4:].sum(), abs=0.02)
+def test_sequences_cut_by_short_segments_give_back_the_chain_that_made_them():
+    # decision 042: short segments see long aversions only cut; the fit must neither lose
+    # them (counting the cut ones as complete) nor inflate them (the Kaplan-Meier class
+    # weights of decision 009 made a long class of 0.12 into 0.27 on data like these)
+    rng = np.random.default_rng(11)
+    aversions, truth = _sticky_chain(rng, 60_000)
+    mutual = np.exp(rng.uniform(np.log(0.3), np.log(1.2), aversions.size))
+    lengths = rng.lognormal(np.log(4.0), 1.0, 900)  # the lists' stretches: median 3-4 s
+    segments = _watched_segments(rng, aversions, mutual, lengths)
+    classes = {("saccade", "duration_s"): ClassSpec((0.1, 0.4, 1.6, 4.0, 16.0), "log")}
+    from usdgaze.model.fit import DEFAULT_CLASSES
+
+    classes = {**DEFAULT_CLASSES, **classes}
+    model, _ = fit_model(segments, "m", "x", classes=classes, blink_chains=_blinks())
+    fitted = _stationary(model.element("saccade", "duration_s"))
+    np.testing.assert_allclose(fitted, truth, atol=0.03)
+    assert model.element("saccade", "duration_s").transitions[3, 3] == pytest.approx(0.7, abs=0.1)
+    # the bias that is undone: the sequences the segments show whole are mostly short ones
+    whole = [v["duration_s"] for seg in segments for s, v in seg[1:-1] if s == SACCADE]
+    naive = np.histogram(whole, [0.1, 0.4, 1.6, 4.0, 16.0])[0] / len(whole)
+    assert truth[3] - naive[3] > 0.1
 
 
-def test_without_censoring_the_masses_are_the_class_shares():
-    values = np.array([0.15, 0.3, 0.3, 0.7, 1.9, 5.0])
-    edges = np.array([0.1, 0.2, 0.4, 0.8, 1.6, 3.2, 6.4])
-    km = kaplan_meier_masses(values, np.zeros(values.size, bool), edges)
-    np.testing.assert_allclose(km, [1, 2, 1, 0, 1, 1] / np.float64(6))
-    weights = censoring_weights(values, np.zeros(values.size, bool), edges)
-    np.testing.assert_allclose(weights, 1.0)
+def test_a_cut_past_every_class_lands_in_the_top_one_and_a_short_cut_tells_nothing():
+    edges = np.array([0.1, 0.2, 0.4, 0.8])
+    s = within_class_survival(edges, "log", np.array([0.05, 0.3, 0.8, 5.0]))
+    np.testing.assert_allclose(s[0], 1.0)
+    np.testing.assert_allclose(s[1], [0.0, np.log(0.4 / 0.3) / np.log(2), 1.0])
+    np.testing.assert_allclose(s[2:], 0.0)
+    lin = within_class_survival(np.array([0.0, 10.0, 20.0]), "linear", np.array([15.0]))
+    np.testing.assert_allclose(lin, [[0.0, 0.5]])
+    # a sequence cut after longer than anything seen whole goes to the top class
+    segments = [[(SACCADE, {"duration_s": 9.0, "magnitude_deg": 5.0, "direction_deg": 0.0}),
+                 (FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}),
+                 (SACCADE, {"duration_s": d, "magnitude_deg": 5.0, "direction_deg": 0.0}),
+                 (FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}),
+                 (SACCADE, {"duration_s": 60.0, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+                for d in (0.15, 0.3, 0.5, 0.25)]
+    chain = fit_model(segments, "m", "x", blink_chains=_blinks())[0].element(
+        "saccade", "duration_s")
+    top = chain.n_classes - 1
+    uncut = fit_model([seg[:-1] for seg in segments], "m", "x", blink_chains=_blinks())[0].element(
+        "saccade", "duration_s")
+    assert chain.transitions[:, top].min() > uncut.transitions[:, top].max()
 
 
-def test_censored_long_sequences_weigh_up_the_long_complete_ones():
-    complete = np.array([0.3, 0.3, 0.3, 3.0])
-    censored = np.array([2.5, 2.5, 2.5])
-    edges = np.array([0.1, 1.0, 10.0])
-    d = np.concatenate([complete, censored])
-    c = np.r_[np.zeros(4, bool), np.ones(3, bool)]
-    weights = censoring_weights(d, c, edges)
-    counts = np.array([3.0, 1.0])
-    assert weights[1] > 1.0 > weights[0]
-    assert (weights * counts).sum() == pytest.approx(counts.sum())
+def test_a_segments_first_sequence_is_left_out_of_the_duration_chains():
+    # it began before the segment (a loss, the recording's start): its length is unknown
+    seg = [(SACCADE, {"duration_s": 0.15, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+    for _ in range(30):
+        seg += [(FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}),
+                (SACCADE, {"duration_s": 3.0, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+    seg.append((FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}))
+    chain = fit_model([seg], "m", "x", alpha=1e-6, blink_chains=_blinks())[0].element(
+        "saccade", "duration_s")
+    assert chain.classes_of(np.array([0.15])).item() != chain.class_of(3.0)
+    assert _stationary(chain)[chain.class_of(3.0)] == pytest.approx(1.0, abs=1e-4)
 
 
 def test_the_open_top_class_keeps_the_mean_of_what_it_holds():

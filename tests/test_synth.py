@@ -426,3 +426,55 @@ def test_a_model_fitted_with_a_node_reference_wanders_from_where_it_landed():
     steps = [s.magnitude_deg for s in motion.timeline.sequences[1:] if s.state == SACCADE]
     amps = [a for _, _, a in motion.saccades()]
     assert len(amps) == len(steps) and np.mean(np.isclose(amps, steps, rtol=1e-6)) > 0.5
+
+
+def _alternating(pairs, duration_s=None):
+    """A hand-made timeline: (state, seconds, magnitude deg, direction deg) in turn."""
+    from usdgaze.synth.timeline import GazeSequence, Timeline
+
+    seqs, t = [], 0.0
+    for state, seconds, magnitude, direction in pairs:
+        seqs.append(GazeSequence(state, t, t + seconds, magnitude, direction))
+        t += seconds
+    return Timeline(duration_s or t, seqs, [], [s.state for s in seqs])
+
+
+def test_a_gaze_lands_on_its_sequences_side_of_the_threshold_drift_and_all():
+    # aversions 0.03 deg past 2 deg: drift (0.1 deg RMS) at the landing would carry many of
+    # them back inside; the landing point moves out along its radius just enough instead,
+    # so from the landing on every sample is on the side the model chose, without a step
+    from usdgaze.synth.curves import Motion
+
+    pairs = []
+    for k in range(300):
+        pairs += [(SACCADE, 0.4, 2.03, 37.0 * k), (FIXATION, 0.4, 1.0, 0.0)]
+    motion = Motion(_alternating(pairs), Streams(3, "sh", "c"), SynthOptions(), 2.0)
+    t = np.arange(0.0, 240.0, 0.0005)
+    r = np.hypot(*motion.offset(t))
+    seqs = motion.timeline.sequences
+    k = np.searchsorted([s.t_start for s in seqs], t, side="right") - 1
+    landed = t >= motion._landed[k]
+    state = np.array([s.state for s in seqs])[k]
+    assert np.all(r[landed & (state == SACCADE)] > 2.0)
+    assert np.all(r[landed & (state == FIXATION)] < 2.0)
+    # held, not stepped: in the 20 ms after each landing (no microsaccade yet) only drift
+    # and the hold fading in move the gaze, slowly, at 0.01 ms steps
+    after = np.concatenate([np.arange(a - 1e-5, a + 0.02, 1e-5) for a in motion._landed[1:]])
+    step = np.hypot(*np.diff(motion.offset(after), axis=1))
+    within = np.diff(after) < 2e-5
+    assert step[within].max() / 1e-5 < 20.0
+
+
+def test_a_move_pulled_in_to_fit_a_short_window_keeps_below_700_deg_per_s():
+    # 34 deg away, then 0.108 s of mutual gaze: the saccade cannot reach the partner in
+    # that time, so it is pulled in and lands short, and nothing pushes it the rest
+    from usdgaze.synth.curves import Motion
+
+    pairs = [(FIXATION, 1.0, 1.0, 0.0), (SACCADE, 1.0, 34.3, 180.0), (FIXATION, 0.108, 1.2, 0.0),
+             (SACCADE, 1.0, 10.0, 90.0), (FIXATION, 1.0, 1.0, 0.0)]
+    motion = Motion(_alternating(pairs), Streams(1, "sh", "c"), SynthOptions(), 2.0)
+    t = np.arange(0.0, 4.1, 0.0002)
+    off = motion.offset(t)
+    speed = np.hypot(np.diff(off[0]), np.diff(off[1])) / 0.0002
+    assert speed.max() < 700.0
+    assert np.hypot(*motion.offset(np.array([2.107])))[0] > 3.0  # it landed short

@@ -183,7 +183,8 @@ def fit_recordings(recordings: Sequence[Recording], name: str, emotion: str,
     cuts = []
     if censor_blink_intervals and blinks_from is None:
         cuts = blink_interval_cuts(analyses)
-        provenance["blink_intervals"] = "Kaplan-Meier, gaps cut by the recordings' ends censored"
+        provenance["blink_intervals"] = ("maximum likelihood, gaps cut by the recordings' ends "
+                                         "censored")
     model, counts = fit_model(segments_of(analyses), name, emotion, classes=classes,
                               alpha=alpha, node_s=opts.node_s,
                               threshold_deg=opts.threshold_deg, description=description,

@@ -118,14 +118,20 @@ def smoothed_rows(counts: np.ndarray, marginal: np.ndarray, alpha: float,
 
 
 def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
-           where: str, censored: Sequence[float] | None = None) -> ElementChain:
-    """A class chain from runs of (value, weight) occurrences.
+           where: str, censored: Sequence | None = None) -> ElementChain:
+    """A class chain from runs of (value, weight) occurrences, by maximum likelihood.
 
-    ``censored`` (durations only) are the lower bounds of sequences cut by a segment's ends;
-    with them the complete durations are reweighted to the Kaplan-Meier class masses.
+    ``censored`` (durations only) are the lower bounds of sequences cut by a segment's end,
+    each ``(bound, run)``: ``run`` is the index in ``runs`` of the run whose last value came
+    just before it, or None when nothing of its kind came before it in its segment (a bare
+    number is ``(bound, None)``). A cut sequence's class is unknown beyond "at least as long
+    as the bound": expectation-maximisation gives it, from its predecessor's row, the share
+    of each class it can still be in (decision 042).
     """
     values = np.asarray([v for run in runs for v, _ in run], dtype=float)
-    cut = np.asarray(censored if censored is not None else [], dtype=float)
+    cuts = [(float(c), None) if not isinstance(c, tuple) else (float(c[0]), c[1])
+            for c in (censored if censored is not None else [])]
+    cut = np.asarray([b for b, _ in cuts], dtype=float)
     limits = edge_limits(where.rsplit(".", 1)[-1])
     if values.size == 0:
         if cut.size:
@@ -136,19 +142,16 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
     chain = ElementChain(edges=edges, scale=spec.scale, initial=np.full(len(edges) - 1, 1.0),
                          transitions=np.eye(len(edges) - 1))
     n = chain.n_classes
-    class_weight = np.ones(n)
-    if cut.size:
-        class_weight = censoring_weights(
-            np.concatenate([values, cut]),
-            np.concatenate([np.zeros(values.size, bool), np.ones(cut.size, bool)]), edges)
     marginal = np.zeros(n)
     first = np.zeros(n)
     counts = np.zeros((n, n))
+    last_class = []
     all_classes = chain.classes_of(values).tolist()  # ``values`` is every run's, in order
     at = 0
     for run in runs:
         ks, at = all_classes[at : at + len(run)], at + len(run)
-        classes = [(k, w * class_weight[k]) for k, (_, w) in zip(ks, run)]
+        classes = [(k, w) for k, (_, w) in zip(ks, run)]
+        last_class.append(classes[-1][0] if classes else None)
         if not classes:
             continue
         first[classes[0][0]] += classes[0][1]
@@ -158,8 +161,66 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
             counts[prev, m] += w
     marginal /= marginal.sum()
     initial = (first + alpha * marginal) / (first.sum() + alpha)
+    transitions = smoothed_rows(counts, marginal, alpha)
+    if cut.size:
+        prev = np.asarray([-1 if r is None or last_class[r] is None else last_class[r]
+                           for _, r in cuts], dtype=int)
+        initial, transitions = _expected_cut_classes(
+            within_class_survival(edges, spec.scale, cut), prev, counts, first,
+            marginal * sum(w for run in runs for _, w in run), alpha)
     return ElementChain(edges=edges, scale=spec.scale, initial=initial,
-                        transitions=smoothed_rows(counts, marginal, alpha))
+                        transitions=transitions)
+
+
+#: EM for the cut sequences' classes stops when no probability moves by more than this
+EM_TOLERANCE = 1e-12
+EM_MAX_ITERATIONS = 2000
+
+
+def _expected_cut_classes(survival: np.ndarray, prev: np.ndarray, counts: np.ndarray,
+                          first: np.ndarray, seen: np.ndarray, alpha: float,
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """(initial, transitions) maximising the likelihood of complete and cut occurrences.
+
+    ``survival[i, m]`` is the chance a value of class ``m`` outlasts cut ``i``'s bound;
+    ``prev[i]`` its predecessor's class, or -1 (then the marginal stands for its row and it
+    counts as a first occurrence). E-step: each cut is spread over the classes as
+    row(prev) x survival; M-step: the smoothed rows of the complete and expected counts.
+    """
+    n = counts.shape[0]
+    stuck = survival.sum(axis=1) == 0  # beyond every class's top: the top class
+    survival = survival.copy()
+    survival[stuck, -1] = 1.0
+    has_prev = prev >= 0
+    marginal = seen / seen.sum()
+    rows = smoothed_rows(counts, marginal, alpha)
+    for _ in range(EM_MAX_ITERATIONS):
+        prior = np.where(has_prev[:, None], rows[np.maximum(prev, 0)], marginal[None, :])
+        p = prior * survival
+        total = p.sum(axis=1, keepdims=True)
+        p = np.where(total > 0, p / np.where(total > 0, total, 1.0),
+                     survival / survival.sum(axis=1, keepdims=True))
+        expected = counts.copy()
+        np.add.at(expected, prev[has_prev], p[has_prev])
+        new_marginal = (seen + p.sum(axis=0)) / (seen.sum() + len(p))
+        new_rows = smoothed_rows(expected, new_marginal, alpha)
+        moved = max(np.abs(new_rows - rows).max(), np.abs(new_marginal - marginal).max())
+        rows, marginal = new_rows, new_marginal
+        if moved < EM_TOLERANCE:
+            break
+    firsts = first + p[~has_prev].sum(axis=0)
+    initial = (firsts + alpha * marginal) / (firsts.sum() + alpha)
+    return initial, rows
+
+
+def within_class_survival(edges: np.ndarray, scale: str, bounds: np.ndarray) -> np.ndarray:
+    """P(value >= bound | class) for each bound and class, values uniform within a class on
+    its scale (log-uniform on a log scale, as ``ElementChain`` draws them)."""
+    lo, hi = np.asarray(edges[:-1], float), np.asarray(edges[1:], float)
+    b = np.asarray(bounds, float)[:, None]
+    if scale == "log":
+        lo, hi, b = np.log(lo), np.log(hi), np.log(np.maximum(b, 1e-300))
+    return np.clip((hi - b) / (hi - lo), 0.0, 1.0)
 
 
 def _censored_only_chain(spec: ClassSpec, cut: np.ndarray,
@@ -180,8 +241,8 @@ def _censored_only_chain(spec: ClassSpec, cut: np.ndarray,
 def with_mean(chain: ElementChain, mean: float, element: str) -> ElementChain:
     """The chain with its edges scaled so the long-run mean of its draws is ``mean``.
 
-    Blink intervals: the Kaplan-Meier masses place the gaps the recordings' ends cut only
-    as far as the longest gap seen whole, and pooled subjects differ (one blinks every
+    Blink intervals: the fitted classes place the gaps the recordings' ends cut only as far
+    as the longest gap seen whole, and pooled subjects differ (one blinks every
     3 s, another not once in 80 s). The observed time per blink, cut gaps included, is
     the rate's own estimate (exposure over events), so the shape comes from the classes
     and the scale from the rate.
@@ -198,68 +259,6 @@ def with_mean(chain: ElementChain, mean: float, element: str) -> ElementChain:
     if np.any(np.diff(edges) <= 0):
         return chain
     return replace(chain, edges=edges)
-
-
-def kaplan_meier_masses(durations: np.ndarray, censored: np.ndarray,
-                        edges: np.ndarray) -> np.ndarray:
-    """The probability of each duration class, from complete and right-censored durations.
-
-    Kaplan-Meier: at each distinct complete duration t the survival drops by the share of
-    the sequences still "at risk" (lasting at least t, complete or censored) that end there.
-    Mass the data cannot place (the survival left after the longest complete duration, when
-    longer sequences were only seen censored) goes to the class of that longest one's
-    censored successors, i.e. the class of the longest censored duration.
-    """
-    d = np.asarray(durations, dtype=float)
-    c = np.asarray(censored, dtype=bool)
-    n_classes = len(edges) - 1
-    masses = np.zeros(n_classes)
-    if d.size == 0:
-        return masses
-    order = np.argsort(d, kind="stable")
-    d, c = d[order], c[order]
-    at_risk = d.size - np.arange(d.size)  # sorted: everything from index i on lasts >= d[i]
-    # one step per distinct complete duration; at risk: all lasting at least that long
-    times, counts = np.unique(d[~c], return_counts=True)
-    risk = at_risk[np.searchsorted(d, times, side="left")]
-    survival_after = np.cumprod(1.0 - counts / risk)
-    drops = np.concatenate([[1.0], survival_after[:-1]]) - survival_after
-    classes = np.clip(np.searchsorted(edges, times, side="right") - 1, 0, n_classes - 1)
-    np.add.at(masses, classes, drops)
-    rest = survival_after[-1] if survival_after.size else 1.0
-    if rest > 0:
-        tail = d[c].max() if c.any() else d.max()
-        k = int(np.clip(np.searchsorted(edges, tail, side="right") - 1, 0, n_classes - 1))
-        masses[k] += rest
-    return masses
-
-
-def censoring_weights(durations: np.ndarray, censored: np.ndarray,
-                      edges: np.ndarray) -> np.ndarray:
-    """A weight per complete duration's class so the complete ones carry the Kaplan-Meier
-    class masses (decision 009); the weights sum to the number of complete durations.
-
-    Classes that only censored durations reach hand their mass to the nearest class below
-    with complete durations in it.
-    """
-    d = np.asarray(durations, dtype=float)
-    c = np.asarray(censored, dtype=bool)
-    n_classes = len(edges) - 1
-    complete = np.clip(np.searchsorted(edges, d[~c], side="right") - 1, 0, n_classes - 1)
-    seen = np.bincount(complete, minlength=n_classes).astype(float)
-    if seen.sum() == 0:
-        return np.ones(n_classes)
-    masses = kaplan_meier_masses(d, c, edges)
-    for k in range(n_classes - 1, -1, -1):
-        if seen[k] == 0 and masses[k] > 0:
-            below = np.flatnonzero(seen[:k])
-            target = below[-1] if below.size else np.flatnonzero(seen)[0]
-            masses[target] += masses[k]
-            masses[k] = 0.0
-    weights = np.ones(n_classes)
-    has = seen > 0
-    weights[has] = masses[has] / masses[has].sum() * seen.sum() / seen[has]
-    return weights
 
 
 @dataclass(frozen=True)
@@ -283,8 +282,8 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
     ``blink_chains`` (duration and interval) replace fitting the blink elements, for
     recordings whose blinks are missing or unreliable. ``blink_interval_censored`` are the
     gaps between blinks cut by a recording's ends (lower bounds of an interval: before the
-    first blink, after the last, a whole recording without one); with them the interval
-    classes carry the Kaplan-Meier masses, as durations do (decision 009).
+    first blink, after the last, a whole recording without one); they enter the interval
+    chain's likelihood as cuts with no predecessor, as durations do (decision 042).
     """
     if not (math.isfinite(alpha) and alpha > 0):
         raise InputError("smoothing must be a positive number", field="alpha")
@@ -354,21 +353,28 @@ def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, di
 
 def _element_runs(seg: list, runs: dict, censored: dict) -> None:
     """One segment's element values into ``runs``; the last sequence's duration into
-    ``censored``."""
+    ``censored``, with the index of the run that came before it.
+
+    A segment's first sequence began before the segment did (at a tracker loss, or before
+    the recording), so its duration is not known at all: it is left out of the duration
+    chains (decision 042). The last one is cut by the segment's end: its duration is a lower
+    bound (right-censored).
+    """
     last = len(seg) - 1
     for state_i, state in enumerate(STATES):
         occurrences = [(k, v) for k, (s, v) in enumerate(seg) if s == state_i]
         for el in ELEMENTS[state]:
-            # The first and last sequence of a segment are cut by its ends: their
-            # durations are lower bounds (right-censored; by time reversal the first
-            # one too), which enter the Kaplan-Meier masses but not the class chain.
-            vals = []
+            vals, cut = [], None
             for k, o in occurrences:
                 if el not in o or not math.isfinite(o[el]):
                     continue
                 if el == "duration_s" and k == last:
-                    censored[(state, el)].append(o[el])
+                    cut = o[el] if k != 0 else None  # both ends unknown: nothing to learn
+                elif el == "duration_s" and k == 0:
+                    continue
                 else:
                     vals.append((o[el], 1.0))
             if vals:
                 runs[(state, el)].append(vals)
+            if cut is not None:
+                censored[(state, el)].append((cut, len(runs[(state, el)]) - 1 if vals else None))

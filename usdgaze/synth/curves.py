@@ -82,6 +82,10 @@ _DRIFT_BLOCK = 1000  # grid steps generated at once (bounded memory for long sho
 #: after a landing, the hold inside (or outside) the threshold fades in over this long, so
 #: no sample steps instantly
 LANDING_BLEND_S = 0.02
+#: once landed, mutual gaze is held inside this share of the threshold, an aversion outside
+FIXATION_HOLD, AVERSION_HOLD = 0.99, 1.01
+#: and no sample is nearer the threshold than this share of it
+SIDE_MARGIN = 1e-4
 _CHUNK = 1 << 16
 
 
@@ -256,8 +260,8 @@ class Motion:
         #: a free-viewing model (fitted with ``--reference node``): each saccade moves the gaze
         #: from where it landed last, fixations hold there (decision 029)
         self.relative = relative
+        self._build_drift(streams)  # the landings are placed clear of the threshold with it
         self._build_moves(streams, threshold_deg)
-        self._build_drift(streams)
         self._blink_onsets = np.array([b.t_onset for b in timeline.blinks], dtype=float)
         self._blink_durations = np.array([b.lid_duration_s for b in timeline.blinks], dtype=float)
         self._blink_peaks = np.array([b.peak for b in timeline.blinks], dtype=float)
@@ -297,6 +301,34 @@ class Motion:
         a = math.radians(direction_deg)
         return (r * math.cos(a), r * math.sin(a))
 
+    def _clear_of_the_threshold(self, state: int, rest, t: float, threshold_deg: float):
+        """The landing point moved along its radius just enough that, with the drift at the
+        landing time ``t`` on top, the gaze lands on the sequence's side of the hold
+        radius: outside it for an aversion (one of 2.03 deg would otherwise land inside 2
+        with drift), inside for mutual gaze. Then the hold needs no step at the landing. A
+        target already on the other side (a move pulled in to fit a short window) stays."""
+        x, y = rest
+        a = x * x + y * y
+        if self.relative or a == 0.0:
+            return rest
+        dx, dy = self._drift_at(t)
+        s = self.options.saccade_scale
+        want = (AVERSION_HOLD * (1 + SIDE_MARGIN) if state == SACCADE
+                else FIXATION_HOLD * (1 - SIDE_MARGIN)) * threshold_deg * s
+        r = math.hypot(x + dx, y + dy)
+        if (r >= want) if state == SACCADE else (r <= want):
+            return rest
+        if (a < want * want) if state == SACCADE else (a > want * want):
+            return rest  # pulled in by a window too short for the move: not the drift's doing
+        # |k rest + drift| = want: the larger root (outward for an aversion; for mutual
+        # gaze the largest k that is inside)
+        b, c = 2.0 * (x * dx + y * dy), dx * dx + dy * dy - want * want
+        disc = b * b - 4.0 * a * c
+        if disc < 0.0:
+            return (0.0, 0.0) if state == FIXATION else rest
+        k = max((-b + math.sqrt(disc)) / (2.0 * a), 0.0)
+        return (x * k, y * k)
+
     def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
         o = self.options
         micro_times = streams["microsaccade.time"]
@@ -327,6 +359,9 @@ class Motion:
                 else:
                     rest, d, skew, bow = shaped_move(position, rest, end - start,
                                                      shape.uniforms(3))
+                    if w == 0:
+                        rest = self._clear_of_the_threshold(seq.state, rest, start + d,
+                                                            threshold_deg)
                     shapes.append((skew, bow))
                     onsets.append(start)
                     durations.append(d)
@@ -474,8 +509,10 @@ class Motion:
         # aversion of 2.1 deg with drift on top would otherwise dip back across 2 deg and
         # read as a fixation: the state the model chose must be the state one measures).
         # (the threshold scales with the gaze shifts when they are stylised)
-        self._fixation_radius = 0.99 * threshold_deg * o.saccade_scale
-        self._aversion_radius = 1.01 * threshold_deg * o.saccade_scale
+        self._fixation_radius = FIXATION_HOLD * threshold_deg * o.saccade_scale
+        self._aversion_radius = AVERSION_HOLD * threshold_deg * o.saccade_scale
+        threshold = threshold_deg * o.saccade_scale
+        self._side = (threshold * (1 - SIDE_MARGIN), threshold * (1 + SIDE_MARGIN))
         if self.relative:  # free viewing: no partner to hold near or away from
             self._fixation_radius, self._aversion_radius = math.inf, 0.0
 
@@ -505,6 +542,15 @@ class Motion:
             state = x[:, -1]
             self._drift_grid[0, b:b + m] = x[0::2].sum(axis=0)
             self._drift_grid[1, b:b + m] = x[1::2].sum(axis=0)
+
+    def _drift_at(self, t: float) -> tuple[float, float]:
+        """Drift at one time, as :meth:`drift` gives it (without converting the grid)."""
+        i = t * DRIFT_GRID_HZ
+        k = min(max(int(math.floor(i)), 0), self._drift_grid.shape[1] - 2)
+        f = min(max(i - k, 0.0), 1.0)
+        g = self._drift_grid
+        return (float(g[0, k]) * (1.0 - f) + float(g[0, k + 1]) * f,
+                float(g[1, k]) * (1.0 - f) + float(g[1, k + 1]) * f)
 
     def drift(self, t: np.ndarray) -> np.ndarray:
         """Drift (yaw, pitch) at times ``t``, shape (2, N)."""
@@ -588,6 +634,14 @@ class Motion:
             r = np.hypot(pos[0, away], pos[1, away])
             scale = np.maximum(1.0, self._aversion_radius / np.maximum(r, 1e-12))
             pos[:, away] *= 1.0 + (scale - 1.0) * fade[away]
+        if not self.relative and landed.any():
+            # strictly on the sequence's side once landed (continuous: every first landing
+            # is already there, :meth:`_clear_of_the_threshold`)
+            r = np.hypot(pos[0], pos[1])
+            out = (self._seq_states[k] == SACCADE) & landed & (r < self._side[1])
+            pos[:, out] *= self._side[1] / np.maximum(r[out], 1e-12)
+            inside = (self._seq_states[k] == FIXATION) & landed & (r > self._side[0])
+            pos[:, inside] *= self._side[0] / r[inside]
         return pos
 
     def blink_eyes(self, t: np.ndarray) -> np.ndarray:

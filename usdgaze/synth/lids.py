@@ -25,6 +25,8 @@ No pxr here.
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from usdgaze.synth.blink import MIN_BLINK_GAP_S
@@ -85,14 +87,23 @@ def add_gaze_evoked_blinks(motion, model, streams) -> list[Blink]:
                                 {"duration_s": int(k), "evoked": 1}))
     if not evoked:
         return []
-    # evoked before spontaneous at the same onset
-    candidates = sorted([(b.t_onset, 0, i, b) for i, b in enumerate(evoked)]
-                        + [(b.t_onset, 1, i, b) for i, b in enumerate(motion.timeline.blinks)],
-                        key=lambda c: c[:3])
-    kept: list[Blink] = []
-    for _, _, _, blink in candidates:
-        if kept and blink.t_onset < kept[-1].t_onset + kept[-1].lid_duration_s + MIN_BLINK_GAP_S:
-            continue
-        kept.append(blink)
+    # Evoked blinks first: a spontaneous blink whose lids would still be moving at a large
+    # shift's onset gives way to the blink the shift evokes (the shift starts with the lids
+    # open, and its blink shuts them), then the spontaneous ones fill the free time.
+    def apart(a, b):  # a before b, with the gap between them
+        return b.t_onset >= a.t_onset + a.lid_duration_s + MIN_BLINK_GAP_S
+
+    shut: list[Blink] = []
+    for blink in sorted(evoked, key=lambda b: b.t_onset):
+        if not shut or apart(shut[-1], blink):
+            shut.append(blink)
+    onsets = [b.t_onset for b in shut]
+    free: list[Blink] = []
+    for blink in sorted(motion.timeline.blinks, key=lambda b: b.t_onset):
+        i = bisect.bisect_right(onsets, blink.t_onset)
+        if ((i == 0 or apart(shut[i - 1], blink)) and (i == len(shut) or apart(blink, shut[i]))
+                and (not free or apart(free[-1], blink))):
+            free.append(blink)
+    kept = sorted(shut + free, key=lambda b: b.t_onset)
     motion.set_blinks(kept)
     return [b for b in kept if b.classes.get("evoked")]
