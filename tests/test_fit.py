@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import jsonschema
 import numpy as np
@@ -114,11 +115,12 @@ def _watched_segments(rng, aversions, mutual, lengths):
 def test_sequences_cut_by_short_segments_give_back_the_chain_that_made_them():
     # decision 042: short segments see long aversions only cut; the fit must neither lose
     # them (counting the cut ones as complete) nor inflate them (the Kaplan-Meier class
-    # weights of decision 009 made a long class of 0.12 into 0.27 on data like these)
+    # weights of decision 009 made this long class of 0.17 into 0.31). 5,000 segments: the
+    # fitted share's standard error is about 0.004 (over 900, 0.01)
     rng = np.random.default_rng(11)
-    aversions, truth = _sticky_chain(rng, 60_000)
+    aversions, truth = _sticky_chain(rng, 200_000)
     mutual = np.exp(rng.uniform(np.log(0.3), np.log(1.2), aversions.size))
-    lengths = rng.lognormal(np.log(4.0), 1.0, 900)  # the lists' stretches: median 3-4 s
+    lengths = rng.lognormal(np.log(4.0), 1.0, 5000)  # the lists' stretches: median 3-4 s
     segments = _watched_segments(rng, aversions, mutual, lengths)
     classes = {("saccade", "duration_s"): ClassSpec((0.1, 0.4, 1.6, 4.0, 16.0), "log")}
     from usdgaze.model.fit import DEFAULT_CLASSES
@@ -126,12 +128,12 @@ def test_sequences_cut_by_short_segments_give_back_the_chain_that_made_them():
     classes = {**DEFAULT_CLASSES, **classes}
     model, _ = fit_model(segments, "m", "x", classes=classes, blink_chains=_blinks())
     fitted = _stationary(model.element("saccade", "duration_s"))
-    np.testing.assert_allclose(fitted, truth, atol=0.03)
-    assert model.element("saccade", "duration_s").transitions[3, 3] == pytest.approx(0.7, abs=0.1)
+    np.testing.assert_allclose(fitted, truth, atol=0.02)
+    assert model.element("saccade", "duration_s").transitions[3, 3] == pytest.approx(0.7, abs=0.05)
     # the bias that is undone: the sequences the segments show whole are mostly short ones
     whole = [v["duration_s"] for seg in segments for s, v in seg[1:-1] if s == SACCADE]
     naive = np.histogram(whole, [0.1, 0.4, 1.6, 4.0, 16.0])[0] / len(whole)
-    assert truth[3] - naive[3] > 0.1
+    assert truth[3] - naive[3] > 0.05
 
 
 def test_a_cut_past_every_class_lands_in_the_top_one_and_a_short_cut_tells_nothing():
@@ -158,16 +160,45 @@ def test_a_cut_past_every_class_lands_in_the_top_one_and_a_short_cut_tells_nothi
 
 
 def test_a_segments_first_sequence_is_left_out_of_the_duration_chains():
-    # it began before the segment (a loss, the recording's start): its length is unknown
-    seg = [(SACCADE, {"duration_s": 0.15, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+    # it began before the segment (a loss, the recording's start): its length is unknown,
+    # so a 30 s first aversion does not stretch the open top class (to 12.8 s) toward it
+    seg = [(SACCADE, {"duration_s": 30.0, "magnitude_deg": 5.0, "direction_deg": 0.0})]
     for _ in range(30):
         seg += [(FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}),
-                (SACCADE, {"duration_s": 3.0, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+                (SACCADE, {"duration_s": 0.3, "magnitude_deg": 5.0, "direction_deg": 0.0})]
     seg.append((FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}))
-    chain = fit_model([seg], "m", "x", alpha=1e-6, blink_chains=_blinks())[0].element(
-        "saccade", "duration_s")
-    assert chain.classes_of(np.array([0.15])).item() != chain.class_of(3.0)
-    assert _stationary(chain)[chain.class_of(3.0)] == pytest.approx(1.0, abs=1e-4)
+    model = fit_model([seg], "m", "x", alpha=1e-6, blink_chains=_blinks())[0]
+    chain = model.element("saccade", "duration_s")
+    assert chain.edges[-1] < 30.0
+    assert _stationary(chain)[chain.class_of(0.3)] == pytest.approx(1.0, abs=1e-4)
+
+
+def test_a_blink_bridged_inside_the_first_sequence_is_kept_and_the_sequence_left_out():
+    # the recordings' view (fitting.bridge_blinks) puts a bridged blink before the sequence
+    # it was merged into; the first gaze sequence is still the one left out
+    seg = [(BLINK, {"duration_s": 0.12, "interval_s": float("nan"), "chain": 0.0}),
+           (SACCADE, {"duration_s": 30.0, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+    for k in range(20):
+        seg += [(FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}),
+                (SACCADE, {"duration_s": 0.3, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+        if k % 5 == 4:
+            seg.append((BLINK, {"duration_s": 0.15, "interval_s": 6.0}))
+    seg.append((FIXATION, {"duration_s": 1.0, "magnitude_deg": 0.7}))
+    model = fit_model([seg], "m", "x")[0]
+    assert model.element("saccade", "duration_s").edges[-1] < 30.0
+    assert model.element("blink", "duration_s").edges[0] <= 0.12
+
+
+def test_segments_too_short_to_show_a_whole_sequence_still_fit_from_their_bounds():
+    # two sequences a segment: the first began before it, the last is cut by its end, so
+    # nothing is seen whole; what they show is "at least this long"
+    segments = [[(FIXATION, {"duration_s": 2.0, "magnitude_deg": 0.7}),
+                 (SACCADE, {"duration_s": d, "magnitude_deg": 5.0, "direction_deg": 0.0})]
+                for d in (1.5, 2.0, 2.5)]
+    model = fit_model(segments, "m", "x", blink_chains=_blinks())[0]
+    for state in ("saccade", "fixation"):
+        chain = model.element(state, "duration_s")
+        assert chain.edges[-1] >= 1.5  # its mass where the bounds are
 
 
 def test_the_open_top_class_keeps_the_mean_of_what_it_holds():
@@ -496,3 +527,44 @@ def test_the_built_in_fixation_level_is_fitted_on_the_lists_merged_as_the_detect
         near = np.abs(ours - merged.chain(group, "duration_s").initial).sum()
         far = np.abs(ours - listed.chain(group, "duration_s").initial).sum()
         assert near < 0.5 * far, (group, near, far)
+
+
+def test_a_blink_gap_cut_by_a_segments_end_follows_the_last_blinks_interval():
+    # blink intervals (median 3 s) watched through segments of about 8 s: the gaps cut by
+    # the segments' ends hold the long intervals. The gap after a segment's last blink
+    # follows that blink's interval in the chain; the gaps before the first blink began
+    # before the segment and count only in the rate (decision 042)
+    rng = np.random.default_rng(4)
+    intervals = rng.lognormal(np.log(3.0), 1.0, 200_000)
+    onsets = np.cumsum(intervals)
+    segments, cuts = [], []
+    for length in rng.lognormal(np.log(8.0), 0.8, 600):
+        t0 = rng.uniform(0, onsets[-1] - length - 1)
+        t1 = t0 + length
+        inside = onsets[(onsets >= t0) & (onsets < t1)]
+        seg, t = [], t0
+        for k, onset in enumerate(inside):
+            seg += [(SACCADE, {"duration_s": 0.2, "magnitude_deg": 5.0, "direction_deg": 0.0}),
+                    (FIXATION, {"duration_s": max(onset - t - 0.2, 0.01), "magnitude_deg": 0.7}),
+                    (BLINK, {"duration_s": 0.1,
+                             "interval_s": float(onset - inside[k - 1]) if k else math.nan})]
+            t = onset + 0.1
+        seg.append((FIXATION, {"duration_s": max(t1 - t, 0.01), "magnitude_deg": 0.7}))
+        i = len(segments)
+        segments.append(seg)
+        if inside.size:
+            cuts += [(inside[0] - t0, i, "start"), (t1 - inside[-1], i, "end")]
+        else:
+            cuts.append((length, i, "whole"))
+    fitted = fit_model(segments, "m", "x", blink_interval_censored=cuts)[0]
+    bare = fit_model(segments, "m", "x",
+                     blink_interval_censored=[(v, None, "end") for v, _, _ in cuts])[0]
+
+    def distance(model):
+        chain = model.element("blink", "interval_s")
+        inner = np.clip(intervals, chain.edges[0], chain.edges[-1] * (1 - 1e-9))
+        truth = np.histogram(inner, chain.edges)[0] / intervals.size
+        return 0.5 * np.abs(_stationary(chain) - truth).sum()
+
+    assert distance(fitted) < 0.08
+    assert distance(bare) > distance(fitted) + 0.02  # (seeds 4-9: 0.03-0.07 apart)

@@ -106,20 +106,24 @@ def segments_of(analyses: Sequence[Analysis]):
     return out
 
 
-def blink_interval_cuts(analyses: Sequence[Analysis]) -> list[float]:
-    """The gaps between blinks cut by the ends of each fitting segment: from its start to
-    the first blink's onset, from the last onset to its end, or the whole segment when it
-    holds no blink. Each is a lower bound on a blink interval (right-censored)."""
+def blink_interval_cuts(analyses: Sequence[Analysis]) -> list[tuple[float, int, str]]:
+    """The gaps between blinks cut by the ends of each fitting segment, as
+    ``(seconds, segment index, kind)``: ``start`` from its start to the first blink's onset,
+    ``end`` from the last onset to its end, ``whole`` a segment that holds no blink. Each is
+    a lower bound on a blink interval; segments are numbered as :func:`segments_of` gives
+    them."""
     cuts = []
+    k = 0
     for a in analyses:
         for run in split_at_losses(a.sequences):
             start, end = run[0].t_start, run[-1].t_end
             onsets = [s.t_start for s in run if s.state == BLINK]
             if onsets:
-                cuts += [onsets[0] - start, end - onsets[-1]]
+                cuts += [(onsets[0] - start, k, "start"), (end - onsets[-1], k, "end")]
             else:
-                cuts.append(end - start)
-    return [c for c in cuts if c > 0]
+                cuts.append((end - start, k, "whole"))
+            k += 1
+    return [c for c in cuts if c[0] > 0]
 
 
 def analysis_provenance(opts: AnalysisOptions) -> dict:

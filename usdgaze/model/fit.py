@@ -126,16 +126,25 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
     just before it, or None when nothing of its kind came before it in its segment (a bare
     number is ``(bound, None)``). A cut sequence's class is unknown beyond "at least as long
     as the bound": expectation-maximisation gives it, from its predecessor's row, the share
-    of each class it can still be in (decision 042).
+    of each class it can still be in (decision 042). A cut marked ``(bound, None, "left")``
+    is a segment's first sequence, seen only from the segment's start: it counts only when
+    nothing else was seen (then the class of the longest bound takes the mass).
+
+    The initial probabilities are the first kept occurrence of each run's (for durations,
+    a segment's second sequence: starting a shot in the chain's long run instead moved
+    listening's turn-length aversion KS past the real halves', 0.0556 against 0.0547).
     """
     values = np.asarray([v for run in runs for v, _ in run], dtype=float)
-    cuts = [(float(c), None) if not isinstance(c, tuple) else (float(c[0]), c[1])
-            for c in (censored if censored is not None else [])]
+    raw = [(c, None) if not isinstance(c, tuple) else c
+           for c in (censored if censored is not None else [])]
+    raw = [c for c in raw if math.isfinite(float(c[0])) and float(c[0]) > 0]
+    cuts = [(float(c[0]), c[1]) for c in raw if len(c) < 3]
+    left = np.asarray([float(c[0]) for c in raw if len(c) >= 3], dtype=float)
     cut = np.asarray([b for b, _ in cuts], dtype=float)
     limits = edge_limits(where.rsplit(".", 1)[-1])
     if values.size == 0:
-        if cut.size:
-            return _censored_only_chain(spec, cut, limits)
+        if cut.size or left.size:
+            return _censored_only_chain(spec, np.concatenate([cut, left]), limits)
         raise InputError(f"no {where.replace('.', ' ')} values in the recordings; cannot fit "
                          "its chain")
     edges = fitted_edges(spec, values, limits)
@@ -159,6 +168,7 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
             marginal[k] += w
         for (prev, _), (m, w) in zip(classes, classes[1:]):
             counts[prev, m] += w
+    seen = marginal.copy()
     marginal /= marginal.sum()
     initial = (first + alpha * marginal) / (first.sum() + alpha)
     transitions = smoothed_rows(counts, marginal, alpha)
@@ -166,8 +176,7 @@ def _chain(spec: ClassSpec, runs: list[list[tuple[float, float]]], alpha: float,
         prev = np.asarray([-1 if r is None or last_class[r] is None else last_class[r]
                            for _, r in cuts], dtype=int)
         initial, transitions = _expected_cut_classes(
-            within_class_survival(edges, spec.scale, cut), prev, counts, first,
-            marginal * sum(w for run in runs for _, w in run), alpha)
+            within_class_survival(edges, spec.scale, cut), prev, counts, first, seen, alpha)
     return ElementChain(edges=edges, scale=spec.scale, initial=initial,
                         transitions=transitions)
 
@@ -183,23 +192,27 @@ def _expected_cut_classes(survival: np.ndarray, prev: np.ndarray, counts: np.nda
     """(initial, transitions) maximising the likelihood of complete and cut occurrences.
 
     ``survival[i, m]`` is the chance a value of class ``m`` outlasts cut ``i``'s bound;
-    ``prev[i]`` its predecessor's class, or -1 (then the marginal stands for its row and it
-    counts as a first occurrence). E-step: each cut is spread over the classes as
-    row(prev) x survival; M-step: the smoothed rows of the complete and expected counts.
+    ``prev[i]`` its predecessor's class, or -1 when none was seen in its segment (then the
+    marginal stands for its row, and it counts as a first occurrence). E-step: each cut is
+    spread over the classes as row(prev) x survival; M-step: the smoothed rows of the
+    complete and expected counts. It starts from the cuts spread by their survival alone,
+    so a class that only cuts reach does not start, and stay, at zero.
+
+    (Giving a cut without a predecessor one drawn from the chain's long run, so it informs
+    the rows too, was tried: the unknown predecessor of a long cut is most likely long, the
+    long class feeds itself, and a known chain's long class of 0.17 came back as 0.26.)
     """
-    n = counts.shape[0]
     stuck = survival.sum(axis=1) == 0  # beyond every class's top: the top class
     survival = survival.copy()
     survival[stuck, -1] = 1.0
     has_prev = prev >= 0
-    marginal = seen / seen.sum()
+    spread = survival / survival.sum(axis=1, keepdims=True)
+    marginal = (seen + spread.sum(axis=0)) / (seen.sum() + len(spread))
     rows = smoothed_rows(counts, marginal, alpha)
     for _ in range(EM_MAX_ITERATIONS):
         prior = np.where(has_prev[:, None], rows[np.maximum(prev, 0)], marginal[None, :])
         p = prior * survival
-        total = p.sum(axis=1, keepdims=True)
-        p = np.where(total > 0, p / np.where(total > 0, total, 1.0),
-                     survival / survival.sum(axis=1, keepdims=True))
+        p /= np.maximum(p.sum(axis=1, keepdims=True), 1e-300)
         expected = counts.copy()
         np.add.at(expected, prev[has_prev], p[has_prev])
         new_marginal = (seen + p.sum(axis=0)) / (seen.sum() + len(p))
@@ -281,17 +294,26 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
 
     ``blink_chains`` (duration and interval) replace fitting the blink elements, for
     recordings whose blinks are missing or unreliable. ``blink_interval_censored`` are the
-    gaps between blinks cut by a recording's ends (lower bounds of an interval: before the
-    first blink, after the last, a whole recording without one); they enter the interval
-    chain's likelihood as cuts with no predecessor, as durations do (decision 042).
+    gaps between blinks cut by a recording's ends (lower bounds of an interval), each
+    ``(seconds, segment index, kind)`` as ``fitting.blink_interval_cuts`` gives them, or a
+    bare number (``end`` with no predecessor). ``end`` (after a segment's last blink) enters
+    the interval chain's likelihood after that blink's interval, as durations do (decision
+    042); ``start`` and ``whole`` began before the segment and count only in the rate.
     """
     if not (math.isfinite(alpha) and alpha > 0):
         raise InputError("smoothing must be a positive number", field="alpha")
     segments = [list(s) for s in segments]
-    first, marginal, counts, runs, censored = _tally(segments)
-    cut_intervals = [float(v) for v in blink_interval_censored if math.isfinite(v) and v > 0]
+    first, marginal, counts, runs, censored, run_of = _tally(segments)
+    parsed = [c if isinstance(c, tuple) else (c, None, "end") for c in blink_interval_censored]
+    parsed = [(float(v), i, kind) for v, i, kind in parsed if math.isfinite(v) and v > 0]
+    cut_intervals = [v for v, _, _ in parsed]
+    key = ("blink", "interval_s")
     if cut_intervals and runs[("blink", "duration_s")]:
-        censored[("blink", "interval_s")] += cut_intervals
+        for v, i, kind in parsed:
+            if kind == "end":  # after a segment's last blink: it follows that blink's interval
+                censored[key].append((v, run_of[key].get(i)))
+            else:  # before the first blink, or a segment without one: began before it
+                censored[key].append((v, None, "left"))
     if marginal.sum() == 0:
         raise InputError("the recordings hold no sequences to fit")
     for state_i, state in enumerate(STATES[:2]):
@@ -324,9 +346,11 @@ def fit_model(segments: Iterable[Segment], name: str, emotion: str, *,
     return model, Counts(len(segments), n_seq, counts)
 
 
-def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict, dict]:
+def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict, dict,
+                                         dict]:
     """What the segments hold: first states, sequences per state, transitions, and per
-    (state, element) the runs of values and the censored (cut) durations."""
+    (state, element) the runs of values, the censored (cut) durations and which run each
+    segment gave (segment index -> run index)."""
     n_states = len(STATES)
     first = np.zeros(n_states)
     marginal = np.zeros(n_states)
@@ -334,7 +358,8 @@ def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, di
     runs: dict[tuple[str, str], list[list[tuple[float, float]]]] = {
         (state, el): [] for state, names in ELEMENTS.items() for el in names}
     censored: dict[tuple[str, str], list[float]] = {key: [] for key in runs}
-    for seg in segments:
+    run_of: dict[tuple[str, str], dict[int, int]] = {key: {} for key in runs}
+    for seg_no, seg in enumerate(segments):
         if not seg:
             continue
         # Blinks bridged inside one gaze sequence count for the blink chains only.
@@ -347,34 +372,45 @@ def _tally(segments: list[list]) -> tuple[np.ndarray, np.ndarray, np.ndarray, di
         for a, b in zip(states, states[1:]):
             if a != b:
                 counts[a, b] += 1
+        before = {key: len(r) for key, r in runs.items()}
         _element_runs(seg, runs, censored)
-    return first, marginal, counts, runs, censored
+        for key, element_runs in runs.items():
+            if len(element_runs) > before[key]:  # this segment's run of the element
+                run_of[key][seg_no] = len(element_runs) - 1
+    return first, marginal, counts, runs, censored, run_of
 
 
 def _element_runs(seg: list, runs: dict, censored: dict) -> None:
     """One segment's element values into ``runs``; the last sequence's duration into
     ``censored``, with the index of the run that came before it.
 
-    A segment's first sequence began before the segment did (at a tracker loss, or before
-    the recording), so its duration is not known at all: it is left out of the duration
-    chains (decision 042). The last one is cut by the segment's end: its duration is a lower
-    bound (right-censored).
+    A segment's first gaze sequence began before the segment did (at a tracker loss, or
+    before the recording), so its duration is not known: it is left out of the duration
+    chains (decision 042) and kept only as a last resort (``(bound, None, "left")``). A
+    blink bridged inside it does not count as first (it sits before its merged sequence).
+    The last one is cut by the segment's end: its duration is a lower bound
+    (right-censored).
     """
     last = len(seg) - 1
+    first = next((k for k, (s, v) in enumerate(seg)
+                  if STATES[s] != "blink" or v.get("chain", 1.0)), None)
     for state_i, state in enumerate(STATES):
         occurrences = [(k, v) for k, (s, v) in enumerate(seg) if s == state_i]
         for el in ELEMENTS[state]:
-            vals, cut = [], None
+            vals, cut, truncated = [], None, None
+            gaze_duration = el == "duration_s" and state != "blink"
             for k, o in occurrences:
                 if el not in o or not math.isfinite(o[el]):
                     continue
-                if el == "duration_s" and k == last:
-                    cut = o[el] if k != 0 else None  # both ends unknown: nothing to learn
-                elif el == "duration_s" and k == 0:
-                    continue
+                if gaze_duration and k == first:
+                    truncated = o[el]  # (a one-sequence segment: both ends unknown)
+                elif el == "duration_s" and k == last:
+                    cut = o[el]
                 else:
                     vals.append((o[el], 1.0))
             if vals:
                 runs[(state, el)].append(vals)
             if cut is not None:
                 censored[(state, el)].append((cut, len(runs[(state, el)]) - 1 if vals else None))
+            if truncated is not None:
+                censored[(state, el)].append((truncated, None, "left"))
