@@ -197,3 +197,45 @@ def test_a_long_aversion_just_outside_the_threshold_still_hops(magnitude):
     xy = np.array([(r * np.cos(a), r * np.sin(a)) for r, a in points])
     assert np.all(np.hypot(*np.diff(xy, axis=0).T) >= MIN_HOP_DEG - 1e-9)
     assert np.all(np.hypot(*xy.T) >= magnitude - 1e-9)
+
+
+def test_a_short_sequence_is_moved_up_inside_its_class_to_hold_a_fixation_a_tracker_keeps():
+    # decision 043: a 0.1-0.2 s aversion whose gaze shift takes 40 ms held a fixation of
+    # 60-160 ms, and a detector keeping fixations from 105.5 ms lost it
+    from usdgaze.synth.timeline import MIN_SEEN_FIXATION_S, _long_enough_to_be_seen
+
+    chain = load_builtin("listening").element("saccade", "duration_s")
+    k = chain.class_of(0.15)
+    lo, hi = float(chain.edges[k]), float(chain.edges[k + 1])
+    hop = 0.04
+    values = [chain.value_in_class(k, u) for u in np.linspace(0.0, 0.999, 50)]
+    moved = [_long_enough_to_be_seen(chain, k, v, hop) for v in values]
+    assert min(moved) == pytest.approx(hop + MIN_SEEN_FIXATION_S)
+    assert max(moved) < hi and all(chain.class_of(v) == k for v in moved)
+    assert np.all(np.diff(moved) > 0)  # the same draw keeps its rank: monotone
+    # a class already long enough, or one that cannot hold it, keeps its values
+    assert _long_enough_to_be_seen(chain, k, 0.15, lo - MIN_SEEN_FIXATION_S) == 0.15
+    assert _long_enough_to_be_seen(chain, k, 0.15, hi) == 0.15
+
+
+def test_every_aversion_of_a_shot_is_seen_by_an_outside_fixation_detector():
+    # 0.6.0 lost 3-4 % of the listening aversions this way (and merged as many pairs whose
+    # look back in between was lost): the measured direction persistence fell by 0.02
+    from usdgaze.analysis import realism as rl
+    from usdgaze.shot import FrameRate, ShotSpec, synthesize_shot
+    from usdgaze.synth.curves import SynthOptions
+
+    model = load_builtin("listening")
+    spec = ShotSpec(shot="sh", character="C", seed=2, emotion=model.emotion, model=model,
+                    frame_start=1, frame_end=36000, fps=FrameRate.parse("60"),
+                    options=SynthOptions(blink_scale=0.0))  # lids open: nothing hides one
+    shot = synthesize_shot(spec)
+    t = (shot.time_codes - 1) / 60.0
+    c = shot.curves
+    f = rl.detect_fixations(t, c.yaw_deg.mean(axis=0), c.pitch_deg.mean(axis=0),
+                            np.zeros(t.size, bool), 0.1055)
+    away = np.hypot(f.x_deg, f.y_deg) >= model.threshold_deg
+    seqs = [s for s in shot.motion.timeline.sequences
+            if s.state == SACCADE and s.t_end < spec.duration_s]
+    seen = [np.any(away & (f.start_s < s.t_end) & (f.end_s > s.t_start)) for s in seqs]
+    assert len(seqs) > 200 and np.mean(seen) > 0.995

@@ -19,6 +19,7 @@ from usdgaze.model.builtin import load_builtin
 from usdgaze.model.markov import model_from_dict, model_to_dict
 from usdgaze.rigs import load_builtin_rig
 from usdgaze.shot import FrameRate, ShotSpec, synthesize_shot
+from usdgaze.synth.blink import MIN_BLINK_GAP_S
 from usdgaze.synth.curves import SynthOptions, synthesize
 from usdgaze.synth.lids import upper_lid
 from usdgaze.synth.rng import Streams
@@ -507,9 +508,17 @@ def test_gaze_shifts_above_33_deg_start_a_blink_at_their_onset():
     on = _motion(SynthOptions(gaze_blink_deg=33.0))
     big = [(t, a) for t, _, a in on.saccades() if a > 33.0]
     assert big, "the shot needs gaze shifts above 33 deg"
+    # a shift while an earlier shift's blink still moves the lids is covered by that blink
+    moving = [(b.t_onset, b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S)
+              for b in on.timeline.blinks if b.classes.get("evoked")]
+    inside = 0
     for onset, _ in big:
+        if any(o < onset < end for o, end in moving):
+            inside += 1
+            continue
         closure = on.blink(np.linspace(onset, onset + 0.15, 151))
         assert closure.max() > 0.5, onset
+    assert inside < len(big) / 2
     # at least some of them are blinks the model alone would not have made
     onsets_on = {b.t_onset for b in on.timeline.blinks}
     assert sum(t in onsets_on for t, _ in big) >= 1

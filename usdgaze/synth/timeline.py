@@ -107,6 +107,9 @@ MAX_WANDER_DEG = 25.0
 #: mutual gaze rests at least this far from the partner's eyes once it hops (the partner's
 #: eyes are about 1.2 deg either side of their midpoint at 1.5 m)
 MIN_MUTUAL_RADIUS_DEG = 0.5
+#: a sequence holds at least this much fixation after the gaze shift into it: the real
+#: lists keep no fixation under 111 ms (10 samples at 90 Hz), nor would an outside detector
+MIN_SEEN_FIXATION_S = 0.12
 
 
 class _ElementWalker:
@@ -287,7 +290,8 @@ def _fitted_starts(t_start: float, window: float, hops: list[float],
     """Fixation starts with the drawn durations fitted to the sequence: scaled to fill it
     exactly, with or without the last drawn (whichever needs the smaller change), so no
     fixation is cut short by the sequence's end (a cut one would be a residual time,
-    shorter than any real one)."""
+    shorter than any real one); fewer of them when none would last
+    :data:`MIN_SEEN_FIXATION_S` (decision 043)."""
 
     def scale(n: int) -> float:
         free = window - sum(hops[:n])
@@ -301,11 +305,50 @@ def _fitted_starts(t_start: float, window: float, hops: list[float],
     if n > 1 and change(n - 1) < change(n):
         n -= 1
     k = scale(n)
+    # a sequence holds at least one fixation a tracker keeps, where fewer would (043)
+    while n > 1 and k * max(owns[:n]) < MIN_SEEN_FIXATION_S:
+        n -= 1
+        k = scale(n)
     starts, t = [t_start], t_start
     for j in range(n - 1):
         t += hops[j] + k * owns[j]
         starts.append(t)
     return starts
+
+
+def _first_hop_bound_s(state: int, magnitude_deg: float, direction_deg: float,
+                       sequences: list) -> float:
+    """At most how long the gaze shift into a sequence takes (its main-sequence time with
+    its largest scatter): from the last sequence's last fixation to the sequence's first
+    point (mutual gaze: anywhere on its circle, so the far side)."""
+    from usdgaze.synth.curves import SACCADE_DURATION_SCATTER, saccade_duration_s
+
+    if not sequences:
+        return 0.0
+    px, py = _last_point(sequences[-1])
+    if state == FIXATION:
+        amplitude = math.hypot(px, py) + max(magnitude_deg, MIN_MUTUAL_RADIUS_DEG)
+    else:
+        a = math.radians(direction_deg)
+        amplitude = math.hypot(magnitude_deg * math.cos(a) - px, magnitude_deg * math.sin(a) - py)
+    return float(saccade_duration_s(amplitude)) * math.exp(SACCADE_DURATION_SCATTER)
+
+
+def _long_enough_to_be_seen(chain, k: int, value: float, hop_s: float) -> float:
+    """A sequence's duration inside its class, the class's values moved (monotonely, the
+    same uniform draw) above the time its gaze shift takes plus the shortest fixation a
+    tracker keeps (:data:`MIN_SEEN_FIXATION_S`): a sequence shorter than that would hold no
+    fixation an outside detector sees, and the aversion it is, or the look back between
+    two aversions, would vanish from the layer's fixations (decision 043)."""
+    lo, hi = float(chain.edges[k]), float(chain.edges[k + 1])
+    floor = hop_s + MIN_SEEN_FIXATION_S
+    if floor <= lo or floor >= hi:  # seen already, or not inside its class
+        return value
+    if chain.scale == "log":
+        u = math.log(value / lo) / math.log(hi / lo)
+        return math.exp(math.log(floor) + u * (math.log(hi) - math.log(floor)))
+    u = (value - lo) / (hi - lo)
+    return floor + u * (hi - floor)
 
 
 def _last_point(seq: GazeSequence) -> tuple[float, float]:
@@ -429,6 +472,10 @@ def _walk_sequences(schedule, duration_s: float, current: int, walkers: dict,
         else:
             # A fixation rests near the reference in a direction of no preference.
             direction = 360.0 * rest_direction.uniform()
+        if now.fixation_level is not None:
+            dur = _long_enough_to_be_seen(now.element(name, "duration_s"), k_dur, dur,
+                                          _first_hop_bound_s(current, mag, direction,
+                                                             sequences))
         inner = () if now.fixation_level is None else inner_fixations(
             current, t, t + dur, mag, direction, now, level_walkers,
             _last_point(sequences[-1]) if sequences else None)
