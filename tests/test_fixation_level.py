@@ -213,9 +213,10 @@ def test_a_short_sequence_is_moved_up_inside_its_class_to_hold_a_fixation_a_trac
     assert min(moved) == pytest.approx(hop + MIN_SEEN_FIXATION_S)
     assert max(moved) < hi and all(chain.class_of(v) == k for v in moved)
     assert np.all(np.diff(moved) > 0)  # the same draw keeps its rank: monotone
-    # a class already long enough, or one that cannot hold it, keeps its values
+    # a class already long enough keeps its values; one too short for its gaze shift (a
+    # 25 deg aversion in 0.1-0.2 s) gets the shortest seen duration, past its class
     assert _long_enough_to_be_seen(chain, k, 0.15, lo - MIN_SEEN_FIXATION_S) == 0.15
-    assert _long_enough_to_be_seen(chain, k, 0.15, hi) == 0.15
+    assert _long_enough_to_be_seen(chain, k, 0.15, hi) == pytest.approx(hi + MIN_SEEN_FIXATION_S)
 
 
 def test_every_aversion_of_a_shot_is_seen_by_an_outside_fixation_detector():

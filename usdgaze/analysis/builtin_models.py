@@ -118,6 +118,32 @@ def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float)
                               f"and < 0.5 deg as the detector merges")
 
 
+def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, ...]):
+    """``model`` with its direction chain sharpened until its layers show the lists' share
+    of successive aversions in the same 45 deg sector (decision 044), measured on the lists
+    of ``labels`` merged as the detector merges (pooled over the labels)."""
+    from usdgaze.analysis import indirect
+    from usdgaze.analysis.realism import (
+        detected_real_fixations,
+        fixation_measures,
+        lists_floor_s,
+        real_fixations,
+    )
+
+    same = pairs = 0
+    shortest, steps = [], []
+    for label in labels:
+        m = fixation_measures(detected_real_fixations(conv, label))
+        same, pairs = same + m["same_sector_pairs"][0], pairs + m["same_sector_pairs"][1]
+        listed = real_fixations(conv, label)
+        shortest.append(min(float(f.duration_s.min()) for f in listed if f.start_s.size))
+        steps.append(float(np.median([f.sample_step_s for f in listed])))
+    floor = lists_floor_s({"shortest_fixation_s": min(shortest), "sample_step_s": max(steps)})
+    return indirect.calibrated(model, same / pairs, floor,
+                               f"the {' and '.join(labels)} fixation lists merged as the "
+                               f"detector merges: {same} of {pairs} successive aversions")
+
+
 DERIVED_NOTE = "derived from happy: no emotion-labelled recordings are available"
 
 def _blink_chains(blinks_per_min: float, blink_model: MarkovModel):
@@ -166,8 +192,9 @@ def build_all(data: Path) -> list[MarkovModel]:
             "built_by": "python -m usdgaze.analysis.builtin_models ../shared/data "
                         "usdgaze/model/builtin",
         })
-        return _with(model, provenance=prov, fixation_level=fixation_level_of(
+        model = _with(model, provenance=prov, fixation_level=fixation_level_of(
             conv, level_labels, model.threshold_deg))
+        return direction_persistence_of(model, conv, level_labels)
 
     talking = conversational(
         "talking", "talking", speak, "SPEAK", TALKING_BLINKS_PER_MIN,

@@ -287,6 +287,7 @@ def fixation_measures(stretches: list[Fixations], reference: str = "median") -> 
         # how often the gaze leaves the partner (real speakers and listeners: 31 a minute)
         "aversions_per_min": 60.0 * len(positions) / span if span else math.nan,
         "same_sector_next_aversion": float(np.mean(same)) if same else math.nan,
+        "same_sector_pairs": (int(np.sum(same)), len(same)),
         "same_sector_chance": float(np.sum(p * p)),
         "share_time_near_partner": near_time / total_time if total_time else math.nan,
         "durations_s": d,

@@ -342,8 +342,10 @@ def _long_enough_to_be_seen(chain, k: int, value: float, hop_s: float) -> float:
     two aversions, would vanish from the layer's fixations (decision 043)."""
     lo, hi = float(chain.edges[k]), float(chain.edges[k + 1])
     floor = hop_s + MIN_SEEN_FIXATION_S
-    if floor <= lo or floor >= hi:  # seen already, or not inside its class
+    if floor <= lo:  # seen already
         return value
+    if floor >= hi:  # a class too short for its gaze shift: the shortest seen duration
+        return floor
     if chain.scale == "log":
         u = math.log(value / lo) / math.log(hi / lo)
         return math.exp(math.log(floor) + u * (math.log(hi) - math.log(floor)))

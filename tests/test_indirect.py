@@ -1,0 +1,51 @@
+"""The direction chain's persistence by indirect inference (decision 044)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from usdgaze.analysis import indirect
+from usdgaze.model.builtin import load_builtin
+
+
+def stationary(rows: np.ndarray) -> np.ndarray:
+    w, v = np.linalg.eig(rows.T)
+    p = np.real(v[:, np.argmin(np.abs(w - 1.0))])
+    return p / p.sum()
+
+
+def test_sharpening_keeps_the_directions_long_run_shares_and_raises_only_persistence():
+    chain = load_builtin("listening").element("saccade", "direction_deg")
+    rows = chain.transitions / chain.transitions.sum(axis=1, keepdims=True)
+    sharp = indirect.sharpened(chain, 0.1)
+    np.testing.assert_allclose(sharp.transitions.sum(axis=1), 1.0)
+    pi = stationary(rows)
+    np.testing.assert_allclose(stationary(sharp.transitions), pi, atol=1e-9)
+    before, after = pi @ np.diag(rows), pi @ np.diag(sharp.transitions)
+    assert after == pytest.approx(before + 0.1 * (1.0 - before))
+    np.testing.assert_array_equal(sharp.edges, chain.edges)
+    assert indirect.sharpened(chain, 0.0).transitions == pytest.approx(rows)
+
+
+@pytest.mark.parametrize("measured, target, lam", [
+    ([0.33], 0.32, 0.0),  # the fitted chain shows enough already: left as fitted
+    ([0.30, 0.34], 0.32, 0.025),  # halfway between 0 and 0.05
+    ([0.30, 0.32, 0.36], 0.341, 0.075),  # 0.07625, rounded to the grid's 0.005
+    ([0.30, 0.31, 0.32, 0.33], 0.40, 0.15),  # never reached: the grid's end
+])
+def test_the_sharpening_is_read_off_the_grid_and_rounded(measured, target, lam):
+    assert indirect._crossing(indirect.GRID[:len(measured)], measured, target) == lam
+
+
+@pytest.mark.parametrize("name, label", [("listening", "LISTEN"), ("talking", "SPEAK")])
+def test_layers_of_unseen_seeds_keep_the_sector_as_often_as_the_lists(name, label):
+    # 0.6.0's listening layers kept it 0.32-0.33 of the time against the lists' 0.376 (the
+    # fitted chain, blurred by a layer's drift and blinks); 44 further seeds: 0.378
+    model = load_builtin(name)
+    record = model.provenance["direction_persistence"]
+    assert label in record["target_from"] and 0.0 <= record["lam"] <= indirect.GRID[-1]
+    # fixations from the lists' floor (decision 039), on seeds the calibration did not use
+    same, pairs = indirect.layer_pairs(model, 0.1055, seeds=(201, 202, 203, 204))
+    assert pairs > 400
+    assert same / pairs >= 0.9 * record["target"]

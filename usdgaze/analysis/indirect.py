@@ -1,0 +1,114 @@
+"""The aversion direction chain's persistence by indirect inference (decision 044).
+
+The direction chain is fitted by counting the directions of the real sequences, and those
+directions were measured on a moving eye: a real person's drift, blinks and the tracker
+already blur which 45° sector an aversion lies in. A layer's eye drifts and blinks too, so
+a chain taken as it was counted is blurred twice when a layer is measured the way the real
+lists are: the built-in listening chain keeps the sector with 0.36 and its layers show 0.33,
+where the lists' own aversions show 0.38.
+
+So the built-ins' direction chains are the ones whose layers, measured as the lists are
+measured (:mod:`usdgaze.analysis.realism`), show the lists' persistence: the fitted chain
+moved toward its own diagonal by the share ``lam``, ``(1 - lam) P + lam I``, which keeps the
+directions' long-run shares (the stationary distribution) and only sharpens how often an
+aversion keeps the last one's sector. ``lam`` is read off layers of fixed seeds on a fixed
+grid, interpolated, and rounded, so the script gives the same model on every machine.
+Indirect inference: Gourieroux, Monfort & Renault 1993, J. Applied Econometrics 8.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from usdgaze.model.markov import ElementChain, MarkovModel
+
+#: the sharpening tried, in order, until the layers' persistence reaches the target
+GRID = (0.0, 0.05, 0.10, 0.15)
+#: the shots each point of the grid is measured on: seeds, minutes, fps (a shot name of its
+#: own, so no evaluation shot shares their random streams)
+SEEDS = tuple(range(1, 13))
+MINUTES = 10.0
+FPS = 60
+SHOT = "usdgaze_indirect"
+ROUND = 0.005
+
+
+def sharpened(chain: ElementChain, lam: float) -> ElementChain:
+    """``chain`` with each row moved toward its own class by ``lam`` (stationary shares kept)."""
+    rows = chain.transitions / chain.transitions.sum(axis=1, keepdims=True)
+    return replace(chain, transitions=(1.0 - lam) * rows + lam * np.eye(rows.shape[0]))
+
+
+def _with(model: MarkovModel, **changes) -> MarkovModel:
+    return MarkovModel(**{**{f: getattr(model, f) for f in (
+        "name", "emotion", "initial", "transitions", "elements", "node_s", "threshold_deg",
+        "description", "provenance", "fixation_level")}, **changes})
+
+
+def with_direction(model: MarkovModel, chain: ElementChain) -> MarkovModel:
+    elements = {s: dict(v) for s, v in model.elements.items()}
+    elements["saccade"]["direction_deg"] = chain
+    return _with(model, elements=elements)
+
+
+def layer_pairs(model: MarkovModel, floor_s: float, seeds=SEEDS) -> tuple[int, int]:
+    """(successive aversions in the same sector, successive aversions) over shots of
+    ``seeds``, each detected as ``evaluate realism`` detects a layer's fixations."""
+    from usdgaze.analysis import realism as rl
+    from usdgaze.shot import FrameRate, ShotSpec, synthesize_shot
+
+    same = pairs = 0
+    for seed in seeds:
+        spec = ShotSpec(shot=SHOT, character="Character", seed=seed, emotion=model.emotion,
+                        model=model, frame_start=1, frame_end=int(MINUTES * 60 * FPS),
+                        fps=FrameRate.parse(str(FPS)))
+        shot = synthesize_shot(spec)
+        c = shot.curves
+        t = (shot.time_codes - spec.frame_start) / FPS
+        lost = c.blink_eyes.max(axis=0) >= 0.5
+        fix = rl.detect_fixations(t, c.yaw_deg.mean(axis=0), c.pitch_deg.mean(axis=0), lost,
+                                  floor_s)
+        m = rl.fixation_measures([fix])
+        same += m["same_sector_pairs"][0]
+        pairs += m["same_sector_pairs"][1]
+    return same, pairs
+
+
+def calibrated(model: MarkovModel, target: float, floor_s: float, source: str) -> MarkovModel:
+    """``model`` with its direction chain sharpened until its layers show ``target``
+    (the share of successive aversions in the same sector); provenance says how."""
+    chain = model.element("saccade", "direction_deg")
+    measured = []
+    for lam in GRID:
+        same, pairs = layer_pairs(with_direction(model, sharpened(chain, lam)), floor_s)
+        measured.append(same / pairs if pairs else float("nan"))
+        if measured[-1] >= target:
+            break
+    lam = _crossing(GRID[:len(measured)], measured, target)
+    prov = dict(model.provenance)
+    prov["direction_persistence"] = {
+        "method": "indirect inference (decision 044): the fitted direction chain moved toward "
+                  "its diagonal, (1 - lam) P + lam I, until layers measured as the lists are "
+                  "show the lists' share of successive aversions in the same 45 deg sector",
+        "lam": lam,
+        "target": round(float(target), 3),
+        "target_from": source,
+        "measured": {f"{g:.2f}": round(float(v), 3) for g, v in zip(GRID, measured)},
+        "shots": f"seeds {SEEDS[0]}-{SEEDS[-1]}, {MINUTES:g} min at {FPS} fps each",
+    }
+    return _with(with_direction(model, sharpened(chain, lam)), provenance=prov)
+
+
+def _crossing(grid, measured, target) -> float:
+    """Where the measured persistence reaches ``target`` along the grid (linear between
+    its points), rounded to :data:`ROUND`; 0 when the fitted chain reaches it already, the
+    grid's end when none does."""
+    if measured[0] >= target:
+        return 0.0
+    for (g0, m0), (g1, m1) in zip(zip(grid, measured), zip(grid[1:], measured[1:])):
+        if m1 >= target:
+            lam = g0 + (g1 - g0) * (target - m0) / (m1 - m0) if m1 > m0 else g1
+            return round(round(lam / ROUND) * ROUND, 6)
+    return float(grid[-1])
