@@ -537,3 +537,34 @@ def test_the_outsider_check_reads_a_layer_with_pxr_alone(tmp_path):
                            capture_output=True, text=True, check=True).stdout
     counted = int(re.search(r": (\d+) fixations", floor).group(1))
     assert 0 < counted < int(re.search(r": (\d+) fixations", out).group(1)), (out, floor)
+
+
+def test_the_outsider_check_and_usdgaze_agree_on_aversions_and_their_persistence(tmp_path):
+    """The persistence the built-ins are calibrated on (decision 044) is what a plain outside
+    measure finds on the written layer too, not only usdgaze's own detector."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from usdgaze.cli import main
+    from usdgaze.cli.evaluate import layer_samples
+
+    script = Path(__file__).resolve().parents[1] / "docs" / "figures" / "outsider_check.py"
+    layer = tmp_path / "l.usdc"
+    assert main(["generate", "--emotion", "listening", "--seed", "5", "--frames", "1-18000",
+                 "--fps", "60", "-o", str(layer), "--quiet"]) == 0
+    out = subprocess.run([sys.executable, str(script), str(layer), "--aversions",
+                          "--min-fixation-ms", "105.5"],
+                         capture_output=True, text=True, check=True).stdout
+    near = float(re.search(r"median centre ([\d.]+)", out).group(1))
+    per_min = float(re.search(r"([\d.]+) aversions per minute", out).group(1))
+    same = float(re.search(r"same 45 deg sector ([\d.]+)", out).group(1))
+    s = layer_samples(layer)
+    fix = rl.detect_fixations(s["t"], s["yaw"].mean(axis=0), s["pitch"].mean(axis=0),
+                              s["blink"].max(axis=0) >= 0.5, 0.1055)
+    ours = rl.fixation_measures([fix])
+    assert abs(near - ours["share_time_near_partner"]) < 0.02, (out, ours)
+    assert abs(per_min / ours["aversions_per_min"] - 1.0) < 0.05, (out, ours)
+    assert abs(same - ours["same_sector_next_aversion"]) < 0.03, (out, ours)
+    assert 0.30 < same < 0.50, out  # the real LISTEN lists: 0.376

@@ -1,7 +1,7 @@
 """An outsider's check of written gaze layers: pxr and numpy only, no usdgaze import.
 
     python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames] [--saccades]
-        [--min-fixation-ms MS]
+        [--aversions] [--min-fixation-ms MS]
 
 For each layer: the cyclopean gaze (mean of both eyes' usdgaze:yaw / usdgaze:pitch) at every
 time sample (or, with --frames, at whole frames only, as a viewer or a frame-based tool
@@ -12,7 +12,11 @@ then fixations per minute of tracked time, the median fixation and the share of 
 time in fixations longer than 1 s (the way the conversation fixation lists were made; issue
 15's table). With --saccades, the saccades as the layer plays them (I-VT 30 deg/s, the speed
 of straight lines between samples, as a DCC interpolates): their rate, the main sequence
-fitted to them and the peak speed of 4 deg saccades. It knows nothing of how the layer was made, on purpose: it is the yardstick
+fitted to them and the peak speed of 4 deg saccades. With --aversions, the partner taken as
+the median fixation centre (all the real lists allow): the share of fixation time within 2
+deg of it, aversions (runs of fixations beyond 2 deg) per minute, and how often the next
+aversion's direction (its time-weighted mean offset) lies in the same 45 deg sector as the
+last one's (sectors centred on 0, 45, ... deg). It knows nothing of how the layer was made, on purpose: it is the yardstick
 usdgaze's own detector (usdgaze/analysis/realism.py) is checked against.
 """
 
@@ -87,9 +91,33 @@ def fixations(t, yaw, pitch, lost, min_fix_s=MIN_FIX_S):
                     p[k] += f[k]
                 continue
         merged.append(list(f))
-    dur = np.asarray([m[1] - m[0] for m in merged if m[1] - m[0] >= min_fix_s])
+    kept = [m for m in merged if m[1] - m[0] >= min_fix_s]
+    dur = np.asarray([m[1] - m[0] for m in kept])
     tracked = float(np.sum(dt * (~lost[:-1] & ~lost[1:])))
-    return dur, tracked
+    centres = np.asarray([(m[2] / m[4], m[3] / m[4]) for m in kept]).reshape(-1, 2)
+    return dur, tracked, centres
+
+
+def aversions(dur, centres):
+    """(share of fixation time within 2 deg of the median centre, aversions, the share of
+    successive aversions in the same 45 deg sector)."""
+    off = centres - np.median(centres, axis=0)
+    far = np.hypot(off[:, 0], off[:, 1]) >= 2.0
+    sectors, k = [], 0
+    while k < far.size:
+        if not far[k]:
+            k += 1
+            continue
+        j = k
+        while j < far.size and far[j]:
+            j += 1
+        w = dur[k:j]
+        dx, dy = np.sum(w * off[k:j, 0]), np.sum(w * off[k:j, 1])
+        sectors.append(int(np.floor((np.degrees(np.arctan2(dy, dx)) % 360.0 + 22.5) / 45.0)) % 8)
+        k = j
+    same = [a == b for a, b in zip(sectors[:-1], sectors[1:])]
+    near = float(dur[~far].sum() / dur.sum()) if dur.size else float("nan")
+    return near, len(sectors), float(np.mean(same)) if same else float("nan")
 
 
 def saccades(t, yaw, pitch, lost):
@@ -123,6 +151,7 @@ def main_sequence(amp, peak, dur):
 def main(argv):
     frames_only = "--frames" in argv
     with_saccades = "--saccades" in argv
+    with_aversions = "--aversions" in argv
     min_fix_s, rest = MIN_FIX_S, []
     args = iter(argv)
     for a in args:
@@ -134,18 +163,23 @@ def main(argv):
                 return 2
         else:
             rest.append(a)
-    paths = [a for a in rest if a not in ("--frames", "--saccades")]
+    paths = [a for a in rest if a not in ("--frames", "--saccades", "--aversions")]
     if not paths:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     Sdf.Layer  # noqa: B018 (pxr is the only USD reader used)
     for path in paths:
         samples = read(path, frames_only)
-        dur, tracked = fixations(*samples, min_fix_s)
+        dur, tracked, centres = fixations(*samples, min_fix_s)
         long_share = float(dur[dur > 1.0].sum() / dur.sum()) if dur.size else float("nan")
         print(f"{path}: {dur.size} fixations, {60.0 * dur.size / tracked:.0f} per minute of "
               f"tracked time, median {1000 * np.median(dur):.0f} ms, share of fixation time "
               f"in fixations > 1 s {long_share:.3f}")
+        if with_aversions:
+            near, count, same = aversions(dur, centres)
+            print(f"{path}: fixation time within 2 deg of the median centre {near:.3f}, "
+                  f"{60.0 * count / tracked:.1f} aversions per minute, next aversion in the "
+                  f"same 45 deg sector {same:.3f}")
         if with_saccades:
             amp, peak, sdur = saccades(*samples)
             v, c, slope, intercept, at4 = main_sequence(amp, peak, sdur)
