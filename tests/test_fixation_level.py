@@ -236,7 +236,35 @@ def test_every_aversion_of_a_shot_is_seen_by_an_outside_fixation_detector():
     f = rl.detect_fixations(t, c.yaw_deg.mean(axis=0), c.pitch_deg.mean(axis=0),
                             np.zeros(t.size, bool), 0.1055)
     away = np.hypot(f.x_deg, f.y_deg) >= model.threshold_deg
-    seqs = [s for s in shot.motion.timeline.sequences
-            if s.state == SACCADE and s.t_end < spec.duration_s]
+    every = shot.motion.timeline.sequences
+    seqs = [s for s in every if s.state == SACCADE and s.t_end < spec.duration_s]
     seen = [np.any(away & (f.start_s < s.t_end) & (f.end_s > s.t_start)) for s in seqs]
     assert len(seqs) > 200 and np.mean(seen) > 0.995
+    # and the look back at the partner between two aversions
+    back = [s for a, s, b in zip(every, every[1:], every[2:])
+            if s.state == FIXATION and a.state == b.state == SACCADE and b.t_end < spec.duration_s]
+    seen = [np.any(~away & (f.start_s < s.t_end) & (f.end_s > s.t_start)) for s in back]
+    assert len(back) > 200 and np.mean(seen) > 0.995
+
+
+def test_a_window_too_short_for_its_fixations_holds_fewer_that_last():
+    # decision 043: two drawn fixations squeezed into 0.2 s would each last under 120 ms
+    from usdgaze.synth.timeline import MIN_SEEN_FIXATION_S, _fitted_starts
+
+    hops, owns = [0.03, 0.03, 0.03], [0.15, 0.15, 0.15]
+    starts = _fitted_starts(10.0, 0.2, hops, owns)
+    assert starts == [10.0]  # one fixation of 170 ms, not two of 70
+    starts = _fitted_starts(10.0, 0.6, hops, owns)  # room for three of 170 ms: kept
+    assert len(starts) == 3 and np.diff(starts + [10.6]).min() - 0.03 >= MIN_SEEN_FIXATION_S
+
+
+def test_a_linear_duration_class_is_moved_up_the_same_way():
+    from usdgaze.synth.timeline import MIN_SEEN_FIXATION_S, _long_enough_to_be_seen
+
+    chain = replace(load_builtin("talking").element("saccade", "duration_s"), scale="linear")
+    k = chain.class_of(0.15)
+    lo, hi = float(chain.edges[k]), float(chain.edges[k + 1])
+    floor = 0.03 + MIN_SEEN_FIXATION_S
+    assert _long_enough_to_be_seen(chain, k, lo, 0.03) == pytest.approx(floor)
+    mid = _long_enough_to_be_seen(chain, k, 0.5 * (lo + hi), 0.03)
+    assert mid == pytest.approx(0.5 * (floor + hi))  # linear in the draw

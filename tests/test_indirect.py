@@ -38,14 +38,29 @@ def test_the_sharpening_is_read_off_the_grid_and_rounded(measured, target, lam):
     assert indirect._crossing(indirect.GRID[:len(measured)], measured, target) == lam
 
 
+def unsharpened(model):
+    """The shipped model with its direction chain as the counting fit gave it."""
+    from dataclasses import replace
+
+    record = model.provenance["direction_persistence"]
+    chain = model.element("saccade", "direction_deg")
+    lam = record["lam"]
+    rows = (chain.transitions - lam * np.eye(chain.transitions.shape[0])) / (1.0 - lam)
+    return indirect.with_direction(model, replace(chain, transitions=rows))
+
+
 @pytest.mark.parametrize("name, label", [("listening", "LISTEN"), ("talking", "SPEAK")])
 def test_layers_of_unseen_seeds_keep_the_sector_as_often_as_the_lists(name, label):
     # 0.6.0's listening layers kept it 0.32-0.33 of the time against the lists' 0.376 (the
-    # fitted chain, blurred by a layer's drift and blinks); 44 further seeds: 0.378
+    # counted chain, blurred by a layer's drift and blinks); 40 further seeds: 0.378
     model = load_builtin(name)
     record = model.provenance["direction_persistence"]
-    assert label in record["target_from"] and 0.0 <= record["lam"] <= indirect.GRID[-1]
+    assert label in record["target_from"] and record["reached"]
+    assert 0.0 < record["lam"] <= indirect.GRID[-1] and record["lam_se"] < 0.02
     # fixations from the lists' floor (decision 039), on seeds the calibration did not use
-    same, pairs = indirect.layer_pairs(model, 0.1055, seeds=(201, 202, 203, 204))
+    seeds = (201, 202, 203, 204)
+    same, pairs = indirect.layer_pairs(model, 0.1055, seeds=seeds)
+    before, before_pairs = indirect.layer_pairs(unsharpened(model), 0.1055, seeds=seeds)
     assert pairs > 400
     assert same / pairs >= 0.9 * record["target"]
+    assert same / pairs > before / before_pairs  # the same shots, the counted chain

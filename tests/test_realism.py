@@ -564,7 +564,9 @@ def test_the_outsider_check_and_usdgaze_agree_on_aversions_and_their_persistence
     fix = rl.detect_fixations(s["t"], s["yaw"].mean(axis=0), s["pitch"].mean(axis=0),
                               s["blink"].max(axis=0) >= 0.5, 0.1055)
     ours = rl.fixation_measures([fix])
-    assert abs(near - ours["share_time_near_partner"]) < 0.02, (out, ours)
-    assert abs(per_min / ours["aversions_per_min"] - 1.0) < 0.05, (out, ours)
-    assert abs(same - ours["same_sector_next_aversion"]) < 0.03, (out, ours)
+    # the same definitions, written twice (the outsider's 2 deg test is flat, ours on the
+    # sphere: a fixation right at 2 deg could fall either way)
+    assert abs(near - ours["share_time_near_partner"]) < 2e-3, (out, ours)
+    assert abs(per_min / ours["aversions_per_min"] - 1.0) < 0.01, (out, ours)
+    assert abs(same - ours["same_sector_next_aversion"]) < 5e-3, (out, ours)
     assert 0.30 < same < 0.50, out  # the real LISTEN lists: 0.376

@@ -509,16 +509,22 @@ def test_gaze_shifts_above_33_deg_start_a_blink_at_their_onset():
     big = [(t, a) for t, _, a in on.saccades() if a > 33.0]
     assert big, "the shot needs gaze shifts above 33 deg"
     # a shift while an earlier shift's blink still moves the lids is covered by that blink
-    moving = [(b.t_onset, b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S)
-              for b in on.timeline.blinks if b.classes.get("evoked")]
-    inside = 0
+    # (the lids are still closing or opening at its onset); one in the 50 ms after that
+    # blink gets none: two blinks need the gap between them
+    evoked = [b for b in on.timeline.blinks if b.classes.get("evoked")]
+    covered = in_gap = 0
     for onset, _ in big:
-        if any(o < onset < end for o, end in moving):
-            inside += 1
+        if any(b.t_onset < onset < b.t_onset + b.lid_duration_s for b in evoked):
+            covered += 1
+            assert on.blink(np.array([onset]))[0] > 0.0, onset
+            continue
+        if any(b.t_onset < onset < b.t_onset + b.lid_duration_s + MIN_BLINK_GAP_S
+               for b in evoked):
+            in_gap += 1
             continue
         closure = on.blink(np.linspace(onset, onset + 0.15, 151))
         assert closure.max() > 0.5, onset
-    assert inside < len(big) / 2
+    assert covered + in_gap < len(big) / 2 and in_gap <= 1
     # at least some of them are blinks the model alone would not have made
     onsets_on = {b.t_onset for b in on.timeline.blinks}
     assert sum(t in onsets_on for t, _ in big) >= 1

@@ -138,6 +138,9 @@ def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, 
         listed = real_fixations(conv, label)
         shortest.append(min(float(f.duration_s.min()) for f in listed if f.start_s.size))
         steps.append(float(np.median([f.sample_step_s for f in listed])))
+    if pairs == 0:
+        raise ValueError(f"{conv}: the {' and '.join(labels)} lists hold no two successive "
+                         "aversions to calibrate the direction chain on")
     floor = lists_floor_s({"shortest_fixation_s": min(shortest), "sample_step_s": max(steps)})
     return indirect.calibrated(model, same / pairs, floor,
                                f"the {' and '.join(labels)} fixation lists merged as the "

@@ -18,6 +18,7 @@ Indirect inference: Gourieroux, Monfort & Renault 1993, J. Applied Econometrics 
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -27,8 +28,9 @@ from usdgaze.model.markov import ElementChain, MarkovModel
 #: the sharpening tried, in order, until the layers' persistence reaches the target
 GRID = (0.0, 0.05, 0.10, 0.15)
 #: the shots each point of the grid is measured on: seeds, minutes, fps (a shot name of its
-#: own, so no evaluation shot shares their random streams)
-SEEDS = tuple(range(1, 13))
+#: own, so no evaluation shot shares their random streams); 48 ten-minute shots hold about
+#: 6,000-10,000 pairs of aversions, so the measured share is known to about +- 0.005
+SEEDS = tuple(range(1, 49))
 MINUTES = 10.0
 FPS = 60
 SHOT = "usdgaze_indirect"
@@ -78,24 +80,35 @@ def layer_pairs(model: MarkovModel, floor_s: float, seeds=SEEDS) -> tuple[int, i
 
 def calibrated(model: MarkovModel, target: float, floor_s: float, source: str) -> MarkovModel:
     """``model`` with its direction chain sharpened until its layers show ``target``
-    (the share of successive aversions in the same sector); provenance says how."""
+    (the share of successive aversions in the same sector); provenance says how, and how
+    well the layers pin the sharpening down (``lam_se``: the binomial error of the measured
+    share over the slope of the grid)."""
     chain = model.element("saccade", "direction_deg")
-    measured = []
+    measured, pairs_at = [], []
     for lam in GRID:
         same, pairs = layer_pairs(with_direction(model, sharpened(chain, lam)), floor_s)
-        measured.append(same / pairs if pairs else float("nan"))
+        if pairs == 0:
+            raise ValueError(f"model '{model.name}': its calibration shots hold no two "
+                             "successive aversions")
+        measured.append(same / pairs)
+        pairs_at.append(pairs)
         if measured[-1] >= target:
             break
-    lam = _crossing(GRID[:len(measured)], measured, target)
+    grid = GRID[:len(measured)]
+    lam = _crossing(grid, measured, target)
+    slope = (measured[-1] - measured[0]) / (grid[-1] - grid[0]) if len(grid) > 1 else math.nan
+    error = math.sqrt(target * (1.0 - target) / pairs_at[-1])
     prov = dict(model.provenance)
     prov["direction_persistence"] = {
         "method": "indirect inference (decision 044): the fitted direction chain moved toward "
                   "its diagonal, (1 - lam) P + lam I, until layers measured as the lists are "
                   "show the lists' share of successive aversions in the same 45 deg sector",
         "lam": lam,
+        "lam_se": round(error / slope, 3) if slope > 0 else None,
+        "reached": bool(measured[-1] >= target),
         "target": round(float(target), 3),
         "target_from": source,
-        "measured": {f"{g:.2f}": round(float(v), 3) for g, v in zip(GRID, measured)},
+        "measured": {f"{g:.2f}": round(float(v), 3) for g, v in zip(grid, measured)},
         "shots": f"seeds {SEEDS[0]}-{SEEDS[-1]}, {MINUTES:g} min at {FPS} fps each",
     }
     return _with(with_direction(model, sharpened(chain, lam)), provenance=prov)
@@ -104,11 +117,11 @@ def calibrated(model: MarkovModel, target: float, floor_s: float, source: str) -
 def _crossing(grid, measured, target) -> float:
     """Where the measured persistence reaches ``target`` along the grid (linear between
     its points), rounded to :data:`ROUND`; 0 when the fitted chain reaches it already, the
-    grid's end when none does."""
+    grid's end when none does (the provenance then says ``reached: false``)."""
     if measured[0] >= target:
         return 0.0
     for (g0, m0), (g1, m1) in zip(zip(grid, measured), zip(grid[1:], measured[1:])):
-        if m1 >= target:
-            lam = g0 + (g1 - g0) * (target - m0) / (m1 - m0) if m1 > m0 else g1
+        if m1 >= target:  # m0 < target <= m1
+            lam = g0 + (g1 - g0) * (target - m0) / (m1 - m0)
             return round(round(lam / ROUND) * ROUND, 6)
     return float(grid[-1])

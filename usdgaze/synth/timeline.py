@@ -318,10 +318,17 @@ def _fitted_starts(t_start: float, window: float, hops: list[float],
 
 def _first_hop_bound_s(state: int, magnitude_deg: float, direction_deg: float,
                        sequences: list) -> float:
-    """At most how long the gaze shift into a sequence takes (its main-sequence time with
-    its largest scatter): from the last sequence's last fixation to the sequence's first
-    point (mutual gaze: anywhere on its circle, so the far side)."""
-    from usdgaze.synth.curves import SACCADE_DURATION_SCATTER, saccade_duration_s
+    """At most how long the gaze shift into a sequence takes: its main-sequence time with
+    the largest scatter, or the time the peak-velocity limit needs with the most peaked
+    profile and the largest bow (large shifts), from the last sequence's last fixation to
+    the sequence's first point (mutual gaze: anywhere on its circle, so the far side)."""
+    from usdgaze.synth.curves import (
+        PEAK_VELOCITY_LIMIT,
+        SACCADE_CURVATURE_MAX,
+        SACCADE_DURATION_SCATTER,
+        _peak_ratios,
+        saccade_duration_s,
+    )
 
     if not sequences:
         return 0.0
@@ -331,7 +338,9 @@ def _first_hop_bound_s(state: int, magnitude_deg: float, direction_deg: float,
     else:
         a = math.radians(direction_deg)
         amplitude = math.hypot(magnitude_deg * math.cos(a) - px, magnitude_deg * math.sin(a) - py)
-    return float(saccade_duration_s(amplitude)) * math.exp(SACCADE_DURATION_SCATTER)
+    peaked = float(np.max(_peak_ratios())) * math.sqrt(1.0 + (math.pi * SACCADE_CURVATURE_MAX) ** 2)
+    return max(float(saccade_duration_s(amplitude)) * math.exp(SACCADE_DURATION_SCATTER),
+               peaked * amplitude / PEAK_VELOCITY_LIMIT)
 
 
 def _long_enough_to_be_seen(chain, k: int, value: float, hop_s: float) -> float:
