@@ -54,13 +54,13 @@ class EyeGeometry:
     nx: np.ndarray  # surface normal, camera space (x right, y up, z toward the camera)
     ny: np.ndarray
     nz: np.ndarray
-    u: np.ndarray  # normalised coordinates, +v up
+    u: np.ndarray  # normalised coordinates, +v up: u as one row (1, size), v as one column
     v: np.ndarray
     ball: np.ndarray  # coverage of the eyeball disc, 0 ... 1
     shade: np.ndarray  # Lambert term toward the camera
     base: np.ndarray  # (size, size, 3) background and socket skin
     socket: np.ndarray  # coverage of the socket ellipse
-    curve: np.ndarray  # sqrt(1 - u^2): a lid margin's height at u over its height at 0
+    curve: np.ndarray  # sqrt(1 - u^2), one row: a lid margin's height at u over its height at 0
 
 
 def _step(distance: np.ndarray) -> np.ndarray:
@@ -152,8 +152,13 @@ class EyeRenderer:
         del r
         base = np.zeros(u.shape + (3,), dtype=f32)  # the face under the box, filled in by __init__
         # all float32 already (float32 arrays with Python numbers stay float32): no copies
-        return EyeGeometry(x0, y0, size, radius, nx, ny, z, u, v, ball, 0.35 + 0.65 * z, base,
-                           socket, np.sqrt(np.clip(1.0 - u * u, 0.0, 1.0)))
+        # u (and the lid curve, a function of u alone) is the same in every row, v in every
+        # column: kept as one row and one column (4 MiB less per render at 960x540; the
+        # products with them broadcast to the same values)
+        u_row, v_col = u[:1].copy(), v[:, :1].copy()
+        return EyeGeometry(x0, y0, size, radius, nx, ny, z, u_row, v_col, ball,
+                           0.35 + 0.65 * z, base, socket,
+                           np.sqrt(np.clip(1.0 - u_row * u_row, 0.0, 1.0)))
 
     def render(self, yaw_deg: dict[str, float], pitch_deg: dict[str, float],
                blink: dict[str, float],
