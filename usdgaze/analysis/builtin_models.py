@@ -124,18 +124,18 @@ def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, 
     of ``labels`` merged as the detector merges (pooled over the labels)."""
     from usdgaze.analysis import indirect
     from usdgaze.analysis.realism import (
-        detected_real_fixations,
         fixation_measures,
         lists_floor_s,
+        merged_like_the_detector,
         real_fixations,
     )
 
     same = pairs = 0
     shortest, steps = [], []
     for label in labels:
-        m = fixation_measures(detected_real_fixations(conv, label))
+        listed = real_fixations(conv, label)  # read once: merged here as the detector merges
+        m = fixation_measures([merged_like_the_detector(f) for f in listed])
         same, pairs = same + m["same_sector_pairs"][0], pairs + m["same_sector_pairs"][1]
-        listed = real_fixations(conv, label)
         shortest.append(min(float(f.duration_s.min()) for f in listed if f.start_s.size))
         steps.append(float(np.median([f.sample_step_s for f in listed])))
     if pairs == 0:

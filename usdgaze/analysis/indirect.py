@@ -43,16 +43,10 @@ def sharpened(chain: ElementChain, lam: float) -> ElementChain:
     return replace(chain, transitions=(1.0 - lam) * rows + lam * np.eye(rows.shape[0]))
 
 
-def _with(model: MarkovModel, **changes) -> MarkovModel:
-    return MarkovModel(**{**{f: getattr(model, f) for f in (
-        "name", "emotion", "initial", "transitions", "elements", "node_s", "threshold_deg",
-        "description", "provenance", "fixation_level")}, **changes})
-
-
 def with_direction(model: MarkovModel, chain: ElementChain) -> MarkovModel:
     elements = {s: dict(v) for s, v in model.elements.items()}
     elements["saccade"]["direction_deg"] = chain
-    return _with(model, elements=elements)
+    return replace(model, elements=elements)
 
 
 def layer_pairs(model: MarkovModel, floor_s: float, seeds=SEEDS) -> tuple[int, int]:
@@ -69,10 +63,8 @@ def layer_pairs(model: MarkovModel, floor_s: float, seeds=SEEDS) -> tuple[int, i
         shot = synthesize_shot(spec)
         c = shot.curves
         t = (shot.time_codes - spec.frame_start) / FPS
-        lost = c.blink_eyes.max(axis=0) >= 0.5
-        fix = rl.detect_fixations(t, c.yaw_deg.mean(axis=0), c.pitch_deg.mean(axis=0), lost,
-                                  floor_s)
-        m = rl.fixation_measures([fix])
+        m = rl.fixation_measures([rl.layer_fixations(t, c.yaw_deg, c.pitch_deg, c.blink_eyes,
+                                                     floor_s)])
         same += m["same_sector_pairs"][0]
         pairs += m["same_sector_pairs"][1]
     return same, pairs
@@ -111,7 +103,7 @@ def calibrated(model: MarkovModel, target: float, floor_s: float, source: str) -
         "measured": {f"{g:.2f}": round(float(v), 3) for g, v in zip(grid, measured)},
         "shots": f"seeds {SEEDS[0]}-{SEEDS[-1]}, {MINUTES:g} min at {FPS} fps each",
     }
-    return _with(with_direction(model, sharpened(chain, lam)), provenance=prov)
+    return replace(with_direction(model, sharpened(chain, lam)), provenance=prov)
 
 
 def _crossing(grid, measured, target) -> float:

@@ -724,6 +724,14 @@ def real_reference(fixations_csv, label: str, stretch_minutes: float = 10.0) -> 
     return m
 
 
+def layer_fixations(t: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, blink: np.ndarray,
+                    min_fixation_s: float) -> Fixations:
+    """A layer's fixations as the detector finds them: on the cyclopean gaze (the mean of
+    both eyes' yaw / pitch, each (2, N)), a sample lost while either lid covers the pupil."""
+    return detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0),
+                            blink.max(axis=0) >= 0.5, min_fixation_s)
+
+
 def compare_shot(samples: dict, real: dict, dense: dict | None = None,
                  min_fixation_s: float | None = None) -> dict:
     """Measures of one written shot against the real ones.
@@ -734,10 +742,9 @@ def compare_shot(samples: dict, real: dict, dense: dict | None = None,
     ``min_fixation_s``: the detector's shortest fixation; by default the one that matches
     the real lists' floor of 10 samples (:func:`lists_floor_s`, 105.5 ms; decision 039)."""
     t, yaw, pitch, blink = samples["t"], samples["yaw"], samples["pitch"], samples["blink"]
-    lost = blink.max(axis=0) >= 0.5
     if min_fixation_s is None:
         min_fixation_s = lists_floor_s(real)
-    fix = detect_fixations(t, yaw.mean(axis=0), pitch.mean(axis=0), lost, min_fixation_s)
+    fix = layer_fixations(t, yaw, pitch, blink, min_fixation_s)
     m = fixation_measures([fix])
     m["min_fixation_s"] = float(min_fixation_s)
     m["ks_fixation_duration"] = ks_distance(m["durations_s"], real["durations_s"])
