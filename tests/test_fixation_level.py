@@ -1,4 +1,5 @@
-"""Fixations inside sequences (issue 15, decision 017): model format 2 and its synthesis."""
+"""Fixations inside sequences (issue 15, decisions 017 and 045): model formats 2 and 3 and
+their synthesis."""
 
 from __future__ import annotations
 
@@ -31,9 +32,11 @@ def a_version_1(model):
 
 
 @pytest.mark.parametrize("name", BUILTIN_NAMES)
-def test_every_builtin_is_a_version_2_model_with_fixation_level_chains(name):
+def test_every_builtin_has_fixation_level_chains_and_listening_the_runs_ends_too(name):
     data = model_to_dict(load_builtin(name))
-    assert data["version"] == 2
+    # decision 045: listening lays its fixations out as whole runs (version 3)
+    assert data["version"] == (3 if name == "listening" else 2)
+    assert ("run_end" in data["fixation_level"]["mutual"]) == (name == "listening")
     jsonschema.validate(data, the_schema())
     for group, names in CHAINS.items():
         for element in names:
@@ -73,10 +76,81 @@ def test_a_broken_fixation_level_is_refused_naming_the_field(edit, words):
         model_from_dict(data)
 
 
-def test_a_version_2_model_round_trips_with_the_same_digest(tmp_path):
-    model = load_builtin("sad")
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["fixation_level"]["mutual"].pop("run_end"),
+     "fixation_level.mutual.run_end' is missing"),
+    (lambda d: d.update(version=2), "fixation_level.mutual.run_end' needs model version 3"),
+    (lambda d: d["fixation_level"]["aversion"]["run_end"].pop(), "classes"),
+    (lambda d: d["fixation_level"]["aversion"]["run_end"].__setitem__(0, 0.0),
+     "probabilities above 0"),
+    (lambda d: d["fixation_level"]["mutual"].update(run_end="often"), "list of numbers"),
+])
+def test_a_broken_run_end_table_is_refused_naming_the_field(edit, words):
+    data = copy.deepcopy(model_to_dict(load_builtin("listening")))
+    edit(data)
+    with pytest.raises(ModelError, match=words.replace(".", r"\.")):
+        model_from_dict(data)
+
+
+@pytest.mark.parametrize("name, version", [("sad", 2), ("listening", 3)])
+def test_a_model_round_trips_with_the_same_digest_and_version(tmp_path, name, version):
+    model = load_builtin(name)
     write_model(model, tmp_path / "m.json")
-    assert read_model(tmp_path / "m.json").sha256 == model.sha256
+    back = read_model(tmp_path / "m.json")
+    assert back.sha256 == model.sha256
+    assert json.loads((tmp_path / "m.json").read_text())["version"] == version
+
+
+def test_fitting_counts_where_runs_of_fixations_end():
+    # near 0.2, near 0.5, away 0.2, near 0.5, away 0.2, away 0.2: a run ends after the 2nd,
+    # 3rd and 4th, goes on after the 1st and 5th; the stretch's last fixation is cut by its
+    # end and counts neither way
+    stretch = (np.array([0.2, 0.5, 0.2, 0.5, 0.2, 0.2]), np.array([0.0, 0.5, 5.0, 0.0, 5.0, 6.0]),
+               np.zeros(6))
+    level = fit_fixation_level([stretch] * 50, 2.0, "test", run_end=True)
+    mutual, aversion = level.chain("mutual", "duration_s"), level.chain("aversion", "duration_s")
+    ends_m, ends_a = level.run_end["mutual"], level.run_end["aversion"]
+    assert ends_m[mutual.class_of(0.5)] > 0.95  # every 0.5 s mutual fixation ended its run
+    assert ends_m[mutual.class_of(0.2)] < 0.05  # no 0.2 s one did
+    assert ends_a[aversion.class_of(0.2)] == pytest.approx((50 + 0.5) / (100 + 1))
+    assert fit_fixation_level([stretch], 2.0, "test").run_end is None  # version 2 by default
+
+
+def fixation_durations(motion):
+    out = []
+    for seq in motion.timeline.sequences:
+        starts = [f[0] for f in seq.fixations] + [seq.t_end]
+        out += list(np.diff(starts))
+    return np.asarray(out)
+
+
+def test_whole_runs_keep_the_long_fixations_that_filling_the_sequence_cut_up():
+    # decision 045: drawn until they fill it, a 1.5 s look at the partner held five short
+    # fixations where real listeners often hold one; whole runs chosen by their length
+    # bring the listening layers' median fixation from 245 to ~268 ms (real 266)
+    runs = load_builtin("listening")
+    filled = replace(runs, fixation_level=replace(runs.fixation_level, run_end=None))
+    a = fixation_durations(synthesize(runs, 600.0, Streams(5, "sh", "C")))
+    b = fixation_durations(synthesize(filled, 600.0, Streams(5, "sh", "C")))
+    assert np.median(a) > np.median(b) + 0.01
+    assert np.mean(a > 1.0) > 1.3 * np.mean(b > 1.0)
+
+
+def test_a_kept_run_fits_its_sequence_before_any_scaling():
+    from usdgaze.synth.timeline import RUN_HOP_S, _FixationWalk, _run_fitted_to, fixation_level_walkers
+
+    model = load_builtin("listening")
+    walkers = fixation_level_walkers(Streams(2, "sh", "C"))
+    rng = np.random.default_rng(0)
+    ratios = []
+    for free in np.exp(rng.uniform(np.log(0.3), np.log(3.0), 300)):
+        walk = _FixationWalk(True, 1.0, model, walkers)
+        run = _run_fitted_to(walk, model.fixation_level.run_end["mutual"],
+                             walkers[("mutual", "run")], float(free), 100)
+        ratios.append((sum(run) + (len(run) - 1) * RUN_HOP_S) / free)
+    ratios = np.log(np.asarray(ratios))
+    assert np.mean(np.abs(ratios) < 0.3) > 0.8
+    assert abs(float(np.median(ratios))) < 0.1
 
 
 def test_fitting_finds_mutual_runs_and_aversions_and_their_durations():
@@ -185,11 +259,10 @@ def test_the_fitted_durations_are_the_real_lists_median():
 def test_a_long_aversion_just_outside_the_threshold_still_hops(magnitude):
     # 0.2.0 held such an aversion as one point for its whole length (no hop along a circle
     # that close to the threshold resolves): the outsider's I-VT saw fixations of 5-9 s
-    from usdgaze.synth.timeline import MIN_HOP_DEG, _LevelWalker, inner_fixations
+    from usdgaze.synth.timeline import MIN_HOP_DEG, fixation_level_walkers, inner_fixations
 
     model = load_builtin("talking")
-    walkers = {(g, n): _LevelWalker(g, n, Streams(3, "sh", "C"))
-               for g, names in CHAINS.items() for n in names}
+    walkers = fixation_level_walkers(Streams(3, "sh", "C"))
     fixations = inner_fixations(SACCADE, 10.0, 18.0, magnitude, 250.0, model, walkers)
     starts = np.array([f[0] for f in fixations] + [18.0])
     assert len(fixations) >= 8 and np.diff(starts).max() < 2.5

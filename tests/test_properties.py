@@ -86,11 +86,19 @@ def random_models(draw):
         base.pop("fixation_level")
         base["version"] = 1
     else:  # fixations inside sequences with random chains (decision 017)
+        runs = draw(st.booleans())  # and whole runs with random end chances (decision 045)
+        base["version"] = 3 if runs else 2
         for group in ("mutual", "aversion"):
-            for chain in base["fixation_level"][group].values():
+            level = base["fixation_level"][group]
+            level.pop("run_end", None)
+            for chain in level.values():
                 n = len(chain["initial"])
                 chain["initial"] = _row(rng, n, zero_share)
                 chain["transitions"] = [_row(rng, n, zero_share) for _ in range(n)]
+            if runs:
+                n = len(level["duration_s"]["initial"])
+                level["run_end"] = list(np.where(rng.random(n) < zero_share, 1.0,
+                                                 rng.uniform(1e-3, 1.0, n)))
     base["name"] = base["emotion"] = "random"
     return model_from_dict(base)
 

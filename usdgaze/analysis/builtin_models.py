@@ -95,11 +95,13 @@ def _with(model: MarkovModel, **changes) -> MarkovModel:
         "description", "provenance", "fixation_level")}, **changes})
 
 
-def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float):
+def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float,
+                      run_end: bool = False):
     """Fixation-level chains (decision 017) fitted on the lists of ``labels`` as the
     detector on a layer sees fixations (merged by its rule, decision 034): every
     fixation's duration and its position from the participant's median gaze (the same
-    reference the sequence chains use)."""
+    reference the sequence chains use); with ``run_end``, the runs' end chances too
+    (version 3, decision 045)."""
     from usdgaze.analysis.realism import detected_real_fixations
     from usdgaze.model.fixation_level import fit_fixation_level
 
@@ -115,7 +117,7 @@ def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float)
     return fit_fixation_level(stretches, threshold_deg,
                               f"Dembinsky et al. 2024 conversation fixation lists "
                               f"({' and '.join(labels)}), every fixation, merged across gaps < 75 ms "
-                              f"and < 0.5 deg as the detector merges")
+                              f"and < 0.5 deg as the detector merges", run_end=run_end)
 
 
 def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, ...]):
@@ -176,7 +178,8 @@ def build_all(data: Path) -> list[MarkovModel]:
     speak = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="SPEAK")
     listen = read_recordings(conv, "fixations", CONVERSATION_GEOMETRY, label="LISTEN")
 
-    def conversational(name, emotion, recordings, labels, rate, description, notes):
+    def conversational(name, emotion, recordings, labels, rate, description, notes,
+                       run_layout=False):
         chains, factor = _blink_chains(rate, blink_model)
         level_labels = tuple(labels.split(" and "))
         model = fit_recordings(recordings, name, emotion,
@@ -196,7 +199,7 @@ def build_all(data: Path) -> list[MarkovModel]:
                         "usdgaze/model/builtin",
         })
         model = _with(model, provenance=prov, fixation_level=fixation_level_of(
-            conv, level_labels, model.threshold_deg))
+            conv, level_labels, model.threshold_deg, run_end=run_layout))
         return direction_persistence_of(model, conv, level_labels)
 
     talking = conversational(
@@ -209,7 +212,13 @@ def build_all(data: Path) -> list[MarkovModel]:
         "Listener in conversation, fitted on real recordings.",
         ["gaze chains fitted on the LISTEN fixation lists of 19 participants",
          "blink chains from real IRF and GazeBase blinks, 21.5 blinks/min (between rest and "
-         "conversation, an assumption)"])
+         "conversation, an assumption)",
+         "fixations laid out as whole runs (version 3, decision 045)"],
+        # decision 045: seeds 1-20, the listening median fixation 245 -> 268 ms (real 266)
+        # and time in fixations over 1 s 0.079 -> 0.14 (0.167); talking's runs overshoot
+        # (median 205 -> 222 ms against 200, KS over its limit on 2 seeds), so it keeps
+        # the version-2 layout
+        run_layout=True)
     happy = _with(talking, name="happy", emotion="happy",
                   description="Happy = ordinary conversation while speaking (the paper's own "
                               "definition), fitted on real recordings (talking).",

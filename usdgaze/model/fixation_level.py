@@ -15,6 +15,12 @@ first-order class chains fitted on fixation lists:
   direction): how an aversion wanders, and with its chain, whether it keeps wandering the
   same way.
 
+A model of format version 3 adds, per group, ``run_end``: for each class of the group's
+duration chain, the chance that a run of fixations ends after a fixation of that class
+(decision 045). With it, synthesis draws a sequence's fixations as whole runs and keeps
+one whose length fits the sequence; without it (version 2), the fixations are drawn until
+they fill the sequence, as before.
+
 Synthesis keeps each sequence's sampled magnitude (its distance from the partner, so the
 paper's sequence statistics hold) and draws the fixations inside it from these chains.
 A version-1 model has no such tables and generates as before: one point per sequence.
@@ -47,6 +53,8 @@ class FixationLevel:
 
     chains: dict[str, dict[str, Any]]
     source: str = ""
+    #: per group, P(the run ends after a fixation of duration class k); None: version 2
+    run_end: dict[str, np.ndarray] | None = None
 
     def chain(self, group: str, name: str):
         return self.chains[group][name]
@@ -58,22 +66,30 @@ def to_dict(level: FixationLevel, floats, matrix) -> dict[str, Any]:
         out[group] = {name: {"scale": c.scale, "edges": floats(c.edges),
                              "initial": floats(c.initial), "transitions": matrix(c.transitions)}
                       for name in names for c in (level.chain(group, name),)}
+        if level.run_end is not None:
+            out[group]["run_end"] = floats(level.run_end[group])
     return out
 
 
-def from_dict(raw: Any, read_chain) -> FixationLevel:
-    """``read_chain(raw, where)`` builds one checked ElementChain (markov's reader)."""
+def from_dict(raw: Any, read_chain, version: int = 2) -> FixationLevel:
+    """``read_chain(raw, where)`` builds one checked ElementChain (markov's reader);
+    ``version`` 3 has the ``run_end`` tables, 2 has none."""
     if not isinstance(raw, Mapping):
         raise ModelError("field 'fixation_level' must be an object")
     unknown = sorted(set(raw) - set(CHAINS) - {"source"})
     if unknown:
         raise ModelError(f"field 'fixation_level.{unknown[0]}' is not part of the model format")
     chains: dict[str, dict[str, Any]] = {}
+    run_end: dict[str, np.ndarray] = {}
     for group, names in CHAINS.items():
         g = raw.get(group)
         if not isinstance(g, Mapping):
             raise ModelError(f"field 'fixation_level.{group}' is missing or not an object")
-        extra = sorted(set(g) - set(names))
+        allowed = set(names) | ({"run_end"} if version >= 3 else set())
+        extra = sorted(set(g) - allowed)
+        if extra == ["run_end"]:
+            raise ModelError(f"field 'fixation_level.{group}.run_end' needs model version 3 "
+                             f"(this file says {version})")
         if extra:
             raise ModelError(f"field 'fixation_level.{group}.{extra[0]}' is not part of the "
                              "model format")
@@ -86,10 +102,30 @@ def from_dict(raw: Any, read_chain) -> FixationLevel:
             if chain.scale != SCALES[name]:
                 raise ModelError(f"field '{where}.scale' must be '{SCALES[name]}'")
             chains[group][name] = chain
+        if version >= 3:
+            run_end[group] = _run_end(g.get("run_end"), chains[group]["duration_s"],
+                                      f"fixation_level.{group}.run_end")
     source = raw.get("source", "")
     if not isinstance(source, str):
         raise ModelError("field 'fixation_level.source' has the wrong type")
-    return FixationLevel(chains, source)
+    return FixationLevel(chains, source, run_end if version >= 3 else None)
+
+
+def _run_end(raw: Any, durations, where: str) -> np.ndarray:
+    """One checked ``run_end`` table: a probability per class of ``durations``, each above
+    0 (a run that could never end would fill any sequence) and at most 1."""
+    if raw is None:
+        raise ModelError(f"field '{where}' is missing (a version-3 model has one)")
+    if not isinstance(raw, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw):
+        raise ModelError(f"field '{where}' must be a list of numbers")
+    values = np.asarray(raw, dtype=float)
+    if values.size != durations.n_classes:
+        raise ModelError(f"field '{where}' has {values.size} values; its duration chain has "
+                         f"{durations.n_classes} classes")
+    if not (np.all(np.isfinite(values)) and np.all(values > 0) and np.all(values <= 1)):
+        raise ModelError(f"field '{where}' must hold probabilities above 0 and at most 1")
+    return values
 
 
 def _polar(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,22 +134,29 @@ def _polar(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def fit_fixation_level(stretches: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
                        threshold_deg: float, source: str,
-                       alpha: float | None = None) -> FixationLevel:
+                       alpha: float | None = None, run_end: bool = False) -> FixationLevel:
     """Fit the chains from stretches of fixations: (duration s, x deg, y deg) arrays each,
     positions relative to the partner's eyes (the reference), in time order.
 
     A run of successive fixations within ``threshold_deg`` is one mutual-gaze run, a run
     beyond it one aversion; each run is one sequence of occurrences of its chains.
+    ``run_end`` (version 3) also counts, per duration class, how often a fixation is the
+    last of its run: every fixation whose successor its stretch shows (the last of a
+    stretch is cut by the stretch's end, not ended), smoothed by half a count each way.
     """
     from usdgaze.model.fit import DEFAULT_ALPHA, ClassSpec, _chain
 
     alpha = DEFAULT_ALPHA if alpha is None else alpha
     runs: dict[tuple[str, str], list[list[tuple[float, float]]]] = {
         (g, n): [] for g, names in CHAINS.items() for n in names}
+    ends: dict[str, list[tuple[float, bool]]] = {g: [] for g in CHAINS}
     for duration, x, y in stretches:
         r, a = _polar(np.asarray(x, float), np.asarray(y, float))
         near = r < threshold_deg
         cuts = np.flatnonzero(near[1:] != near[:-1]) + 1
+        for k in range(r.size - 1):  # the stretch's last fixation: its run was cut
+            ends["mutual" if near[k] else "aversion"].append(
+                (float(duration[k]), bool(near[k + 1] != near[k])))
         for idx in np.split(np.arange(r.size), cuts):
             if not idx.size:
                 continue
@@ -136,7 +179,21 @@ def fit_fixation_level(stretches: Sequence[tuple[np.ndarray, np.ndarray, np.ndar
         if name == "duration_s":
             chain = _floor_at_shortest(chain, min(v for run in r for v, _ in run))
         chains[group][name] = chain
-    return FixationLevel(chains, source)
+    if not run_end:
+        return FixationLevel(chains, source)
+    return FixationLevel(chains, source, {g: _run_end_table(chains[g]["duration_s"], ends[g])
+                                          for g in CHAINS})
+
+
+def _run_end_table(durations, ends: list[tuple[float, bool]]) -> np.ndarray:
+    """P(the run ends after a fixation of class k), half a count of each outcome added."""
+    end = np.zeros(durations.n_classes)
+    seen = np.zeros(durations.n_classes)
+    if ends:
+        classes = durations.classes_of(np.asarray([v for v, _ in ends]))
+        np.add.at(seen, classes, 1.0)
+        np.add.at(end, classes, np.asarray([e for _, e in ends], dtype=float))
+    return (end + 0.5) / (seen + 1.0)
 
 
 def _floor_at_shortest(chain, shortest: float):

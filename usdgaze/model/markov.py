@@ -31,8 +31,10 @@ from usdgaze.errors import ModelError
 FORMAT_NAME = "usdgaze-model"
 #: version 2 adds the fixation level (``fixation_level``, decision 017); a model without it
 #: is written as version 1, byte for byte as before, so its sha256 and its layers stay
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+#: version 3 adds the runs' end chances (``fixation_level.<group>.run_end``, decision 045);
+#: a version-2 model is written as version 2, byte for byte as before
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 
 STATES: tuple[str, ...] = ("saccade", "fixation", "blink")
 SACCADE, FIXATION, BLINK = range(3)
@@ -255,10 +257,11 @@ def model_to_dict(model: MarkovModel) -> dict[str, Any]:
     """The JSON-ready dictionary of ``schemas/model.schema.json`` (floats rounded).
 
     A model without fixation-level tables is version 1 (as it always was); with them,
-    version 2 and the key ``fixation_level``."""
+    version 2 and the key ``fixation_level``; with the runs' end chances too, version 3."""
+    level = model.fixation_level
     out = {
         "format": FORMAT_NAME,
-        "version": 1 if model.fixation_level is None else FORMAT_VERSION,
+        "version": 1 if level is None else 2 if level.run_end is None else FORMAT_VERSION,
         "name": model.name,
         "emotion": model.emotion,
         "description": model.description,
@@ -373,10 +376,10 @@ def model_from_dict(data: Any) -> MarkovModel:
     fixation_level = None
     if version >= 2:
         if "fixation_level" not in data:
-            raise ModelError("field 'fixation_level' is missing (a version-2 model has one)")
+            raise ModelError("field 'fixation_level' is missing (a model of version 2 or later has one)")
         from usdgaze.model.fixation_level import from_dict
 
-        fixation_level = from_dict(data["fixation_level"], _read_chain)
+        fixation_level = from_dict(data["fixation_level"], _read_chain, version)
     elif "fixation_level" in data:
         raise ModelError("field 'fixation_level' needs model version 2 (this file says 1)")
     return MarkovModel(

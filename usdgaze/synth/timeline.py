@@ -153,6 +153,18 @@ class _LevelWalker(_ElementWalker):
         return model.fixation_level.chain(self.group, self.name)
 
 
+def fixation_level_walkers(streams: Streams) -> dict:
+    """What :func:`inner_fixations` draws from: a walker per fixation-level chain, and per
+    group the stream of a version-3 model's runs (where each ends, which is kept)."""
+    from usdgaze.model.fixation_level import CHAINS
+
+    walkers: dict = {(group, name): _LevelWalker(group, name, streams)
+                     for group, names in CHAINS.items() for name in names}
+    walkers.update({(group, "run"): streams[f"fixation_level.{group}.run"]
+                    for group in CHAINS})
+    return walkers
+
+
 def _reflected(angle: float, bound: float) -> float:
     """``angle`` reflected back into [-bound, bound] (a walk that keeps its sector)."""
     if angle > bound:
@@ -188,16 +200,30 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
         a = math.radians(direction_deg if not walk.mutual else walk.angle)
         hops[0] = walk.hop_s(math.hypot(walk.radius * math.cos(a) - previous[0],
                                         walk.radius * math.sin(a) - previous[1]))
-    owns, points = [walk.duration()], [(walk.angle, walk.radius)]
     limit = 1 + int(window / MIN_LAST_FIXATION_S)
-    while sum(hops) + sum(owns) < window and len(owns) < limit:
-        point = walk.next_point()
-        if point is None:  # nothing resolvable: the fixation runs on
-            owns[-1] += HOP_S + walk.duration()
-            continue
-        hops.append(walk.hop_s(walk.chord(points[-1], point)))
-        owns.append(walk.duration())
-        points.append(point)
+    run_end = model.fixation_level.run_end
+    if run_end is None:  # version 2: drawn until they fill the sequence
+        owns, points = [walk.duration()], [(walk.angle, walk.radius)]
+        while sum(hops) + sum(owns) < window and len(owns) < limit:
+            point = walk.next_point()
+            if point is None:  # nothing resolvable: the fixation runs on
+                owns[-1] += HOP_S + walk.duration()
+                continue
+            hops.append(walk.hop_s(walk.chord(points[-1], point)))
+            owns.append(walk.duration())
+            points.append(point)
+    else:  # version 3: one whole run, chosen by its fit to the sequence (decision 045)
+        run = _run_fitted_to(walk, run_end[walk.group], walkers[(walk.group, "run")],
+                             window - hops[0], limit)
+        owns, points = [run[0]], [(walk.angle, walk.radius)]
+        for own in run[1:]:
+            point = walk.next_point()
+            if point is None:  # nothing resolvable: the fixation runs on
+                owns[-1] += HOP_S + own
+                continue
+            hops.append(walk.hop_s(walk.chord(points[-1], point)))
+            owns.append(own)
+            points.append(point)
     starts = _fitted_starts(t_start, window, hops, owns)
     angles = [a for a, _ in points[:len(starts)]]
     if not walk.mutual:
@@ -215,7 +241,7 @@ class _FixationWalk:
     def __init__(self, mutual: bool, magnitude_deg: float, model: MarkovModel,
                  walkers: dict) -> None:
         self.mutual, self.model = mutual, model
-        group = "mutual" if mutual else "aversion"
+        self.group = group = "mutual" if mutual else "aversion"
         self._durations = walkers[(group, "duration_s")]
         self._values = walkers[(group, "direction_deg" if mutual else "arc_deg")]
         self._durations.current = self._values.current = None
@@ -235,6 +261,12 @@ class _FixationWalk:
 
     def duration(self) -> float:
         return self._durations.next(self.model)[1]
+
+    def drawn_duration(self, after: int | None) -> tuple[int, float]:
+        """(class, duration) of a fixation following one of class ``after`` (None: the
+        first of a run)."""
+        self._durations.current = after
+        return self._durations.next(self.model)
 
     @staticmethod
     def hop_s(amplitude_deg: float) -> float:
@@ -283,6 +315,54 @@ class _FixationWalk:
                 return None
         self.angle = new
         return (new, self.radius)
+
+
+#: whole runs of fixations drawn for one sequence of a version-3 model (decision 045)
+RUN_CANDIDATES = 16
+#: how closely a run's length is held to its sequence's: a run is kept with a weight of
+#: exp(-(ln(length / free time) / this)^2 / 2)
+RUN_FIT_SIGMA = 0.15
+#: a run's length counts this for each hop between its fixations (their median time in the
+#: layers: 1-5 deg at the main sequence)
+RUN_HOP_S = 0.035
+
+
+def _run_fitted_to(walk: "_FixationWalk", ends: np.ndarray, stream, free_s: float,
+                   limit: int) -> list[float]:
+    """The fixation durations of one sequence of a version-3 model (decision 045).
+
+    :data:`RUN_CANDIDATES` whole runs are drawn from the duration chain, each ending after
+    a fixation of class k with ``ends[k]`` (how real runs end), and one is kept with a
+    chance that falls with the misfit of its length to ``free_s`` (the sequence's time
+    after its first gaze shift). That samples runs as they come in sequences of that
+    length: a 1.5 s look at the partner is often one long fixation, where fixations drawn
+    until they fill it would be five short ones. When none fits, the nearest is kept; a run
+    still shorter than the sequence goes on along the chain, then all of it is scaled to
+    fit (:func:`_fitted_starts`)."""
+    free_s = max(free_s, MIN_LAST_FIXATION_S)
+    runs = []
+    for _ in range(RUN_CANDIDATES):
+        owns, k = [], None
+        while True:
+            k, own = walk.drawn_duration(k)
+            owns.append(own)
+            if stream.uniform() < ends[k] or len(owns) >= limit:
+                break
+        runs.append((owns, k))
+    misfit = np.log(np.asarray([sum(o) + (len(o) - 1) * RUN_HOP_S for o, _ in runs]) / free_s)
+    weight = np.exp(-0.5 * (misfit / RUN_FIT_SIGMA) ** 2)
+    u = stream.uniform()
+    if weight.sum() > 1e-12:
+        chosen = min(int(np.searchsorted(np.cumsum(weight) / weight.sum(), u)), len(runs) - 1)
+    else:
+        chosen = int(np.argmin(np.abs(misfit)))
+    owns, k = runs[chosen]
+    owns = list(owns)
+    short = free_s * math.exp(-RUN_FIT_SIGMA)
+    while sum(owns) + (len(owns) - 1) * RUN_HOP_S < short and len(owns) < limit:
+        k, own = walk.drawn_duration(k)
+        owns.append(own)
+    return owns
 
 
 def _fitted_starts(t_start: float, window: float, hops: list[float],
@@ -434,10 +514,7 @@ def sample_timeline(
         for state, names in ELEMENTS.items()
         for name in names
     }
-    from usdgaze.model.fixation_level import CHAINS
-
-    level_walkers = {(group, name): _LevelWalker(group, name, streams)
-                     for group, names in CHAINS.items() for name in names}
+    level_walkers = fixation_level_walkers(streams)
 
     blinks = _sample_blinks(walkers, schedule, duration_s, streams, starts_closed=first == BLINK)
     if min_blinks:
