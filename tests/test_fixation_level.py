@@ -341,3 +341,19 @@ def test_a_linear_duration_class_is_moved_up_the_same_way():
     assert _long_enough_to_be_seen(chain, k, lo, 0.03) == pytest.approx(floor)
     mid = _long_enough_to_be_seen(chain, k, 0.5 * (lo + hi), 0.03)
     assert mid == pytest.approx(0.5 * (floor + hi))  # linear in the draw
+
+
+def test_inspect_shows_the_fixation_level_and_where_runs_end(run_usdgaze):
+    r = run_usdgaze("inspect", "listening")
+    assert r.code == 0 and "whole runs chosen by their fit" in r.out
+    lines = r.out.splitlines()
+    at = lines.index(next(line for line in lines
+                          if line.startswith("fixation_level.aversion.duration_s")))
+    ends = next(line for line in lines[at:] if line.startswith("run ends after"))
+    n = load_builtin("listening").fixation_level.chain("aversion", "duration_s").n_classes
+    values = [float(v) for v in ends.split()[3:]]
+    assert values == pytest.approx(load_builtin("listening").fixation_level.run_end["aversion"],
+                                   abs=1e-3) and len(values) == n
+    r = run_usdgaze("inspect", "talking")
+    assert "drawn until they fill the sequence (version 2)" in r.out
+    assert "run ends after" not in r.out

@@ -40,19 +40,40 @@ def format_tables(model) -> str:
         out.append(f"from {s:<14}" + _row(model.transitions[i], widths))
     for state, names in ELEMENTS.items():
         for name in names:
-            c = model.element(state, name)
-            out += ["", f"{state}.{name}  ({c.scale}, long-run mean {mean_value(c):.3g})",
-                    "classes            " + " ".join(
-                        f"{f'{a:.3g}-{b:.3g}':>13}" for a, b in zip(c.edges[:-1], c.edges[1:])),
-                    "initial            " + " ".join(f"{v:13.3f}" for v in c.initial)]
-            for k, row in enumerate(c.transitions):
-                out.append(f"from class {k:<8}" + " ".join(f"{v:13.3f}" for v in row))
+            out += _chain_lines(f"{state}.{name}", model.element(state, name), mean_value)
+    level = model.fixation_level
+    if level is None:
+        out += ["", "fixation level: none (a version-1 model: one resting point per sequence)"]
+    else:
+        from usdgaze.model.fixation_level import CHAINS
+
+        layout = ("whole runs chosen by their fit to the sequence (version 3, decision 045)"
+                  if level.run_end is not None else
+                  "drawn until they fill the sequence (version 2)")
+        out += ["", f"fixation level: fixations inside sequences, {layout}"]
+        for group, names in CHAINS.items():
+            for name in names:
+                chain = level.chain(group, name)
+                out += _chain_lines(f"fixation_level.{group}.{name}", chain, mean_value)
+                if name == "duration_s" and level.run_end is not None:
+                    out.append("run ends after     " + " ".join(
+                        f"{v:13.3f}" for v in level.run_end[group]))
     prov = model.provenance
     if prov:
         out += ["", "provenance: " + ", ".join(f"{k}={v}" for k, v in sorted(prov.items())
                                                if k in ("source", "fitted_on", "segments",
                                                         "seconds", "sequences"))]
     return "\n".join(out)
+
+
+def _chain_lines(title: str, c, mean_value) -> list[str]:
+    out = ["", f"{title}  ({c.scale}, long-run mean {mean_value(c):.3g})",
+           "classes            " + " ".join(
+               f"{f'{a:.3g}-{b:.3g}':>13}" for a, b in zip(c.edges[:-1], c.edges[1:])),
+           "initial            " + " ".join(f"{v:13.3f}" for v in c.initial)]
+    for k, row in enumerate(c.transitions):
+        out.append(f"from class {k:<8}" + " ".join(f"{v:13.3f}" for v in row))
+    return out
 
 
 def run(args) -> int:
