@@ -1,4 +1,5 @@
-"""The direction chain's persistence by indirect inference (decision 044)."""
+"""The built-ins' chains by indirect inference: the direction chain's persistence (decision
+044) and the mutual-gaze durations' time near the partner (decision 046)."""
 
 from __future__ import annotations
 
@@ -64,3 +65,37 @@ def test_layers_of_unseen_seeds_keep_the_sector_as_often_as_the_lists(name, labe
     assert pairs > 400
     assert same / pairs >= 0.9 * record["target"]
     assert same / pairs > before / before_pairs  # the same shots, the counted chain
+
+
+def test_a_tilt_keeps_the_classes_and_moves_mutual_gaze_toward_its_short_or_long_ones():
+    from usdgaze.model.literature import mean_value
+
+    model = load_builtin("talking")
+    chain = model.element("fixation", "duration_s")
+    for tilt in (-0.2, 0.2):
+        tilted = indirect.with_mutual_tilted(model, tilt).element("fixation", "duration_s")
+        np.testing.assert_array_equal(tilted.edges, chain.edges)  # on the nodes' multiples
+        np.testing.assert_allclose(tilted.transitions.sum(axis=1), 1.0)
+        assert (mean_value(tilted) < mean_value(chain)) == (tilt < 0)
+    untouched = indirect.with_mutual_tilted(model, 0.0).element("fixation", "duration_s")
+    np.testing.assert_allclose(untouched.transitions, chain.transitions / chain.transitions.sum(
+        axis=1, keepdims=True))
+    # the aversions are not touched
+    assert indirect.with_mutual_tilted(model, -0.2).element("saccade", "duration_s") is \
+        model.element("saccade", "duration_s")
+
+
+@pytest.mark.parametrize("name, label", [("talking", "SPEAK"), ("listening", "LISTEN")])
+def test_layers_of_unseen_seeds_spend_the_lists_time_near_the_partner(name, label):
+    # 0.7.0's talking layers spent 0.390 of their fixation time near the partner against the
+    # lists' 0.348 (decision 046): the calibrated chain's are nearer on shots it never saw
+    model = load_builtin(name)
+    record = model.provenance["time_near_partner"]
+    assert label in record["target_from"] and record["reached"]
+    seeds = tuple(range(201, 221))  # a 10-minute shot's share spreads by +- 0.05 (talking)
+    tilted = indirect.layer_near_share(model, 0.1055, seeds=seeds)
+    untilted = indirect.layer_near_share(indirect.with_mutual_tilted(model, -record["tilt"]),
+                                         0.1055, seeds=seeds)
+    target = record["target"]
+    assert abs(tilted - target) < 0.025
+    assert abs(tilted - target) < abs(untilted - target)

@@ -120,10 +120,12 @@ def fixation_level_of(conv: Path, labels: tuple[str, ...], threshold_deg: float,
                               f"and < 0.5 deg as the detector merges", run_end=run_end)
 
 
-def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, ...]):
-    """``model`` with its direction chain sharpened until its layers show the lists' share
-    of successive aversions in the same 45 deg sector (decision 044), measured on the lists
-    of ``labels`` merged as the detector merges (pooled over the labels)."""
+def calibrated_on_the_lists(model: MarkovModel, conv: Path, labels: tuple[str, ...]):
+    """``model`` with its mutual-gaze durations scaled until its layers spend the lists'
+    share of fixation time near the partner (decision 046), then its direction chain
+    sharpened until they show the lists' share of successive aversions in the same 45 deg
+    sector (decision 044); both measured on the lists of ``labels`` merged as the detector
+    merges (pooled over the labels)."""
     from usdgaze.analysis import indirect
     from usdgaze.analysis.realism import (
         fixation_measures,
@@ -133,17 +135,25 @@ def direction_persistence_of(model: MarkovModel, conv: Path, labels: tuple[str, 
     )
 
     same = pairs = 0
+    near = total = 0.0
     shortest, steps = [], []
     for label in labels:
         listed = real_fixations(conv, label)  # read once: merged here as the detector merges
-        m = fixation_measures([merged_like_the_detector(f) for f in listed])
+        merged = [merged_like_the_detector(f) for f in listed]
+        m = fixation_measures(merged)
         same, pairs = same + m["same_sector_pairs"][0], pairs + m["same_sector_pairs"][1]
+        time = float(sum(f.duration_s.sum() for f in merged))
+        near, total = near + m["share_time_near_partner"] * time, total + time
         shortest.append(min(float(f.duration_s.min()) for f in listed if f.start_s.size))
         steps.append(float(np.median([f.sample_step_s for f in listed])))
     if pairs == 0:
         raise ValueError(f"{conv}: the {' and '.join(labels)} lists hold no two successive "
                          "aversions to calibrate the direction chain on")
     floor = lists_floor_s({"shortest_fixation_s": min(shortest), "sample_step_s": max(steps)})
+    model = indirect.time_shared(model, near / total, floor,
+                                 f"the {' and '.join(labels)} fixation lists merged as the "
+                                 f"detector merges: {near:.0f} of {total:.0f} s of fixation "
+                                 "time within 2 deg of the participant's median gaze")
     return indirect.calibrated(model, same / pairs, floor,
                                f"the {' and '.join(labels)} fixation lists merged as the "
                                f"detector merges: {same} of {pairs} successive aversions")
@@ -200,7 +210,7 @@ def build_all(data: Path) -> list[MarkovModel]:
         })
         model = _with(model, provenance=prov, fixation_level=fixation_level_of(
             conv, level_labels, model.threshold_deg, run_end=run_layout))
-        return direction_persistence_of(model, conv, level_labels)
+        return calibrated_on_the_lists(model, conv, level_labels)
 
     talking = conversational(
         "talking", "talking", speak, "SPEAK", TALKING_BLINKS_PER_MIN,
