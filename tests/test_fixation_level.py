@@ -357,3 +357,17 @@ def test_inspect_shows_the_fixation_level_and_where_runs_end(run_usdgaze):
     r = run_usdgaze("inspect", "talking")
     assert "drawn until they fill the sequence (version 2)" in r.out
     assert "run ends after" not in r.out
+
+
+@pytest.mark.parametrize("edit", [
+    lambda d: d["fixation_level"]["aversion"].pop("run_end"),  # version 3 without its ends
+    lambda d: d.update(version=2),  # run ends in a version-2 file
+])
+def test_the_schema_holds_run_ends_to_version_3_as_the_reader_does(edit):
+    data = copy.deepcopy(model_to_dict(load_builtin("listening")))
+    jsonschema.validate(data, the_schema())
+    edit(data)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(data, the_schema())
+    with pytest.raises(ModelError):
+        model_from_dict(data)
