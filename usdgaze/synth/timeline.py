@@ -202,28 +202,23 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
                                         walk.radius * math.sin(a) - previous[1]))
     limit = 1 + int(window / MIN_LAST_FIXATION_S)
     run_end = model.fixation_level.run_end
+    owns, points = [], [(walk.angle, walk.radius)]
     if run_end is None:  # version 2: drawn until they fill the sequence
-        owns, points = [walk.duration()], [(walk.angle, walk.radius)]
-        while sum(hops) + sum(owns) < window and len(owns) < limit:
-            point = walk.next_point()
-            if point is None:  # nothing resolvable: the fixation runs on
-                owns[-1] += HOP_S + walk.duration()
-                continue
-            hops.append(walk.hop_s(walk.chord(points[-1], point)))
-            owns.append(walk.duration())
-            points.append(point)
+        owns.append(walk.duration())
+        rest = _filling(walk, hops, owns, window, limit)
     else:  # version 3: one whole run, chosen by its fit to the sequence (decision 045)
         run = _run_fitted_to(walk, run_end[walk.group], walkers[(walk.group, "run")],
                              window - hops[0], limit)
-        owns, points = [run[0]], [(walk.angle, walk.radius)]
-        for own in run[1:]:
-            point = walk.next_point()
-            if point is None:  # nothing resolvable: the fixation runs on
-                owns[-1] += HOP_S + own
-                continue
-            hops.append(walk.hop_s(walk.chord(points[-1], point)))
-            owns.append(own)
-            points.append(point)
+        owns.append(run[0])
+        rest = iter(run[1:])
+    for own in rest:  # (the durations and the points come from streams of their own)
+        point = walk.next_point()
+        if point is None:  # nothing resolvable: the fixation runs on
+            owns[-1] += HOP_S + own
+            continue
+        hops.append(walk.hop_s(walk.chord(points[-1], point)))
+        owns.append(own)
+        points.append(point)
     starts = _fitted_starts(t_start, window, hops, owns)
     angles = [a for a, _ in points[:len(starts)]]
     if not walk.mutual:
@@ -232,6 +227,14 @@ def inner_fixations(state: int, t_start: float, t_end: float, magnitude_deg: flo
         angles = [direction_deg + a - centre for a in angles]
     return tuple((float(t0), float(a % 360.0)) + ((float(r),) if r != walk.radius else ())
                  for t0, a, (_, r) in zip(starts, angles, points))
+
+
+def _filling(walk: "_FixationWalk", hops: list[float], owns: list[float], window: float,
+             limit: int):
+    """A version-2 sequence's further fixation durations: drawn while the hops and
+    fixations laid so far (``hops`` and ``owns``, as the caller grows them) leave room."""
+    while sum(hops) + sum(owns) < window and len(owns) < limit:
+        yield walk.duration()
 
 
 class _FixationWalk:
