@@ -174,12 +174,12 @@ def test_a_layer_made_by_another_usdgaze_version_is_unverifiable_and_says_which(
     assert r.code == 3 and "unverifiable - made by usdgaze 0.1.0" in r.out
 
 
-@pytest.mark.parametrize("old", ["0.2.0", "0.3.0", "0.4.0", "0.5.0", "0.6.0", "0.7.0"])
+@pytest.mark.parametrize("old", ["0.2.0", "0.3.0", "0.4.0", "0.5.0", "0.6.0", "0.7.0", "0.8.0"])
 def test_a_real_layer_written_by_an_earlier_usdgaze_is_unverifiable_and_says_which(
         run_usdgaze, tmp_path, old):
     # 0.3.0 changed the bytes layers get (decisions 029, 030), 0.4.0 (decision 031), 0.5.0
-    # (decision 034), 0.6.0 (decision 042), 0.7.0 (decision 043) and 0.8.0 (decision 045) too:
-    # audit says so, with exit 3
+    # (decision 034), 0.6.0 (decision 042), 0.7.0 (decision 043), 0.8.0 (decision 045) and
+    # 0.9.0 (decision 047) too: audit says so, with exit 3
     import shutil
     from pathlib import Path
 

@@ -464,8 +464,9 @@ def test_generated_fixations_meet_the_issue_15_targets_that_usdgaze_claims(name,
     assert k["profile_correlation_median"] <= 0.985 and k["peak_velocity_max"] < 700
     v, _ = k["main_sequence_v_c"]
     assert 450 <= v <= 650
-    # microsaccades at the option's rate per second of fixation time, measured (decision 030)
-    assert 0.85 * 1.5 <= k["microsaccades_per_s"] <= 1.1 * 1.5
+    # microsaccades at the option's rate per second of fixation time, measured (decisions
+    # 030, 047; 0.8.0 measured 1.39 / 1.48 on these shots, 1.40 / 1.44 over seeds 1-20)
+    assert 0.9 * 1.5 <= k["microsaccades_per_s"] <= 1.1 * 1.5
     # against the lists merged as the detector merges (decision 034; 0.4.0's listening,
     # fitted on the lists unmerged, gave 1.5x the fixations and a KS of 0.21)
     assert m["ks_fixation_duration"] <= 2 * real["ks_halves_fixation_duration"]

@@ -104,12 +104,22 @@ def test_saccades_follow_the_main_sequence_and_stay_below_700_deg_per_s():
     # the most peaked profile a saccade can get (skew and bow): it is lengthened to stay
     # below 650 deg/s
     ratio = float(_peak_ratios().max()) * np.sqrt(1.0 + (np.pi * SACCADE_CURVATURE_MAX) ** 2)
-    for _, duration, amplitude in saccades:
+    # a gaze shift whose window a blink's lids move in has a lower limit (decision 047)
+    from usdgaze.synth.curves import BLINKED_PEAK_FLOOR
+
+    lids = [(b.t_onset - 0.005, b.t_onset + b.lid_duration_s + 0.005) for b in motion.timeline.blinks]
+    onsets = [s[0] for s in saccades] + [300.0]
+    blinked = 0
+    for k, (onset, duration, amplitude) in enumerate(saccades):
         expected = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * amplitude
         # each saccade scatters around the main sequence (issue 15), within exp(+-0.15)
         low, high = expected * np.exp(-0.15), expected * np.exp(0.15)
-        assert low - 1e-9 <= duration <= max(high, ratio * amplitude / 650) + 1e-9
+        with_blink = any(a < onsets[k + 1] and b > onset for a, b in lids)
+        blinked += with_blink
+        limit = 650 * (BLINKED_PEAK_FLOOR if with_blink else 1.0)
+        assert low - 1e-9 <= duration <= max(high, ratio * amplitude / limit) + 1e-9
         ratios.append(duration / expected)
+    assert blinked > 0  # the lower limit is exercised too
     assert 0.95 < np.median(ratios) < 1.06 and np.std(np.log(ratios)) > 0.05
     t = np.arange(0.0, 300.0, 0.0005)
     c = motion.evaluate(t)
@@ -377,9 +387,14 @@ def test_a_glissade_is_off_by_default_and_when_on_overshoots_and_settles_without
     assert np.abs(np.diff(v[after[1:]])).max() < 40_000 * 0.0005
 
 
-def test_the_blink_eye_movement_varies_per_blink_and_with_the_gaze():
+def test_the_blink_eye_movement_varies_per_blink_and_with_the_gaze(monkeypatch):
     # issue 15 item 4: not the same nasal-down dip on every blink
     from usdgaze.synth.blink import MOVEMENT_FACTOR
+    from usdgaze.synth.curves import PEAK_VELOCITY_LIMIT, Motion
+
+    # the same gaze shifts with and without the down turn: a shift during a blink is
+    # limited by the turn's size (decision 047), so the limit is held at its plain value
+    monkeypatch.setattr(Motion, "_peak_limit", lambda self, start, end: PEAK_VELOCITY_LIMIT)
 
     model = load_builtin("talking")
     motion = synthesize(model, 120.0, Streams(8, "sh", "c"))
@@ -478,3 +493,122 @@ def test_a_move_pulled_in_to_fit_a_short_window_keeps_below_700_deg_per_s():
     speed = np.hypot(np.diff(off[0]), np.diff(off[1])) / 0.0002
     assert speed.max() < 700.0
     assert np.hypot(*motion.offset(np.array([2.107])))[0] > 3.0  # it landed short
+
+
+def _quiet_mask(motion, t: np.ndarray, margin_s: float) -> np.ndarray:
+    """Samples within ``margin_s`` of a lost pupil (either lid at closure >= 0.5), from
+    the lids' curves as written."""
+    from usdgaze.synth.blink import OCCLUDING_CLOSURE
+
+    lost = motion.blink_eyes(t).max(axis=0) >= OCCLUDING_CLOSURE
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], lost.astype(np.int8), [0]])))
+    w = int(round(margin_s / (t[1] - t[0])))
+    quiet = np.zeros(t.size, dtype=bool)
+    for a, b in zip(edges[::2], edges[1::2]):
+        quiet[max(a - w, 0):b + w] = True
+    return quiet
+
+
+@pytest.mark.parametrize("name, seed", [("talking", 5), ("listening", 5), ("sad", 2)])
+def test_microsaccades_keep_clear_of_blinks_and_come_at_the_option_rate_of_open_fixation_time(
+        name, seed):
+    # decision 047: none starts while a lid hides the pupil or within 0.15 s of it (the
+    # time a lab's rate leaves out), and the clock runs on the rest of the fixations' time,
+    # so that time holds the option's 1.5 a second (0.8.0: 1.43 there, 16 % of them in it)
+    from usdgaze.synth.curves import MICROSACCADE_BLINK_QUIET_S
+
+    motion = synthesize(load_builtin(name), 1200.0, Streams(seed, "sh", "c"))
+    t = np.arange(0.0, 1200.0, 0.001)
+    micro = motion._move_onsets[~motion._move_is_gaze]
+    micro = micro[micro < t[-1]]
+    # 2 ms short of the margin: the mask is on a 1 ms grid
+    quiet = _quiet_mask(motion, t, MICROSACCADE_BLINK_QUIET_S - 0.002)
+    assert len(motion.timeline.blinks) > 300 and micro.size > 1000
+    assert not quiet[np.searchsorted(t, micro)].any()
+    gaze = motion._move_is_gaze
+    ends = motion._move_onsets[gaze] + motion._move_durations[gaze]
+    fixating = np.zeros(t.size, dtype=bool)
+    for a, b in zip(np.searchsorted(t, ends[:-1]), np.searchsorted(t, motion._move_onsets[gaze][1:])):
+        fixating[a:b] = True
+    open_s = np.sum(fixating & ~_quiet_mask(motion, t, MICROSACCADE_BLINK_QUIET_S)) * 0.001
+    assert micro.size / open_s == pytest.approx(SynthOptions().microsaccade_rate_hz, rel=0.04)
+
+
+def test_the_wait_between_microsaccades_has_a_refractory_shape_and_the_option_mean():
+    from usdgaze.synth.curves import MICROSACCADE_INTERVAL_STAGES, _micro_wait
+
+    stream = Streams(1, "sh", "c")["microsaccade.time"]
+    waits = np.array([_micro_wait(stream, 1.5) for _ in range(20000)])
+    assert waits.mean() == pytest.approx(1 / 1.5, rel=0.02)
+    cv = waits.std() / waits.mean()
+    assert cv == pytest.approx(MICROSACCADE_INTERVAL_STAGES ** -0.5, rel=0.05) and cv < 0.8
+    assert np.mean(waits < 0.1) < 0.05  # an exponential wait would give 0.14
+    # from a random moment: the steady state's wait, (k + 1) / (2 k) of the mean
+    first = np.array([_micro_wait(stream, 1.5, first=True) for _ in range(20000)])
+    k = MICROSACCADE_INTERVAL_STAGES
+    assert first.mean() == pytest.approx((k + 1) / (2 * k) / 1.5, rel=0.03)
+
+
+def test_quiet_spans_measure_open_time_and_place_shares_inside_it():
+    from usdgaze.synth.curves import MICROSACCADE_BLINK_QUIET_S, _QuietSpans
+    from usdgaze.synth.timeline import Blink
+
+    rng = np.random.default_rng(4)
+    blinks = [Blink(float(t), float(d), peak=float(p)) for t, d, p in zip(
+        np.sort(rng.uniform(0, 20, 30)), rng.uniform(0.08, 0.3, 30), rng.choice([1.0, 0.7], 30))]
+    q = _QuietSpans(blinks)
+    grid = np.arange(-1.0, 22.0, 1e-4)
+    quiet = np.zeros(grid.size, dtype=bool)
+    for b in blinks:  # the lost pupil from the waveform itself, widened
+        from usdgaze.synth.blink import blink_waveform
+        u = (grid - b.t_onset) / b.lid_duration_s
+        lost = blink_waveform(u, b.peak) >= 0.5
+        if lost.any():
+            a, z = grid[lost][[0, -1]]
+            quiet |= (grid >= a - MICROSACCADE_BLINK_QUIET_S) & (grid <= z + MICROSACCADE_BLINK_QUIET_S)
+    assert len(q.starts) < len(blinks)  # overlapping spans merged
+    for a, b in rng.uniform(-1, 21, (50, 2)):
+        a, b = min(a, b), max(a, b)
+        inside = (grid >= a) & (grid < b)
+        assert q.open_s(a, b) == pytest.approx(np.sum(inside & ~quiet) * 1e-4, abs=2e-3)
+        for share in (0.0, 0.3, 0.9):
+            t = q.at_share(a, b, share)
+            assert a <= t <= b
+            assert q.open_s(a, t) == pytest.approx(share * q.open_s(a, b), abs=1e-9)
+            # never inside a span, unless the open time before it ends there (at b)
+            assert q.open_from(t) == t or share == 0.0 or t == b
+    assert q.open_from(q.starts[0] + 1e-3) == q.ends[0]
+
+
+@pytest.mark.parametrize("name", ["talking", "listening"])
+def test_a_hold_lets_go_smoothly_when_its_sequence_ends(name):
+    # a drift peak and a microsaccade outward at the end of an aversion (or inward at the
+    # end of mutual gaze) are held on the sequence's side; 0.8.0 let go at the next
+    # sequence's start at once (listening seed 3: a step of 0.166 deg)
+    motion = synthesize(load_builtin(name), 600.0, Streams(3, "sh", "c"))
+    starts = np.array([s.t_start for s in motion.timeline.sequences[1:]])
+    t = (starts[:, None] + np.arange(-3, 1)[None, :] * 1e-4).ravel()
+    off = motion.offset(t).reshape(2, starts.size, 4)
+    step = np.hypot(*np.diff(off, axis=2))  # the last one: onto the next sequence's start
+    assert step.max() < 0.005  # drift, and the next saccade at its onset (0.1 ms: 0.001)
+
+
+def test_no_eye_passes_700_deg_per_s_in_a_gaze_shift_with_a_blink(tmp_path):
+    # happy seed 3 (sh003, 500 s at 24 fps): a 29.6 deg shift came with a blink and the right
+    # eye, with the blink's nasal-down turn on top, turned at 709 deg/s between written
+    # samples (GZ008); such shifts now get a lower peak limit (decision 047)
+    from usdgaze.generate import generate_to_file
+    from usdgaze.shot import FrameRate, ShotSpec
+    from usdgaze.usd.gaze_data import read_gaze
+    from usdgaze.validate.rules import apply_rules
+
+    spec = ShotSpec(shot="sh003", character="Character", seed=3, emotion="happy",
+                    model=load_builtin("happy"), frame_start=1, frame_end=12000,
+                    fps=FrameRate.parse("24"))
+    shot = generate_to_file(spec, tmp_path / "sh003.usda")
+    assert apply_rules(read_gaze(tmp_path / "sh003.usda")) == []
+    t = np.arange(494.5, 495.0, 0.0005)  # the shift with the blink, at 2 kHz
+    c = shot.motion.evaluate(t)
+    assert any(abs(b.t_onset - 494.73) < 0.01 for b in shot.motion.timeline.blinks)
+    speed = np.hypot(np.diff(c.yaw_deg, axis=1), np.diff(c.pitch_deg, axis=1)) / 0.0005
+    assert 500.0 < speed.max() < 700.0

@@ -6,4 +6,4 @@ fixational micro-movement and blinks per emotion, sampled into per-shot gaze cur
 written as USD time samples.
 """
 
-__version__ = "0.8.0"
+__version__ = "0.9.0"

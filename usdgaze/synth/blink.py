@@ -66,6 +66,19 @@ def occluded_fraction(peak: float = 1.0) -> float:
     return math.acos(2.0 * q - 1.0) / math.pi
 
 
+def occluded_span(lid_duration_s: float, peak: float = 1.0) -> tuple[float, float] | None:
+    """When, from a blink's onset, its closure is >= OCCLUDING_CLOSURE (the tracker has lost
+    the pupil): (start, end) in seconds, None if it never is."""
+    q = OCCLUDING_CLOSURE / peak
+    if q > 1.0:
+        return None
+    c = CLOSING_FRACTION
+    # each half a raised cosine: the closing one reaches q at c acos(1 - 2q) / pi, the
+    # opening one leaves it at c + (1 - c) acos(2q - 1) / pi
+    return (lid_duration_s * c * math.acos(1.0 - 2.0 * q) / math.pi,
+            lid_duration_s * (c + (1.0 - c) * math.acos(2.0 * q - 1.0) / math.pi))
+
+
 def lid_duration_s(duration_s: float, peak: float = 1.0) -> float:
     """How long the lids move for a blink that covers the pupil for ``duration_s``."""
     return duration_s / occluded_fraction(peak)

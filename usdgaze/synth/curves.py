@@ -23,6 +23,7 @@ times: the same seed gives the same motion at 24, 25 or 24000/1001 fps.
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from dataclasses import dataclass, replace
@@ -31,7 +32,16 @@ import numpy as np
 
 from usdgaze.model.markov import BLINK, FIXATION, SACCADE, STATES
 from usdgaze.synth.rng import Streams
-from usdgaze.synth.blink import CLOSING_FRACTION, blink_waveform, movement_gaze_scale, right_peak
+from usdgaze.synth.blink import (
+    CLOSING_FRACTION,
+    MOVEMENT_GAZE_SCALE,
+    MOVEMENT_PITCH_DEG,
+    SIDE_OFFSET_MAX_S,
+    blink_waveform,
+    movement_gaze_scale,
+    occluded_span,
+    right_peak,
+)
 from usdgaze.synth.timeline import (
     MIN_MUTUAL_RADIUS_DEG,
     Timeline,
@@ -53,6 +63,9 @@ MAIN_SEQUENCE_SLOPE_S_PER_DEG = 0.0032
 INNER_SAMPLES_MIN_DEG = 2.0
 INNER_SAMPLE_FRACTIONS = (0.1, 0.35)
 PEAK_VELOCITY_LIMIT = 650.0  # deg/s, margin below the ~700 deg/s ceiling (S Itti et al. 2003)
+#: a gaze shift during a blink keeps at least this share of the limit (only options far
+#: beyond the defaults' blink turn need it)
+BLINKED_PEAK_FLOOR = 0.25
 #: peak over mean velocity of the profile: (b + 2) (b / (b + 1))^b
 PROFILE_PEAK_RATIO = (PROFILE_DECELERATION + 2.0) * (
     PROFILE_DECELERATION / (PROFILE_DECELERATION + 1.0)) ** PROFILE_DECELERATION
@@ -61,6 +74,15 @@ BLINK_CLOSING_FRACTION = CLOSING_FRACTION
 
 MICROSACCADE_REFRACTORY_S = 0.08  # microsaccades rarely follow each other within ~100 ms
 MICROSACCADE_END_MARGIN_S = 0.05  # ... nor come right before the next saccade
+#: ... nor while a blink covers the pupil or within this of it: the lids' closing and
+#: reopening turn the eye (the blink-associated movement), and a lab's microsaccade rate,
+#: per second of fixation, leaves that time out (about 150 ms either side of a lost pupil).
+#: The rate's clock runs on the rest of the fixations' time (decision 047).
+MICROSACCADE_BLINK_QUIET_S = 0.15
+#: the wait between microsaccades is not memoryless: it has a refractory dip and a mode
+#: of a few hundred ms (S Engbert 2006, a review); an Erlang wait of this many exponential
+#: stages on the fixations' time, CV 1 / sqrt(stages) = 0.71 (assumption; decision 047)
+MICROSACCADE_INTERVAL_STAGES = 2
 #: microsaccades have their own main sequence, faster for their size than 25 ms + 2.4 ms/deg
 #: (Zuber, Stark & Cook 1965; Martinez-Conde et al. 2004: 6-30 ms): 12 ms + 10 ms/deg
 MICROSACCADE_INTERCEPT_S = 0.012
@@ -69,11 +91,12 @@ MICROSACCADE_SLOPE_S_PER_DEG = 0.010
 #: peak at 0.43 of their time, 16-25 deg ones at 0.31; Van Opstal & Van Gisbergen 1987): a
 #: long tail would keep a small one under a velocity detector's threshold (decision 031)
 MICROSACCADE_DECELERATION = 2.0
-#: and are at least this large (about 7 arcmin; the literature reports them from 3-5
-#: arcmin, but a velocity detector misses the smallest); a smaller draw is drawn again (up
-#: to MICROSACCADE_REDRAWS times)
-MICROSACCADE_MIN_DEG = 0.12
-MICROSACCADE_REDRAWS = 4
+#: and are at least this large (about 10 arcmin; the literature reports them from 3-5
+#: arcmin, but a velocity detector misses the smallest: on this drift, lambda = 6 missed a
+#: third of those of 0.12-0.16 deg, decision 047); a smaller draw is drawn again (up to
+#: MICROSACCADE_REDRAWS times)
+MICROSACCADE_MIN_DEG = 0.16
+MICROSACCADE_REDRAWS = 8
 #: drift: a sum of Ornstein-Uhlenbeck processes (bounded random walks) of equal variance
 #: with log-spaced time constants: a 1/f-like spectrum from ~0.05 to ~3 Hz without lines
 DRIFT_TIME_CONSTANTS_S = (0.05, 0.2, 0.8, 3.2)
@@ -208,10 +231,11 @@ def _peak_ratios() -> np.ndarray:
     return ratio * 1.01  # a little above: the grid's maximum can miss the true peak
 
 
-def shaped_move(position, target, available_s: float, u, micro: bool = False) -> tuple:
+def shaped_move(position, target, available_s: float, u, micro: bool = False,
+                peak_limit: float = PEAK_VELOCITY_LIMIT) -> tuple:
     """A saccade from ``position`` toward ``target`` with its own shape from three uniforms
     ``u``: (target, duration s, skew, bow). The target is pulled in when the move would
-    not fit in ``available_s``; the peak velocity stays below the limit, bow included.
+    not fit in ``available_s``; the peak velocity stays below ``peak_limit``, bow included.
     ``micro``: a microsaccade, on the microsaccades' own main sequence."""
     if micro:
         dx, dy = target[0] - position[0], target[1] - position[1]
@@ -227,13 +251,13 @@ def shaped_move(position, target, available_s: float, u, micro: bool = False) ->
     dx, dy = target[0] - position[0], target[1] - position[1]
     amplitude = math.hypot(dx, dy)
     by_main = (available_s / factor - MAIN_SEQUENCE_INTERCEPT_S) / MAIN_SEQUENCE_SLOPE_S_PER_DEG
-    limit = max(0.0, min(by_main, available_s * PEAK_VELOCITY_LIMIT / ratio))
+    limit = max(0.0, min(by_main, available_s * peak_limit / ratio))
     if amplitude > limit > 0:
         k = limit / amplitude
         target = (position[0] + dx * k, position[1] + dy * k)
         amplitude = limit
     main = MAIN_SEQUENCE_INTERCEPT_S + MAIN_SEQUENCE_SLOPE_S_PER_DEG * amplitude
-    return target, max(main * factor, ratio * amplitude / PEAK_VELOCITY_LIMIT), skew, bow
+    return target, max(main * factor, ratio * amplitude / peak_limit), skew, bow
 
 
 @dataclass(frozen=True)
@@ -331,6 +355,8 @@ class Motion:
 
     def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
         o = self.options
+        self._quiet = _QuietSpans(self.timeline.blinks)
+        self._blink_starts = [b.t_onset - SIDE_OFFSET_MAX_S for b in self.timeline.blinks]
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
         onsets, durations, sources, targets, is_gaze = [], [], [], [], []
@@ -358,7 +384,8 @@ class Motion:
                     move_end = start
                 else:
                     rest, d, skew, bow = shaped_move(position, rest, end - start,
-                                                     shape.uniforms(3))
+                                                     shape.uniforms(3), peak_limit=self._peak_limit(
+                                                         start, end))
                     if w == 0:
                         rest = self._clear_of_the_threshold(seq.state, rest, start + d,
                                                             threshold_deg)
@@ -378,18 +405,46 @@ class Motion:
                     position, _ = self._microsaccades(
                         position, rest, move_end + 0.15, end - 0.1, None, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes, end - move_end)
+                        shapes, (move_end, end))
                 else:  # fixations inside: one Poisson clock over all their free time
                     position, micro_wait = self._microsaccades(
                         position, rest, move_end + MICROSACCADE_REFRACTORY_S,
                         end - MICROSACCADE_END_MARGIN_S, micro_wait, micro_times,
                         micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                        shapes, end - move_end)
+                        shapes, (move_end, end))
         first = self._resting_point(self.timeline.sequences[0], threshold_deg,
                                     *self._first_direction())
         self._finish_moves(first, onsets, durations, sources, targets, is_gaze, landed,
                            threshold_deg)
         self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
+
+    def _peak_limit(self, start: float, end: float) -> float:
+        """The cyclopean peak velocity a gaze shift in ``[start, end]`` may reach: below
+        :data:`PEAK_VELOCITY_LIMIT`, and lower where a blink's lids move meanwhile, since
+        each eye adds the blink's nasal-down turn (decision 047). Saccades with blinks are
+        slower in people too (S Rottach et al. 1998)."""
+        o = self.options
+        blinks = self.timeline.blinks
+        k = bisect.bisect_left(self._blink_starts, end)  # the blinks starting before ``end``
+        limit = PEAK_VELOCITY_LIMIT
+        while k > 0:
+            k -= 1
+            b = blinks[k]
+            if b.t_onset + b.lid_duration_s + SIDE_OFFSET_MAX_S < start:
+                if b.t_onset + 1.0 < start:  # no blink's lids move a second or more
+                    break
+                continue
+            # the turn's fastest: the lids' closing (a raised cosine over CLOSING_FRACTION)
+            closing = o.blink_scale * b.movement * math.pi / (
+                2.0 * CLOSING_FRACTION * b.lid_duration_s)
+            # (the down turn at its largest: the eye's pitch is the reference's plus the offset)
+            turn = closing * math.hypot(o.blink_nasal_deg,
+                                        o.blink_down_deg * MOVEMENT_GAZE_SCALE[1])
+            # the down turn grows with the pitch (blink.MOVEMENT_PITCH_DEG) as the gaze moves
+            gain = 1.0 + o.blink_down_deg * o.blink_scale * b.movement / MOVEMENT_PITCH_DEG
+            limit = min(limit, max((PEAK_VELOCITY_LIMIT - turn) / gain,
+                                   BLINKED_PEAK_FLOOR * PEAK_VELOCITY_LIMIT))
+        return limit
 
     def _free_viewing_move(self, q: int, position, micro_times, micro_points, onsets,
                            durations, sources, targets, is_gaze, shape, shapes, landed):
@@ -411,7 +466,8 @@ class Motion:
                     target[k] = math.copysign(2.0 * bound - abs(target[k]), target[k])
                     target[k] = max(-bound, min(bound, target[k]))
             target, d, skew, bow = shaped_move(position, tuple(target), nxt - seq.t_start,
-                                               shape.uniforms(3))
+                                               shape.uniforms(3), peak_limit=self._peak_limit(
+                                                   seq.t_start, nxt))
             shapes.append((skew, bow))
             onsets.append(seq.t_start)
             durations.append(d)
@@ -427,7 +483,7 @@ class Motion:
             position, _ = self._microsaccades(
                 position, position, move_end + MICROSACCADE_REFRACTORY_S,
                 end - MICROSACCADE_END_MARGIN_S, None, micro_times, micro_points, onsets,
-                durations, sources, targets, is_gaze, shape, shapes, end - move_end)
+                durations, sources, targets, is_gaze, shape, shapes, (move_end, end))
         return position
 
     def _first_direction(self) -> tuple:
@@ -436,33 +492,36 @@ class Motion:
 
     def _microsaccades(self, position, rest, start: float, end: float, clock, micro_times,
                        micro_points, onsets, durations, sources, targets, is_gaze, shape,
-                       shapes, fixation_s: float):
-        """Microsaccades around ``rest`` in the free part ``[start, end]`` of a fixation of
-        ``fixation_s`` seconds, at the option's rate per second of fixation time (decision
-        030): a Poisson process on the fixations' time (``clock``: the wait left, in
-        seconds of fixation time, and how many events wait for free time; None: draw
-        afresh), each event placed at the same share of the free part; one that finds no
-        free time (a short fixation, or the refractory period of the one before) waits
-        for the next free time. Returns (position, clock)."""
+                       shapes, window: tuple[float, float]):
+        """Microsaccades around ``rest`` in the free part ``[start, end]`` of the fixation
+        ``window``, at the option's rate per second of fixation time (decision 030): a
+        Poisson process on the fixations' time (``clock``: the wait left, in seconds of
+        fixation time, and how many events wait for free time; None: draw afresh), each
+        event placed at the same share of the free part; one that finds no free time (a
+        short fixation, or the refractory period of the one before) waits for the next
+        free time. Fixation time and free time leave out the blinks' quiet spans
+        (:data:`MICROSACCADE_BLINK_QUIET_S`, decision 047). Returns (position, clock)."""
         o = self.options
         if o.microsaccade_rate_hz <= 0:
             return position, clock
+        quiet = self._quiet
+        fixation_s = quiet.open_s(*window)
         wait, pending = (None, 0) if clock is None else clock
-        if wait is None:
-            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+        if wait is None:  # the clock starts in its steady state (decision 047)
+            wait = _micro_wait(micro_times, o.microsaccade_rate_hz, first=True)
         shares = []
         used = 0.0
         while used + wait < fixation_s:
             used += wait
             shares.append(used / fixation_s)
-            wait = -math.log1p(-micro_times.uniform()) / o.microsaccade_rate_hz
+            wait = _micro_wait(micro_times, o.microsaccade_rate_hz)
         wait -= max(0.0, fixation_s - used)
-        free = end - start
-        times = [start] * pending + [start + u * free for u in shares]
+        free = quiet.open_s(start, end) if end > start else 0.0
+        times = [start] * pending + [quiet.at_share(start, end, u) for u in shares]
         pending = 0
         t_free = start
         for t in times:
-            t = max(t, t_free)
+            t = quiet.open_from(max(t, t_free))
             if free <= 0 or t > end:
                 pending += 1
                 continue
@@ -597,6 +656,24 @@ class Motion:
         return out
 
     def _offset_chunk(self, t: np.ndarray) -> np.ndarray:
+        pos = self._free_offset(t)
+        k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
+        factor = self._hold_factor(t, pos, k)
+        # A hold ends with its sequence: where it held the gaze in at the end (a drift peak
+        # and a microsaccade outward), let go over LANDING_BLEND_S from the next one's
+        # start, not at once (a 0.075 deg step at 10 kHz did)
+        since_start = t - self._seq_starts[k]
+        # (a sequence whose gaze shift ran to its end never held)
+        release = ((k > 0) & (since_start < LANDING_BLEND_S)
+                   & (self._landed[np.maximum(k - 1, 0)] < self._seq_starts[k]))
+        if release.any():
+            prev, t0 = k[release] - 1, self._seq_starts[k[release]]
+            held = self._hold_factor(t0, self._free_offset(t0), prev)
+            factor[release] *= 1.0 + (held - 1.0) * (1.0 - since_start[release] / LANDING_BLEND_S)
+        return pos * factor
+
+    def _free_offset(self, t: np.ndarray) -> np.ndarray:
+        """The moves' paths plus drift at ``t``, before any hold."""
         pos = np.repeat(self._start[:, None], t.size, axis=1)
         if self._move_onsets.size:
             idx = np.searchsorted(self._move_onsets, t, side="right") - 1
@@ -619,30 +696,33 @@ class Motion:
                         * self._move_is_gaze[i] * glissade(since))
                 path = path + d / np.maximum(amp, 1e-12)[:, None] * size[:, None]
             pos[:, moving] = path.T
-        pos = pos + self.drift(t)
-        k = np.clip(np.searchsorted(self._seq_starts, t, side="right") - 1, 0, None)
+        return pos + self.drift(t)
+
+    def _hold_factor(self, t: np.ndarray, pos: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """The radial factor that holds ``pos`` (at ``t``, in sequence ``k``) on its
+        sequence's side once landed: the holds fade in after a landing (no instant step)."""
+        factor = np.ones(t.size)
         since = t - self._landed[k]
         landed = since >= 0.0
         fade = np.clip(since / LANDING_BLEND_S, 0.0, 1.0)  # no instant step at a landing
+        r = np.hypot(pos[0], pos[1])
         hold = (self._seq_states[k] == FIXATION) & landed
         if hold.any():
-            r = np.hypot(pos[0, hold], pos[1, hold])
-            scale = np.minimum(1.0, self._fixation_radius / np.maximum(r, 1e-12))
-            pos[:, hold] *= 1.0 + (scale - 1.0) * fade[hold]
+            scale = np.minimum(1.0, self._fixation_radius / np.maximum(r[hold], 1e-12))
+            factor[hold] = 1.0 + (scale - 1.0) * fade[hold]
         away = (self._seq_states[k] == SACCADE) & landed
         if away.any():
-            r = np.hypot(pos[0, away], pos[1, away])
-            scale = np.maximum(1.0, self._aversion_radius / np.maximum(r, 1e-12))
-            pos[:, away] *= 1.0 + (scale - 1.0) * fade[away]
+            scale = np.maximum(1.0, self._aversion_radius / np.maximum(r[away], 1e-12))
+            factor[away] = 1.0 + (scale - 1.0) * fade[away]
         if not self.relative and landed.any():
             # strictly on the sequence's side once landed (continuous: every first landing
             # is already there, :meth:`_clear_of_the_threshold`)
-            r = np.hypot(pos[0], pos[1])
+            r = r * factor
             out = (self._seq_states[k] == SACCADE) & landed & (r < self._side[1])
-            pos[:, out] *= self._side[1] / np.maximum(r[out], 1e-12)
+            factor[out] *= self._side[1] / np.maximum(r[out], 1e-12)
             inside = (self._seq_states[k] == FIXATION) & landed & (r > self._side[0])
-            pos[:, inside] *= self._side[0] / r[inside]
-        return pos
+            factor[inside] *= self._side[0] / r[inside]
+        return factor
 
     def blink_eyes(self, t: np.ndarray) -> np.ndarray:
         """Both lids' closure (left, right), shape (2, N): the right lid a few ms off the
@@ -816,3 +896,70 @@ def synthesize(model, duration_s: float, streams: Streams,
 
 __all__ = ["EyeCurves", "Motion", "SynthOptions", "STATES", "FIXATION", "synthesize",
            "saccade_duration_s", "vergence_angles", "both_eyes_limited"]
+
+
+def _micro_wait(stream, rate_hz: float, first: bool = False) -> float:
+    """Fixation time to the next microsaccade: an Erlang wait of
+    :data:`MICROSACCADE_INTERVAL_STAGES` exponential stages, ``rate_hz`` on average;
+    ``first``: the wait from a random moment (a uniform number of the stages left, the
+    renewal process's steady state)."""
+    k = MICROSACCADE_INTERVAL_STAGES
+    stages = min(int(stream.uniform() * k), k - 1) + 1 if first else k
+    return -sum(math.log1p(-u) for u in stream.uniforms(stages)) / (k * rate_hz)
+
+
+class _QuietSpans:
+    """The blinks' quiet spans, merged: each blink's lost pupil (:func:`occluded_span`,
+    either lid's) widened by :data:`MICROSACCADE_BLINK_QUIET_S`; no microsaccade starts
+    inside one, and the microsaccades' clock does not run there (decision 047)."""
+
+    def __init__(self, blinks) -> None:
+        spans = []
+        for b in blinks:
+            shift, factor = b.right
+            for onset, peak in ((b.t_onset, b.peak),  # either lid (:meth:`Motion.blink_eyes`)
+                                (b.t_onset + shift, float(right_peak(b.peak, factor)))):
+                lost = occluded_span(b.lid_duration_s, peak)
+                if lost is not None:
+                    spans.append((onset + lost[0] - MICROSACCADE_BLINK_QUIET_S,
+                                  onset + lost[1] + MICROSACCADE_BLINK_QUIET_S))
+        merged: list[list[float]] = []
+        for a, b in sorted(spans):
+            if merged and a <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], b)
+            else:
+                merged.append([a, b])
+        self.starts = [a for a, _ in merged]
+        self.ends = [b for _, b in merged]
+        #: quiet time before each span's start
+        self._before = [0.0]
+        for a, b in merged:
+            self._before.append(self._before[-1] + (b - a))
+
+    def _quiet_until(self, t: float) -> float:
+        """Quiet time in (-inf, t]."""
+        k = bisect.bisect_right(self.starts, t)  # spans starting at or before t
+        if k == 0:
+            return 0.0
+        return self._before[k - 1] + min(t, self.ends[k - 1]) - self.starts[k - 1]
+
+    def open_s(self, a: float, b: float) -> float:
+        """Seconds of [a, b] outside every quiet span."""
+        return (b - a) - (self._quiet_until(b) - self._quiet_until(a))
+
+    def open_from(self, t: float) -> float:
+        """``t``, or the end of the quiet span it falls in."""
+        k = bisect.bisect_right(self.starts, t)
+        return self.ends[k - 1] if k and t < self.ends[k - 1] else t
+
+    def at_share(self, a: float, b: float, share: float) -> float:
+        """The time in [a, b] with ``share`` of the interval's open time before it."""
+        want = share * self.open_s(a, b)
+        t = self.open_from(a)
+        k = bisect.bisect_right(self.starts, t)  # the spans after t
+        while k < len(self.starts) and self.starts[k] < b:
+            if want <= self.starts[k] - t:
+                break
+            want -= self.starts[k] - t
+            t, k = self.ends[k], k + 1
+        return min(t + want, b)
