@@ -571,3 +571,34 @@ def test_the_outsider_check_and_usdgaze_agree_on_aversions_and_their_persistence
     assert abs(per_min / ours["aversions_per_min"] - 1.0) < 0.01, (out, ours)
     assert abs(same - ours["same_sector_next_aversion"]) < 5e-3, (out, ours)
     assert 0.30 < same < 0.50, out  # the real LISTEN lists: 0.376
+
+
+def test_the_outsider_check_counts_microsaccades_on_the_layer_as_usdgaze_does_on_the_curves(
+        tmp_path):
+    """The microsaccade rate is a realism claim (decision 047): a plain Engbert-Kliegl
+    detector on what the layer holds, played as a DCC plays it, finds what usdgaze's own
+    measure finds on the curves at 1 kHz, and near the option's 1.5 a second."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from usdgaze.generate import generate_to_file
+    from usdgaze.model.builtin import load_builtin
+    from usdgaze.shot import FrameRate, ShotSpec
+
+    spec = ShotSpec(shot="ms", character="Character", seed=4, emotion="listening",
+                    model=load_builtin("listening"), frame_start=1, frame_end=18000,
+                    fps=FrameRate.parse("60"))
+    layer = tmp_path / "ms.usdc"
+    shot = generate_to_file(spec, layer)
+    t = np.arange(0.0, spec.duration_s, 0.001)
+    c = shot.motion.evaluate(t)
+    ours = rl.microsaccade_rate(t, c.yaw_deg.mean(axis=0), c.pitch_deg.mean(axis=0),
+                                c.blink_eyes.max(axis=0) >= 0.5)["microsaccades_per_s"]
+    script = Path(__file__).resolve().parents[1] / "docs" / "figures" / "outsider_check.py"
+    out = subprocess.run([sys.executable, str(script), str(layer), "--microsaccades"],
+                         capture_output=True, text=True, check=True).stdout
+    theirs = float(re.search(r"([\d.]+) per second", out).group(1))
+    assert abs(theirs / ours - 1.0) < 0.06, (out, ours)
+    assert abs(theirs / 1.5 - 1.0) <= 0.15, out

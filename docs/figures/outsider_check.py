@@ -1,7 +1,7 @@
 """An outsider's check of written gaze layers: pxr and numpy only, no usdgaze import.
 
     python docs/figures/outsider_check.py LAYER.usdc [LAYER ...] [--frames] [--saccades]
-        [--aversions] [--min-fixation-ms MS]
+        [--aversions] [--microsaccades] [--min-fixation-ms MS]
 
 For each layer: the cyclopean gaze (mean of both eyes' usdgaze:yaw / usdgaze:pitch) at every
 time sample (or, with --frames, at whole frames only, as a viewer or a frame-based tool
@@ -16,7 +16,11 @@ fitted to them and the peak speed of 4 deg saccades. With --aversions, the partn
 the median fixation centre (all the real lists allow): the share of fixation time within 2
 deg of it, aversions (runs of fixations beyond 2 deg) per minute, and how often the next
 aversion's direction (its time-weighted mean offset) lies in the same 45 deg sector as the
-last one's (sectors centred on 0, 45, ... deg). It knows nothing of how the layer was made, on purpose: it is the yardstick
+last one's (sectors centred on 0, 45, ... deg). With --microsaccades, the layer played as a
+DCC plays it (straight lines between samples) at 1 kHz, and Engbert & Kliegl's (2003)
+detector inside its fixations (as above): five-sample velocities beyond 6 median-based SDs per
+axis for at least 6 ms, under 1 deg, not touching a fixation's ends, 150 ms either side of a
+lost sample left out; microsaccades per second of that fixation time. It knows nothing of how the layer was made, on purpose: it is the yardstick
 usdgaze's own detector (usdgaze/analysis/realism.py) is checked against.
 """
 
@@ -95,7 +99,8 @@ def fixations(t, yaw, pitch, lost, min_fix_s=MIN_FIX_S):
     dur = np.asarray([m[1] - m[0] for m in kept])
     tracked = float(np.sum(dt * (~lost[:-1] & ~lost[1:])))
     centres = np.asarray([(m[2] / m[4], m[3] / m[4]) for m in kept]).reshape(-1, 2)
-    return dur, tracked, centres
+    spans = np.asarray([(m[0], m[1]) for m in kept]).reshape(-1, 2)
+    return dur, tracked, centres, spans
 
 
 def aversions(dur, centres):
@@ -134,6 +139,39 @@ def saccades(t, yaw, pitch, lost):
     return amp, peak, t[ends] - t[starts]
 
 
+def microsaccades(t, yaw, pitch, lost, spans, rate_hz=1000.0):
+    """(microsaccades, seconds of fixation they were looked for in) inside the fixations
+    ``spans`` (start, end s), on the layer played as straight lines between its samples at
+    ``rate_hz``."""
+    u = np.arange(t[0], t[-1], 1.0 / rate_hz)
+    x, y = np.interp(u, t, yaw), np.interp(u, t, pitch)
+    gone = np.interp(u, t, lost.astype(float)) > 0.0
+    k = int(round(0.15 * rate_hz))  # 150 ms either side of a lost sample
+    edges = np.diff(np.concatenate([[0], gone.astype(np.int8), [0]]))
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        gone[max(a - k, 0):b + k] = True
+    d = _direction(x, y)
+    inside = np.zeros(u.size, dtype=bool)
+    for a, b in zip(np.searchsorted(u, spans[:, 0]), np.searchsorted(u, spans[:, 1])):
+        inside[a:b] = True
+    inside &= ~gone
+    inside[:2] = inside[-2:] = False
+    v = np.zeros((2, u.size))
+    for axis, c in enumerate((x, y)):
+        v[axis, 2:-2] = (c[4:] + c[3:-1] - c[1:-3] - c[:-4]) * rate_hz / 6.0
+    vi = v[:, inside]
+    eta = 6.0 * np.sqrt(np.maximum(np.median(vi**2, axis=1) - np.median(vi, axis=1) ** 2, 1e-12))
+    fast = ((v[0] / eta[0]) ** 2 + (v[1] / eta[1]) ** 2 > 1.0) & inside
+    edges = np.diff(np.concatenate([[0], fast.astype(np.int8), [0]]))
+    count = 0
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        if (b - a) / rate_hz < 0.006 or not (inside[a - 1] and inside[b]):
+            continue
+        if float(_angle(d[:, a:a + 1], d[:, b - 1:b])[0]) < 1.0:
+            count += 1
+    return count, float(inside.sum() / rate_hz)
+
+
 def main_sequence(amp, peak, dur):
     """V and C of peak = V (1 - exp(-A / C)) on saccades >= 2 deg (grid least squares), the
     duration line over 2-20 deg (ms/deg, ms), and the median peak of 3.5-4.5 deg saccades."""
@@ -152,6 +190,7 @@ def main(argv):
     frames_only = "--frames" in argv
     with_saccades = "--saccades" in argv
     with_aversions = "--aversions" in argv
+    with_micro = "--microsaccades" in argv
     min_fix_s, rest = MIN_FIX_S, []
     args = iter(argv)
     for a in args:
@@ -163,14 +202,15 @@ def main(argv):
                 return 2
         else:
             rest.append(a)
-    paths = [a for a in rest if a not in ("--frames", "--saccades", "--aversions")]
+    paths = [a for a in rest if a not in ("--frames", "--saccades", "--aversions",
+                                          "--microsaccades")]
     if not paths:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     Sdf.Layer  # noqa: B018 (pxr is the only USD reader used)
     for path in paths:
         samples = read(path, frames_only)
-        dur, tracked, centres = fixations(*samples, min_fix_s)
+        dur, tracked, centres, spans = fixations(*samples, min_fix_s)
         long_share = float(dur[dur > 1.0].sum() / dur.sum()) if dur.size else float("nan")
         print(f"{path}: {dur.size} fixations, {60.0 * dur.size / tracked:.0f} per minute of "
               f"tracked time, median {1000 * np.median(dur):.0f} ms, share of fixation time "
@@ -180,6 +220,10 @@ def main(argv):
             print(f"{path}: fixation time within 2 deg of the median centre {near:.3f}, "
                   f"{60.0 * count / tracked:.1f} aversions per minute, next aversion in the "
                   f"same 45 deg sector {same:.3f}")
+        if with_micro:
+            count, seconds = microsaccades(*samples, spans)
+            print(f"{path}: {count} microsaccades in {seconds:.0f} s of fixation, "
+                  f"{count / seconds:.2f} per second")
         if with_saccades:
             amp, peak, sdur = saccades(*samples)
             v, c, slope, intercept, at4 = main_sequence(amp, peak, sdur)

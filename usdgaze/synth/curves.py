@@ -383,9 +383,8 @@ class Motion:
                     position = rest  # the shot opens with the gaze already there
                     move_end = start
                 else:
-                    rest, d, skew, bow = shaped_move(position, rest, end - start,
-                                                     shape.uniforms(3), peak_limit=self._peak_limit(
-                                                         start, end))
+                    rest, d, skew, bow = self._gaze_shift(position, rest, start, end - start,
+                                                          shape.uniforms(3))
                     if w == 0:
                         rest = self._clear_of_the_threshold(seq.state, rest, start + d,
                                                             threshold_deg)
@@ -418,8 +417,22 @@ class Motion:
                            threshold_deg)
         self._move_shapes = np.asarray(shapes, dtype=float).reshape(-1, 2)
 
+    def _gaze_shift(self, position, target, start: float, available_s: float, u) -> tuple:
+        """:func:`shaped_move` for a gaze shift at ``start``, under the peak limit of the
+        blinks whose lids move while it runs (:meth:`_peak_limit`): a lower limit makes
+        it longer, so it is found again for the longer shift until it holds."""
+        limit = PEAK_VELOCITY_LIMIT
+        for _ in range(8):
+            move = shaped_move(position, target, available_s, u, peak_limit=limit)
+            lower = self._peak_limit(start, start + move[1])
+            if lower >= limit:
+                return move
+            limit = lower
+        return shaped_move(position, target, available_s, u,
+                           peak_limit=BLINKED_PEAK_FLOOR * PEAK_VELOCITY_LIMIT)
+
     def _peak_limit(self, start: float, end: float) -> float:
-        """The cyclopean peak velocity a gaze shift in ``[start, end]`` may reach: below
+        """The cyclopean peak velocity a gaze shift over ``[start, end]`` may reach: below
         :data:`PEAK_VELOCITY_LIMIT`, and lower where a blink's lids move meanwhile, since
         each eye adds the blink's nasal-down turn (decision 047). Saccades with blinks are
         slower in people too (S Rottach et al. 1998)."""
@@ -465,9 +478,8 @@ class Motion:
                 if abs(target[k]) > bound:  # mirrored at the edge of the viewed range
                     target[k] = math.copysign(2.0 * bound - abs(target[k]), target[k])
                     target[k] = max(-bound, min(bound, target[k]))
-            target, d, skew, bow = shaped_move(position, tuple(target), nxt - seq.t_start,
-                                               shape.uniforms(3), peak_limit=self._peak_limit(
-                                                   seq.t_start, nxt))
+            target, d, skew, bow = self._gaze_shift(position, tuple(target), seq.t_start,
+                                                    nxt - seq.t_start, shape.uniforms(3))
             shapes.append((skew, bow))
             onsets.append(seq.t_start)
             durations.append(d)
