@@ -612,3 +612,34 @@ def test_no_eye_passes_700_deg_per_s_in_a_gaze_shift_with_a_blink(tmp_path):
     assert any(abs(b.t_onset - 494.73) < 0.01 for b in shot.motion.timeline.blinks)
     speed = np.hypot(np.diff(c.yaw_deg, axis=1), np.diff(c.pitch_deg, axis=1)) / 0.0005
     assert 500.0 < speed.max() < 700.0
+
+
+def test_gaze_evoked_blinks_get_the_same_care_as_spontaneous_ones():
+    # the evoked blinks come after the moves are built; the moves are built again around
+    # the blinks kept (a review of decision 047: with --gaze-blink 10 an eye reached 726
+    # deg/s at 2 kHz and 56 of 312 microsaccades started beside a lost pupil)
+    from usdgaze.synth.curves import MICROSACCADE_BLINK_QUIET_S
+
+    options = SynthOptions(gaze_blink_deg=10.0)
+    motion = synthesize(load_builtin("happy"), 300.0, Streams(3, "sh", "c"), options)
+    assert sum(1 for b in motion.timeline.blinks if b.classes.get("evoked")) > 50
+    t = np.arange(0.0, 300.0, 0.0005)
+    c = motion.evaluate(t)
+    assert (np.hypot(np.diff(c.yaw_deg, axis=1), np.diff(c.pitch_deg, axis=1)) / 0.0005).max() < 700
+    grid = np.arange(0.0, 300.0, 0.001)
+    micro = motion._move_onsets[~motion._move_is_gaze]
+    micro = micro[micro < grid[-1]]
+    quiet = _quiet_mask(motion, grid, MICROSACCADE_BLINK_QUIET_S - 0.002)
+    assert micro.size > 100 and not quiet[np.searchsorted(grid, micro)].any()
+    # the shifts are the same ones, in the same order: the moves' streams start afresh
+    plain = synthesize(load_builtin("happy"), 300.0, Streams(3, "sh", "c"))
+    assert np.array_equal(motion._move_onsets[motion._move_is_gaze],
+                          plain._move_onsets[plain._move_is_gaze])
+
+
+def test_without_visible_blinks_no_time_is_kept_from_microsaccades():
+    # blink_scale 0: the lids never cover the pupil, so no quiet span (review of 047)
+    motion = synthesize(load_builtin("talking"), 120.0, Streams(1, "sh", "c"),
+                        SynthOptions(blink_scale=0.0))
+    assert motion.timeline.blinks and motion._quiet.starts == []
+    assert motion.blink_eyes(np.arange(0.0, 120.0, 0.01)).max() == 0.0

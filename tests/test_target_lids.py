@@ -529,9 +529,15 @@ def test_gaze_shifts_above_33_deg_start_a_blink_at_their_onset():
     onsets_on = {b.t_onset for b in on.timeline.blinks}
     assert sum(t in onsets_on for t, _ in big) >= 1
     assert len(on.timeline.blinks) >= len(off.timeline.blinks) - len(big)
-    # the gaze itself does not change: only the blinks (a stream of their own)
-    t = np.linspace(0, 600, 20001)
-    assert np.array_equal(off.offset(t), on.offset(t))
+    # the gaze shifts are the same ones (the blinks have a stream of their own); the moves
+    # are built again around the blinks kept, so a shift with a blink is slower and the
+    # microsaccades keep clear of the new blinks (decision 047)
+    g_off, g_on = off._move_is_gaze, on._move_is_gaze
+    assert np.array_equal(off._move_onsets[g_off], on._move_onsets[g_on])
+    same = np.all(off._move_targets[g_off] == on._move_targets[g_on], axis=1)
+    assert same.mean() > 0.9
+    # (and a shift whose spontaneous blink gave way to an evoked one may be faster)
+    assert (on._move_durations[g_on] > off._move_durations[g_off] + 1e-12).any()
     # small shifts evoke nothing
     assert all(b.t_onset not in {s for s, _, a in on.saccades() if a <= 33.0}
                or not b.classes.get("evoked") for b in on.timeline.blinks)

@@ -355,7 +355,7 @@ class Motion:
 
     def _build_moves(self, streams: Streams, threshold_deg: float) -> None:
         o = self.options
-        self._quiet = _QuietSpans(self.timeline.blinks)
+        self._quiet = _QuietSpans(self.timeline.blinks, o.blink_scale)
         self._blink_starts = [b.t_onset - SIDE_OFFSET_MAX_S for b in self.timeline.blinks]
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
@@ -447,14 +447,19 @@ class Motion:
                 if b.t_onset + 1.0 < start:  # no blink's lids move a second or more
                     break
                 continue
+            if b.lid_duration_s <= 0.0 or o.blink_scale * b.movement == 0.0:
+                continue  # lids that do not move turn no eye
             # the turn's fastest: the lids' closing (a raised cosine over CLOSING_FRACTION)
             closing = o.blink_scale * b.movement * math.pi / (
                 2.0 * CLOSING_FRACTION * b.lid_duration_s)
             # (the down turn at its largest: the eye's pitch is the reference's plus the offset)
             turn = closing * math.hypot(o.blink_nasal_deg,
                                         o.blink_down_deg * MOVEMENT_GAZE_SCALE[1])
-            # the down turn grows with the pitch (blink.MOVEMENT_PITCH_DEG) as the gaze moves
-            gain = 1.0 + o.blink_down_deg * o.blink_scale * b.movement / MOVEMENT_PITCH_DEG
+            # the down turn changes with the pitch (x (1 + pitch / MOVEMENT_PITCH_DEG)) as the
+            # gaze moves: the eye's pitch speed is the shift's times 1 - down closure / 20,
+            # inside [1 - down scale / 20, 1], no faster for a down turn of the defaults' sign
+            gain = max(1.0, abs(1.0 - o.blink_down_deg * o.blink_scale * b.movement
+                                / MOVEMENT_PITCH_DEG))
             limit = min(limit, max((PEAK_VELOCITY_LIMIT - turn) / gain,
                                    BLINKED_PEAK_FLOOR * PEAK_VELOCITY_LIMIT))
         return limit
@@ -897,12 +902,19 @@ def synthesize(model, duration_s: float, streams: Streams,
     ``shot_s`` is the part that will be shown (where ``min_blinks`` counts)."""
     timeline = sample_timeline(model, duration_s, streams, options.initial_state,
                                options.min_blinks, shot_s)
-    motion = Motion(timeline, streams, options, model.threshold_deg, is_free_viewing(model))
+    relative = is_free_viewing(model)
+    motion = Motion(timeline, streams, options, model.threshold_deg, relative)
     if options.gaze_blink_deg > 0:
         from usdgaze.synth.lids import add_gaze_evoked_blinks
 
         start = model.at(0.0) if hasattr(model, "at") else model
-        add_gaze_evoked_blinks(motion, start, streams)
+        if add_gaze_evoked_blinks(motion, start, streams):
+            # the moves again around the blinks kept: microsaccades keep clear of the evoked
+            # ones and the shifts they come with get the blinked peak limit (decision 047).
+            # The moves' streams (drift, saccade.shape, microsaccade.*) are their own, so
+            # fresh ones draw the same numbers; the shifts' onsets are the timeline's.
+            fresh = Streams(streams.seed, streams.shot, streams.character)
+            motion = Motion(motion.timeline, fresh, options, model.threshold_deg, relative)
     return motion
 
 
@@ -925,13 +937,16 @@ class _QuietSpans:
     either lid's) widened by :data:`MICROSACCADE_BLINK_QUIET_S`; no microsaccade starts
     inside one, and the microsaccades' clock does not run there (decision 047)."""
 
-    def __init__(self, blinks) -> None:
+    def __init__(self, blinks, scale: float = 1.0) -> None:
         spans = []
         for b in blinks:
             shift, factor = b.right
             for onset, peak in ((b.t_onset, b.peak),  # either lid (:meth:`Motion.blink_eyes`)
                                 (b.t_onset + shift, float(right_peak(b.peak, factor)))):
-                lost = occluded_span(b.lid_duration_s, peak)
+                # the lids as written: ``blink_scale`` on the closure (0: no blink at all)
+                if peak * scale <= 0.0 or b.lid_duration_s <= 0.0:
+                    continue
+                lost = occluded_span(b.lid_duration_s, peak * scale)
                 if lost is not None:
                     spans.append((onset + lost[0] - MICROSACCADE_BLINK_QUIET_S,
                                   onset + lost[1] + MICROSACCADE_BLINK_QUIET_S))
