@@ -357,6 +357,7 @@ class Motion:
         o = self.options
         self._quiet = _QuietSpans(self.timeline.blinks, o.blink_scale)
         self._blink_starts = [b.t_onset - SIDE_OFFSET_MAX_S for b in self.timeline.blinks]
+        self._blink_limits = [self._blinked_limit(b) for b in self.timeline.blinks]
         micro_times = streams["microsaccade.time"]
         micro_points = streams["microsaccade.point"]
         onsets, durations, sources, targets, is_gaze = [], [], [], [], []
@@ -433,10 +434,8 @@ class Motion:
 
     def _peak_limit(self, start: float, end: float) -> float:
         """The cyclopean peak velocity a gaze shift over ``[start, end]`` may reach: below
-        :data:`PEAK_VELOCITY_LIMIT`, and lower where a blink's lids move meanwhile, since
-        each eye adds the blink's nasal-down turn (decision 047). Saccades with blinks are
-        slower in people too (S Rottach et al. 1998)."""
-        o = self.options
+        :data:`PEAK_VELOCITY_LIMIT`, and lower where a blink's lids move meanwhile
+        (:meth:`_blinked_limit`, decision 047)."""
         blinks = self.timeline.blinks
         k = bisect.bisect_left(self._blink_starts, end)  # the blinks starting before ``end``
         limit = PEAK_VELOCITY_LIMIT
@@ -447,22 +446,27 @@ class Motion:
                 if b.t_onset + 1.0 < start:  # no blink's lids move a second or more
                     break
                 continue
-            if b.lid_duration_s <= 0.0 or o.blink_scale * b.movement == 0.0:
-                continue  # lids that do not move turn no eye
-            # the turn's fastest: the lids' closing (a raised cosine over CLOSING_FRACTION)
-            closing = o.blink_scale * b.movement * math.pi / (
-                2.0 * CLOSING_FRACTION * b.lid_duration_s)
-            # (the down turn at its largest: the eye's pitch is the reference's plus the offset)
-            turn = closing * math.hypot(o.blink_nasal_deg,
-                                        o.blink_down_deg * MOVEMENT_GAZE_SCALE[1])
-            # the down turn changes with the pitch (x (1 + pitch / MOVEMENT_PITCH_DEG)) as the
-            # gaze moves: the eye's pitch speed is the shift's times 1 - down closure / 20,
-            # inside [1 - down scale / 20, 1], no faster for a down turn of the defaults' sign
-            gain = max(1.0, abs(1.0 - o.blink_down_deg * o.blink_scale * b.movement
-                                / MOVEMENT_PITCH_DEG))
-            limit = min(limit, max((PEAK_VELOCITY_LIMIT - turn) / gain,
-                                   BLINKED_PEAK_FLOOR * PEAK_VELOCITY_LIMIT))
+            limit = min(limit, self._blink_limits[k])
         return limit
+
+    def _blinked_limit(self, b) -> float:
+        """The peak limit of a gaze shift while blink ``b``'s lids move: each eye adds the
+        blink's nasal-down turn to the shift. Saccades with blinks are slower in people too
+        (S Rottach et al. 1998)."""
+        o = self.options
+        if b.lid_duration_s <= 0.0 or o.blink_scale * b.movement == 0.0:
+            return PEAK_VELOCITY_LIMIT  # lids that do not move turn no eye
+        # the turn's fastest: the lids' closing (a raised cosine over CLOSING_FRACTION)
+        closing = o.blink_scale * b.movement * math.pi / (
+            2.0 * CLOSING_FRACTION * b.lid_duration_s)
+        # (the down turn at its largest: the eye's pitch is the reference's plus the offset)
+        turn = closing * math.hypot(o.blink_nasal_deg, o.blink_down_deg * MOVEMENT_GAZE_SCALE[1])
+        # the down turn changes with the pitch (x (1 + pitch / MOVEMENT_PITCH_DEG)) as the
+        # gaze moves: the eye's pitch speed is the shift's times 1 - down closure / 20,
+        # inside [1 - down scale / 20, 1], no faster for a down turn of the defaults' sign
+        gain = max(1.0, abs(1.0 - o.blink_down_deg * o.blink_scale * b.movement
+                            / MOVEMENT_PITCH_DEG))
+        return max((PEAK_VELOCITY_LIMIT - turn) / gain, BLINKED_PEAK_FLOOR * PEAK_VELOCITY_LIMIT)
 
     def _free_viewing_move(self, q: int, position, micro_times, micro_points, onsets,
                            durations, sources, targets, is_gaze, shape, shapes, landed):
@@ -896,32 +900,6 @@ def is_free_viewing(model) -> bool:
                for m in models)
 
 
-def synthesize(model, duration_s: float, streams: Streams,
-               options: SynthOptions = SynthOptions(), shot_s: float | None = None) -> Motion:
-    """Sample a timeline from ``model`` (or a model schedule) and prepare its motion;
-    ``shot_s`` is the part that will be shown (where ``min_blinks`` counts)."""
-    timeline = sample_timeline(model, duration_s, streams, options.initial_state,
-                               options.min_blinks, shot_s)
-    relative = is_free_viewing(model)
-    motion = Motion(timeline, streams, options, model.threshold_deg, relative)
-    if options.gaze_blink_deg > 0:
-        from usdgaze.synth.lids import add_gaze_evoked_blinks
-
-        start = model.at(0.0) if hasattr(model, "at") else model
-        if add_gaze_evoked_blinks(motion, start, streams):
-            # the moves again around the blinks kept: microsaccades keep clear of the evoked
-            # ones and the shifts they come with get the blinked peak limit (decision 047).
-            # The moves' streams (drift, saccade.shape, microsaccade.*) are their own, so
-            # fresh ones draw the same numbers; the shifts' onsets are the timeline's.
-            fresh = Streams(streams.seed, streams.shot, streams.character)
-            motion = Motion(motion.timeline, fresh, options, model.threshold_deg, relative)
-    return motion
-
-
-__all__ = ["EyeCurves", "Motion", "SynthOptions", "STATES", "FIXATION", "synthesize",
-           "saccade_duration_s", "vergence_angles", "both_eyes_limited"]
-
-
 def _micro_wait(stream, rate_hz: float, first: bool = False) -> float:
     """Fixation time to the next microsaccade: an Erlang wait of
     :data:`MICROSACCADE_INTERVAL_STAGES` exponential stages, ``rate_hz`` on average;
@@ -990,3 +968,30 @@ class _QuietSpans:
             want -= self.starts[k] - t
             t, k = self.ends[k], k + 1
         return min(t + want, b)
+
+
+def synthesize(model, duration_s: float, streams: Streams,
+               options: SynthOptions = SynthOptions(), shot_s: float | None = None) -> Motion:
+    """Sample a timeline from ``model`` (or a model schedule) and prepare its motion;
+    ``shot_s`` is the part that will be shown (where ``min_blinks`` counts)."""
+    timeline = sample_timeline(model, duration_s, streams, options.initial_state,
+                               options.min_blinks, shot_s)
+    relative = is_free_viewing(model)
+    motion = Motion(timeline, streams, options, model.threshold_deg, relative)
+    if options.gaze_blink_deg > 0:
+        from usdgaze.synth.lids import add_gaze_evoked_blinks
+
+        start = model.at(0.0) if hasattr(model, "at") else model
+        if add_gaze_evoked_blinks(motion, start, streams):
+            # the moves again around the blinks kept: microsaccades keep clear of the evoked
+            # ones and the shifts they come with get the blinked peak limit (decision 047).
+            # The moves' streams (drift, saccade.shape, microsaccade.*) are their own, so
+            # fresh ones draw the same numbers; the shifts' onsets are the timeline's.
+            fresh = Streams(streams.seed, streams.shot, streams.character)
+            motion = Motion(motion.timeline, fresh, options, model.threshold_deg, relative)
+    return motion
+
+
+__all__ = ["EyeCurves", "Motion", "SynthOptions", "STATES", "FIXATION", "synthesize",
+           "saccade_duration_s", "vergence_angles", "both_eyes_limited"]
+
